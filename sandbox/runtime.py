@@ -1,0 +1,100 @@
+"""Taichi start-up: one runtime per process, chosen once.
+
+``ti.init`` twice in one process makes existing fields unusable, so :func:`init` is idempotent for
+the same settings and refuses different ones with :class:`RuntimeConflict`.
+"""
+import contextlib
+import io
+import os
+import warnings
+
+os.environ.setdefault("ENABLE_TAICHI_HEADER_PRINT", "False")
+os.environ.setdefault("TI_SKIP_VERSION_CHECK", "ON")
+os.environ.setdefault("TI_LOG_LEVEL", "error")
+
+import taichi as ti  # noqa: E402
+
+from .errors import ParamError, RuntimeConflict  # noqa: E402
+
+ARCHS = ("cpu", "gpu")
+PRECISIONS = ("f32", "f64")
+
+_settings = None
+
+
+def cache_dir():
+    """The folder of Taichi's offline kernel cache: the user's cache folder, overridable."""
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return os.environ.get("SANDBOX_KERNEL_CACHE", os.path.join(base, "taichi-sandbox"))
+
+
+def init(arch="cpu", precision="f64", seed=0, threads=None):
+    """Start the Taichi runtime once per process.
+
+    arch: "cpu" or "gpu" (falls back to the CPU with one warning where no GPU is found).
+    precision: "f32" or "f64", the type of every ``float`` in the kernels.
+    seed: seeds Taichi's ``ti.random`` and every lesson's NumPy generator.
+    threads: CPU threads for parallel loops; None uses all cores.
+    Returns the settings in force as a dict.
+    """
+    global _settings
+    if arch not in ARCHS:
+        raise ParamError(f"arch={arch!r} is not allowed; choose one of {', '.join(ARCHS)}")
+    if precision not in PRECISIONS:
+        raise ParamError(f"precision={precision!r} is not allowed; choose one of {', '.join(PRECISIONS)}")
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise ParamError(f"seed={seed!r} is not allowed; give an integer >= 0")
+    if threads is not None and (isinstance(threads, bool) or not isinstance(threads, int) or threads < 1):
+        raise ParamError(f"threads={threads!r} is not allowed; give an integer >= 1 or None for all cores")
+    wanted = dict(arch=arch, precision=precision, seed=seed, threads=threads)
+    if _settings is not None:
+        asked = {k: v for k, v in wanted.items() if k != "actual_arch"}
+        held = {k: _settings[k] for k in asked}
+        if asked != held:
+            diff = ", ".join(f"{k}={asked[k]!r} (running: {held[k]!r})" for k in asked if asked[k] != held[k])
+            raise RuntimeConflict(
+                f"sandbox.init was already called with other settings: {diff}; "
+                "one Taichi runtime per process, so start a new process for other settings")
+        return dict(_settings)
+    kwargs = dict(
+        default_fp=ti.f64 if precision == "f64" else ti.f32,
+        default_ip=ti.i32,
+        random_seed=seed,
+        offline_cache=True,
+        offline_cache_file_path=cache_dir(),
+        log_level=ti.ERROR,
+    )
+    if threads is not None:
+        kwargs["cpu_max_num_threads"] = threads
+    with contextlib.redirect_stdout(io.StringIO()):  # ti.init prints "Starting on arch=..."
+        ti.init(arch=ti.gpu if arch == "gpu" else ti.cpu, **kwargs)
+    actual = "cpu" if ti.lang.impl.current_cfg().arch in (ti.x64, ti.arm64) else "gpu"
+    if arch == "gpu" and actual == "cpu":
+        warnings.warn("sandbox: no GPU found, running on the CPU", RuntimeWarning, stacklevel=2)
+    _settings = dict(wanted, actual_arch=actual)
+    return dict(_settings)
+
+
+def settings():
+    """The settings in force, or None before :func:`init`."""
+    return dict(_settings) if _settings is not None else None
+
+
+def ensure_init():
+    """Start the runtime with the demo defaults (f32 on the CPU) unless somebody already has."""
+    if _settings is None:
+        init(arch="cpu", precision="f32")
+    return settings()
+
+
+def float_dtype():
+    """The Taichi type that ``float`` means in kernels of this process."""
+    ensure_init()
+    return ti.f64 if _settings["precision"] == "f64" else ti.f32
+
+
+def np_float():
+    """The NumPy dtype matching :func:`float_dtype`."""
+    import numpy as np
+    ensure_init()
+    return np.float64 if _settings["precision"] == "f64" else np.float32
