@@ -176,6 +176,7 @@ class Particles(sandbox.Scene):
         Param("ground", True, "collide with the ground y = 0"),
         Param("walls", True, "collide with walls at x = ±box_width/2"),
         Param("box_width", 4.0, "distance between the walls", "m", low=0.1, high=1000.0),
+        Param("height", 0.1, "height of the launch point above y = 0", "m", low=-100.0, high=100.0),
         Param("speed", 6.0, "launch speed", "m/s", low=0.0, high=1000.0),
         Param("spread", 0.2, "launch directions: ±spread around the mean angle", "rad", low=0.0, high=3.2),
         Param("angle", 1.5707963267948966, "mean launch angle from the +x axis", "rad", low=-3.2, high=3.2),
@@ -184,7 +185,7 @@ class Particles(sandbox.Scene):
     )
     PRESETS = {
         "default": {},
-        "projectile": dict(n_particles=9, walls=False, ground=False, emit_rate=0.0, speed=8.0,
+        "projectile": dict(n_particles=9, walls=False, ground=False, emit_rate=0.0, speed=8.0, height=0.0,
                            angle=0.7853981633974483, spread=0.6, substeps=10, dt=1 / 300),
     }
     PRESET_DOCS = {
@@ -230,12 +231,11 @@ class Particles(sandbox.Scene):
             angles = p.angle + rng.uniform(-p.spread, p.spread, n)
             speeds = p.speed * rng.uniform(0.85, 1.0, n)
             birth = np.arange(n) / p.emit_rate
-            x0 = np.tile([0.0, max(p.radius, 0.1)], (n, 1))
         else:
             angles = p.angle + np.linspace(-p.spread, p.spread, n) if n > 1 else np.array([p.angle])
             speeds = np.full(n, p.speed)
             birth = np.zeros(n)
-            x0 = np.zeros((n, 2))
+        x0 = np.tile([0.0, p.height], (n, 1))
         v0 = speeds[:, None] * np.stack([np.cos(angles), np.sin(angles)], axis=1)
         return x0, v0, np.full(n, p.mass), birth
 
@@ -283,8 +283,10 @@ class Particles(sandbox.Scene):
         return None
 
     def energy_scale(self):
-        # The fountain's energy: what its particles carry at launch (they start in the nozzle).
-        return max(abs(self._reference_energy or 0.0), 1e-9)
+        # What the particles carry at launch, or would carry lifted across the view if that is more.
+        x0, y0, x1, y1 = self.view
+        lift = self.p.n_particles * self.p.mass * max(self.p.gravity, 1e-3) * (y1 - y0)
+        return max(abs(self._reference_energy or 0.0), lift)
 
     def state(self):
         s = {"x": self.x.to_numpy(), "v": self.v.to_numpy(), "m": self.m.to_numpy(), "birth": self.birth.to_numpy()}
