@@ -1,0 +1,113 @@
+"""sandbox.cg: the matrix-free preconditioned conjugate-gradient solver, against numpy.linalg.solve."""
+import numpy as np
+import pytest
+import taichi as ti
+
+import sandbox
+from sandbox.cg import ConjugateGradient
+
+N = 40  # points, so 80 scalar unknowns
+
+
+@ti.kernel
+def dense_matvec(a: ti.types.ndarray(), p: ti.types.ndarray(), out: ti.types.ndarray()):
+    """out = A p with A a dense (2n, 2n) matrix and p, out n vec2 (component c of point i is 2i + c)."""
+    for row in range(a.shape[0]):
+        acc = 0.0
+        for col in range(a.shape[1]):
+            acc += a[row, col] * p[col // 2][col % 2]
+        out[row // 2][row % 2] = acc
+
+
+def spd_system(seed=1, condition=1e2):
+    """A random SPD matrix with eigenvalues spread over ``condition`` and a badly scaled diagonal
+    (which the Jacobi preconditioner should undo), and a right-hand side."""
+    rng = np.random.default_rng(seed)
+    q, _ = np.linalg.qr(rng.normal(size=(2 * N, 2 * N)))
+    a = q @ np.diag(np.geomspace(1.0, condition, 2 * N)) @ q.T
+    scale = np.diag(np.geomspace(1.0, 30.0, 2 * N))
+    return scale @ a @ scale, rng.normal(size=2 * N)
+
+
+def textbook_pcg_iterations(a, b, tolerance):
+    """Iterations of the textbook Jacobi-preconditioned CG (Saad, Algorithm 9.1) in NumPy to
+    reach |r| <= tolerance |b| from x = 0: the solver is the same method, rearranged."""
+    x, r, d = np.zeros_like(b), b.copy(), np.diag(a)
+    z = r / d
+    p, rz = z.copy(), r @ z
+    for k in range(1, 10 * len(b)):
+        ap = a @ p
+        alpha = rz / (p @ ap)
+        x += alpha * p
+        r -= alpha * ap
+        if np.linalg.norm(r) <= tolerance * np.linalg.norm(b):
+            return k
+        z = r / d
+        rz, rz_old = r @ z, rz
+        p = z + rz / rz_old * p
+
+
+def vec2_array(values):
+    arr = ti.ndarray(dtype=sandbox.vec2, shape=N)
+    arr.from_numpy(np.asarray(values, dtype=np.float64).reshape(N, 2))
+    return arr
+
+
+def solve(a, b, guess, tolerance, max_iterations=500):
+    a_ti = ti.ndarray(dtype=float, shape=a.shape)
+    a_ti.from_numpy(a)
+    diagonal = vec2_array(np.diag(a))
+    x = vec2_array(guess)
+    cg = ConjugateGradient(N)
+    iterations, residual = cg.solve(lambda p, out: dense_matvec(a_ti, p, out), diagonal, vec2_array(b), x,
+                                    tolerance=tolerance, max_iterations=max_iterations)
+    return x.to_numpy().reshape(-1), iterations, residual
+
+
+def test_solution_matches_numpy_and_the_residual_is_honest():
+    a, b = spd_system()
+    exact = np.linalg.solve(a, b)
+    x, iterations, residual = solve(a, b, np.zeros(2 * N), tolerance=1e-10)
+    assert residual <= 1e-10
+    assert abs(iterations - textbook_pcg_iterations(a, b, 1e-10)) <= 2
+    assert np.linalg.norm(b - a @ x) / np.linalg.norm(b) < 1e-8  # the recurrence residual is true
+    assert np.linalg.norm(x - exact) / np.linalg.norm(exact) < 1e-6
+
+
+def test_looser_tolerance_stops_earlier_with_a_larger_error():
+    a, b = spd_system()
+    exact = np.linalg.solve(a, b)
+    errors, counts = [], []
+    for tol in (1e-2, 1e-5, 1e-9):
+        x, iterations, residual = solve(a, b, np.zeros(2 * N), tolerance=tol)
+        assert residual <= tol
+        counts.append(iterations)
+        errors.append(np.linalg.norm(x - exact))
+    assert counts[0] < counts[1] < counts[2]
+    assert errors[0] > errors[1] > errors[2]
+
+
+def test_warm_start_takes_fewer_iterations_and_an_exact_guess_none():
+    a, b = spd_system()
+    exact = np.linalg.solve(a, b)
+    _, cold, _ = solve(a, b, np.zeros(2 * N), tolerance=1e-8)
+    rng = np.random.default_rng(2)
+    _, warm, residual = solve(a, b, exact + 1e-4 * rng.normal(size=2 * N) * np.abs(exact).max(), tolerance=1e-8)
+    assert residual <= 1e-8
+    assert warm < cold
+    _, none, residual = solve(a, b, exact, tolerance=1e-8)
+    assert none == 0 and residual <= 1e-8
+
+
+def test_max_iterations_is_respected_and_reports_the_residual():
+    a, b = spd_system()
+    x, iterations, residual = solve(a, b, np.zeros(2 * N), tolerance=1e-12, max_iterations=3)
+    assert iterations == 3
+    true = np.linalg.norm(b - a @ x) / np.linalg.norm(b)
+    assert residual == pytest.approx(true, rel=1e-6) and residual > 1e-12
+
+
+def test_zero_right_hand_side_gives_zero():
+    a, _ = spd_system()
+    x, iterations, residual = solve(a, np.zeros(2 * N), np.zeros(2 * N), tolerance=1e-8)
+    assert iterations == 0 and residual == 0.0 and not x.any()
