@@ -1,0 +1,150 @@
+"""The interactive window for real: ``sandbox play`` on an Xvfb display, driven by xdotool.
+
+The window runs in a subprocess (its own f32 runtime); the test finds it, drags a particle with the
+mouse, quits with q and reads the final state that ``--state-out`` wrote.
+"""
+import math
+import os
+import select
+import shutil
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+import sandbox
+from sandbox.params import Param
+from sandbox.window import slider_range
+
+needs_x = pytest.mark.skipif(not (shutil.which("Xvfb") and shutil.which("xdotool")),
+                             reason="needs Xvfb and xdotool on PATH (Debian: apt-get install xvfb xdotool)")
+
+# Nine particles at rest at the origin: no gravity, no launch speed.
+SCENE = ["particles", "--scene", "projectile", "--set", "gravity=0", "--set", "speed=0"]
+SIZE = 480
+
+
+def sandbox_command(*args):
+    return [sys.executable, "-m", "sandbox.cli", *map(str, args)]
+
+
+@pytest.fixture
+def display():
+    """A fresh Xvfb server on a free display number, as DISPLAY's value; killed afterwards.
+
+    ``-displayfd`` makes Xvfb pick the number and write it once it accepts connections."""
+    read, write = os.pipe()
+    xvfb = subprocess.Popen(["Xvfb", "-displayfd", str(write), "-screen", "0", "1024x768x24",
+                             "-nolisten", "tcp"], pass_fds=(write,),
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    os.close(write)
+    try:
+        number = b""
+        deadline = time.monotonic() + 20
+        while not number.endswith(b"\n"):
+            ready, _, _ = select.select([read], [], [], max(0.0, deadline - time.monotonic()))
+            chunk = os.read(read, 16) if ready else b""
+            if not chunk:
+                pytest.fail("Xvfb did not start within 20 s")
+            number += chunk
+        yield f":{number.decode().strip()}"
+    finally:
+        os.close(read)
+        xvfb.kill()
+        xvfb.wait()
+
+
+def xdotool(env, *args):
+    return subprocess.run(["xdotool", *map(str, args)], env=env, capture_output=True, text=True,
+                          timeout=20).stdout
+
+
+def wait_for_frames(proc, env, title, timeout=60):
+    """The window id once its title shows ti.GUI's FPS count: ten frames shown, kernels compiled."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if proc.poll() is not None:
+            pytest.fail(f"sandbox play exited with {proc.returncode} before showing a window:\n"
+                        f"{proc.stderr.read()}")
+        found = xdotool(env, "search", "--name", f"^{title} \\(.* FPS\\)$").split()
+        if found:
+            return found[0]
+        time.sleep(0.2)
+    pytest.fail(f"no window {title!r} showed frames within {timeout} s")
+
+
+@needs_x
+def test_drag_a_particle_with_the_mouse(display, tmp_path):
+    view = sandbox.load("particles", scene="projectile", gravity=0.0, speed=0.0).view
+    env = dict(os.environ, DISPLAY=display)
+    state = tmp_path / "state.npz"
+    # --frames is a safety net: q ends the run long before.
+    proc = subprocess.Popen(sandbox_command("play", *SCENE, "--size", SIZE, "--frames", 3000,
+                                            "--state-out", state),
+                            env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    try:
+        wid = wait_for_frames(proc, env, "sandbox: particles/projectile")
+        geometry = dict(line.split("=") for line in xdotool(env, "getwindowgeometry", "--shell", wid).split())
+        width, height = int(geometry["WIDTH"]), int(geometry["HEIGHT"])
+        assert width == SIZE
+
+        # The view fitted uniformly and centred in the window; X counts rows from the top.
+        xmin, ymin, xmax, ymax = view
+        scale = min(width / (xmax - xmin), height / (ymax - ymin))
+
+        def pixel(x, y):
+            px = (x - 0.5 * (xmin + xmax)) * scale + 0.5 * width
+            py = (y - 0.5 * (ymin + ymax)) * scale + 0.5 * height
+            return math.floor(px), height - 1 - math.floor(py)
+
+        drop = (2.0, -2.0)  # clear of the sliders in the top right corner
+        xdotool(env, "mousemove", "--window", wid, *pixel(0.0, 0.0), "mousedown", 1, "sleep", 0.3,
+                "mousemove", "--window", wid, *pixel(1.0, -1.0), "sleep", 0.3,
+                "mousemove", "--window", wid, *pixel(*drop), "sleep", 0.3, "mouseup", 1, "sleep", 0.5,
+                "key", "q")
+        _, stderr = proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert proc.returncode == 0, stderr
+    x = np.load(state)["x"]
+    assert x.shape == (9, 2)
+    moved = np.linalg.norm(x - drop, axis=1) < 0.05  # 3 pixels: the cursor is exact to one
+    assert moved.sum() == 1, x
+    assert np.abs(x[~moved]).max() < 1e-6, x
+
+
+def free_display_number():
+    """A display number that no X server listens on."""
+    return next(n for n in range(900, 1000)
+                if not os.path.exists(f"/tmp/.X11-unix/X{n}") and not os.path.exists(f"/tmp/.X{n}-lock"))
+
+
+@pytest.mark.parametrize("display_value", [None, "dead"], ids=["no DISPLAY", "no server on DISPLAY"])
+def test_without_a_display_one_line_and_exit_code_2(display_value):
+    env = {k: v for k, v in os.environ.items() if k != "DISPLAY"}
+    if display_value == "dead":
+        env["DISPLAY"] = f":{free_display_number()}"
+    result = subprocess.run(sandbox_command("play", *SCENE), env=env, capture_output=True, text=True,
+                            timeout=120)
+    assert result.returncode == 2, result.stderr
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1, result.stderr
+    assert "sandbox render particles --scene projectile" in lines[0]
+    assert "Traceback" not in result.stderr + result.stdout
+
+
+def test_slider_ranges_are_finite_and_inside_the_declared_range():
+    gravity = Param("gravity", 9.81, "", low=0.0, high=1000.0, interactive=True)
+    low, high, step = slider_range(gravity, 9.81)
+    assert (low, high, step) == (0.0, pytest.approx(5 * 9.81), pytest.approx(5 * 9.81 / 200))
+    unbounded = Param("k", 0.0, "", interactive=True)
+    assert slider_range(unbounded, 0.0)[:2] == (-4.0, 4.0)
+    dt = Param("dt", 0.01, "", low=0.0, high=0.1, low_open=True, interactive=True)
+    low, high, step = slider_range(dt, 0.01)
+    assert low == step > 0 and high == 0.1
+    iterations = Param("iterations", 8, "", low=1, high=10_000, interactive=True)
+    assert slider_range(iterations, 8) == (1, 40, 1)
