@@ -36,7 +36,12 @@ PANEL_WIDTH, SLIDER_HEIGHT = 200, 40   # ti.GUI's widget panel: 200 px wide, 40 
 FONT, LINE = 15, 18                    # overlay font size and line spacing, pixels
 TEXT, ALERT = 0x202020, 0xB00020       # overlay colours: metrics, messages
 SLIDER_SPAN = 4.0                      # slider half-span, in units of max(|value|, 1)
+CHAR_WIDTH = 8                         # about the width of a character of the overlay, pixels
 KEYS_HELP = "drag: mouse   space: pause   s: step   r: reset   q: quit"
+# ti.GUI's font has ASCII only: what messages write otherwise, spelled out.
+ASCII = str.maketrans({"·": "*", "×": "x", "²": "^2", "³": "^3", "≤": "<=", "≥": ">=", "≈": "~",
+                       "±": "+/-", "–": "-", "—": "-", "−": "-", "ω": "w", "Δ": "d", "μ": "mu",
+                       "ρ": "rho", "λ": "lambda", "α": "alpha", "β": "beta", "θ": "theta"})
 
 
 def play(scene, size=640, frames=None, state_out=None):
@@ -57,14 +62,16 @@ def play(scene, size=640, frames=None, state_out=None):
     xmin, ymin, xmax, ymax = scene.view
     canvas = Canvas((size, max(1, round(size * (ymax - ymin) / (xmax - xmin)))), scene.view)
     # Taichi logs its own line when the window fails; ours, raised below, is the one to read.
-    ti.set_logging_level("critical")
+    level = next(lv for lv in (ti.TRACE, ti.DEBUG, ti.INFO, ti.WARN, ti.ERROR, ti.CRITICAL)
+                 if ti.is_logging_effective(lv))
+    ti.set_logging_level(ti.CRITICAL)
     try:
         gui = ti.GUI(f"sandbox: {scene.lesson}/{scene.preset}", res=(canvas.width, canvas.height),
                      background_color=0xFFFFFF)
     except RuntimeError:
         raise _no_window(scene, f"no window could be opened on DISPLAY={os.environ['DISPLAY']}") from None
     finally:
-        ti.set_logging_level(os.environ.get("TI_LOG_LEVEL", "info"))
+        ti.set_logging_level(level)
     with gui:
         Window(scene, gui, canvas).run(frames)
     if state_out is not None:
@@ -199,8 +206,9 @@ class Window:
         for i, line in enumerate(lines):
             self.gui.text(line, (0.01, 1.0 - (4 + i * LINE) / height), FONT, TEXT)
         if self.message:
-            wrap = textwrap.wrap(self.message, max(20, self.canvas.width // 8))
-            for i, line in enumerate(wrap, start=len(lines) + 1):
+            text = self.message.translate(ASCII).encode("ascii", "replace").decode()
+            beside_panel = (self.canvas.width - PANEL_WIDTH) // CHAR_WIDTH - 1
+            for i, line in enumerate(textwrap.wrap(text, max(20, beside_panel)), start=len(lines) + 1):
                 self.gui.text(line, (0.01, 1.0 - (4 + i * LINE) / height), FONT, ALERT)
         self.gui.text(KEYS_HELP, (0.01, (4 + LINE) / height), FONT - 2, TEXT)
 

@@ -1,7 +1,9 @@
 """The interactive window for real: ``sandbox play`` on an Xvfb display, driven by xdotool.
 
-The window runs in a subprocess (its own f32 runtime); the test finds it, drags a particle with the
-mouse, quits with q and reads the final state that ``--state-out`` wrote.
+Each test starts its own Xvfb server and runs the window in a subprocess (its own f32 runtime) on
+nine particles at rest at the origin; it waits until the window shows frames, drags a particle,
+pauses and single-steps or moves a slider with xdotool, quits with q and checks the final state
+that ``--state-out`` wrote. Without a display, ``sandbox play`` must exit with code 2 and one line.
 """
 import math
 import os
@@ -75,8 +77,11 @@ def wait_for_frames(proc, env, title, timeout=60):
     pytest.fail(f"no window {title!r} showed frames within {timeout} s")
 
 
-@needs_x
-def test_drag_a_particle_with_the_mouse(display, tmp_path):
+def play_and_drive(display, tmp_path, actions):
+    """Run the window on ``display``, wait for frames, run ``actions(wid, pixel)`` (it returns the
+    xdotool arguments; ``pixel(x, y)`` is the window pixel of a world point), quit with q; returns
+    the final state from ``--state-out``. Keys go to the window under the pointer (there is no
+    window manager to give it the focus), so the actions move the pointer there first."""
     view = sandbox.load("particles", scene="projectile", gravity=0.0, speed=0.0).view
     env = dict(os.environ, DISPLAY=display)
     state = tmp_path / "state.npz"
@@ -99,22 +104,59 @@ def test_drag_a_particle_with_the_mouse(display, tmp_path):
             py = (y - 0.5 * (ymin + ymax)) * scale + 0.5 * height
             return math.floor(px), height - 1 - math.floor(py)
 
-        drop = (2.0, -2.0)  # clear of the sliders in the top right corner
-        xdotool(env, "mousemove", "--window", wid, *pixel(0.0, 0.0), "mousedown", 1, "sleep", 0.3,
-                "mousemove", "--window", wid, *pixel(1.0, -1.0), "sleep", 0.3,
-                "mousemove", "--window", wid, *pixel(*drop), "sleep", 0.3, "mouseup", 1, "sleep", 0.5,
-                "key", "q")
+        xdotool(env, *actions(wid, pixel), "sleep", 0.5, "key", "q")
         _, stderr = proc.communicate(timeout=30)
     finally:
         if proc.poll() is None:
             proc.kill()
             proc.wait()
     assert proc.returncode == 0, stderr
-    x = np.load(state)["x"]
-    assert x.shape == (9, 2)
-    moved = np.linalg.norm(x - drop, axis=1) < 0.05  # 3 pixels: the cursor is exact to one
-    assert moved.sum() == 1, x
-    assert np.abs(x[~moved]).max() < 1e-6, x
+    with np.load(state) as final:
+        assert final["x"].shape == (9, 2)
+        return dict(final)
+
+
+def only_one_at(x, point):
+    """Whether exactly one particle lies within 3 pixels of ``point`` (the cursor is exact to one)
+    and all the others are still at the origin."""
+    near = np.linalg.norm(x - point, axis=1) < 0.05
+    return near.sum() == 1 and np.abs(x[~near]).max() < 1e-6
+
+
+# Both points lie clear of the sliders in the top right corner.
+A, B = (2.0, -2.0), (3.0, -1.0)
+
+
+@needs_x
+def test_drag_a_particle_with_the_mouse(display, tmp_path):
+    x = play_and_drive(display, tmp_path, lambda wid, pixel: (
+        "mousemove", "--window", wid, *pixel(0.0, 0.0), "mousedown", 1, "sleep", 0.3,
+        "mousemove", "--window", wid, *pixel(1.0, -1.0), "sleep", 0.3,
+        "mousemove", "--window", wid, *pixel(*A), "sleep", 0.3, "mouseup", 1))["x"]
+    assert only_one_at(x, A), x
+
+
+@needs_x
+def test_paused_the_drag_waits_for_a_single_step(display, tmp_path):
+    # Paused, s steps one frame: the particle reaches A; moved on to B it waits for the next step.
+    x = play_and_drive(display, tmp_path, lambda wid, pixel: (
+        "mousemove", "--window", wid, *pixel(0.0, 0.0), "key", "space", "sleep", 0.2,
+        "mousedown", 1, "sleep", 0.2,
+        "mousemove", "--window", wid, *pixel(*A), "sleep", 0.3, "key", "s", "sleep", 0.3,
+        "mousemove", "--window", wid, *pixel(*B), "sleep", 0.3, "mouseup", 1))["x"]
+    assert only_one_at(x, A), x
+
+
+@needs_x
+def test_a_slider_sets_its_parameter(display, tmp_path):
+    # The first slider is gravity's, at the top right: from the value 0 it spans [0, 4] m/s².
+    # A click at its middle sets about 2 m/s², and the particles fall from rest.
+    final = play_and_drive(display, tmp_path, lambda wid, pixel: (
+        "mousemove", "--window", wid, SIZE - 100, 20, "click", 1, "sleep", 0.5))
+    x, v = final["x"].astype(float), final["v"].astype(float)
+    assert np.all(x[:, 0] == 0.0) and np.all(x[:, 1] < -0.01), x
+    # From rest under constant g: v² = 2 g |y| (Verlet's velocity is exact for it, to O(1/n²)).
+    assert v[:, 1] ** 2 / (2 * np.abs(x[:, 1])) == pytest.approx(np.full(9, 2.0), abs=0.1)
 
 
 def free_display_number():
