@@ -1,0 +1,660 @@
+"""Ragdoll animation: point masses, distance and angle constraints, Verlet integration and
+collision detection by projection — the lecture's constraint system (Jakobsen 2001).
+
+Per substep (UpdateParticles, UpdateSticks, UpdateForces of the slides):
+  1. position Verlet moves every particle:        verlet_step
+  2. ``iterations`` times: distance constraints    stick_correction
+                           angle constraints       angle_correction
+                           collisions              collide
+     either "in parallel" as the lecture asks — every constraint proposes candidates from the
+     same old positions and each point moves to the mean of its candidates (Jacobi) — or one
+     constraint after the other (Gauss–Seidel, the variant the lecture warns about).
+
+Bodies (ragdolls, the rope) do not touch each other, so the outermost loop of the kernel runs over
+bodies in parallel and each body does all its substeps inside: one kernel launch per frame, and
+every update inside a body is in a fixed order — the results are bit-identical for any number of
+threads.
+"""
+import math
+
+import numpy as np
+import taichi as ti
+
+import sandbox
+from sandbox import Param, ParamError
+
+from . import model
+
+vec2 = sandbox.vec2
+
+SOLVERS = ("jacobi", "gauss_seidel")
+BODIES = ("ragdoll", "rope")
+NO_CONTACT = -1.0  # the depth of a contact that does not touch
+
+
+# -- formulas: integration ------------------------------------------------------------------------
+@ti.func
+def verlet_step(x, x_prev, dt: float, gravity: float, damping: float):
+    """Position Verlet with velocity damping: x' = (2 - c) x - (1 - c) x* + a dt², c = damping·dt,
+    a = (0, -g). (The slide's `acceleration*dt` drops a dt: position Verlet needs dt².)"""
+    c = damping * dt
+    return (2.0 - c) * x - (1.0 - c) * x_prev + vec2(0.0, -gravity) * dt * dt
+
+
+# -- formulas: constraints ------------------------------------------------------------------------
+@ti.func
+def stick_correction(x1, x2, w1: float, w2: float, d_min: float, d_max: float):
+    """Jakobsen's stick with inverse masses w: d = x2 - x1, L = |d|, L* = clamp(L, d_min, d_max),
+    diff = (L - L*) / (L (w1 + w2)),  Δx1 = +w1 diff d,  Δx2 = -w2 diff d.
+    One projection gives |x2 - x1| = L* exactly, and m1 Δx1 + m2 Δx2 = 0 (the mass-weighted
+    centroid stays). Returns (Δx1, Δx2, 1) when the distance is outside [d_min, d_max], else zeros."""
+    d = x2 - x1
+    length = d.norm()
+    target = ti.math.clamp(length, d_min, d_max)
+    dx1, dx2, active = vec2(0.0, 0.0), vec2(0.0, 0.0), 0
+    if length != target and length > 0.0 and w1 + w2 > 0.0:
+        diff = (length - target) / (length * (w1 + w2))
+        dx1, dx2, active = w1 * diff * d, -w2 * diff * d, 1
+    return dx1, dx2, active
+
+
+@ti.func
+def chain_angle(xi, xj, xk):
+    """θ at j of the chain i–j–k: the counter-clockwise angle from u = xi - xj to w = xk - xj,
+    θ = atan2(u × w, u · w) in [0, 2π); a straight chain has θ = π."""
+    u, w = xi - xj, xk - xj
+    theta = ti.atan2(u.x * w.y - u.y * w.x, u.dot(w))
+    if theta < 0.0:
+        theta += 2.0 * math.pi
+    return theta
+
+
+@ti.func
+def perp(u):
+    """u rotated by +90°: (-u_y, u_x)."""
+    return vec2(-u.y, u.x)
+
+
+@ti.func
+def angle_correction(xi, xj, xk, wi: float, wj: float, wk: float, theta_min: float, theta_max: float):
+    """Keep θ (chain_angle) in [θ_min, θ_max] by moving all three points:
+    C = θ - clamp(θ, θ_min, θ_max), gradients g_i = -u⊥/|u|², g_k = w⊥/|w|², g_j = -(g_i + g_k),
+    λ = C / Σ w_p |g_p|²,  Δx_p = -λ w_p g_p.
+    Σ g_p = 0, so Σ m_p Δx_p = 0: momentum is preserved, as the lecture asks (and, θ being
+    rotation-invariant, angular momentum too). First order in C: iterations finish the job.
+    Returns (Δx_i, Δx_j, Δx_k, 1) when θ is outside the range, else zeros."""
+    u, w = xi - xj, xk - xj
+    theta = chain_angle(xi, xj, xk)
+    c = theta - ti.math.clamp(theta, theta_min, theta_max)
+    dxi, dxj, dxk, active = vec2(0.0, 0.0), vec2(0.0, 0.0), vec2(0.0, 0.0), 0
+    uu, ww = u.dot(u), w.dot(w)
+    if c != 0.0 and uu > 0.0 and ww > 0.0:
+        gi = -perp(u) / uu
+        gk = perp(w) / ww
+        gj = -(gi + gk)
+        norm = wi * gi.dot(gi) + wj * gj.dot(gj) + wk * gk.dot(gk)
+        if norm > 0.0:
+            lam = c / norm
+            dxi, dxj, dxk, active = -lam * wi * gi, -lam * wj * gj, -lam * wk * gk, 1
+    return dxi, dxj, dxk, active
+
+
+# -- formulas: collisions -------------------------------------------------------------------------
+@ti.func
+def half_plane_contact(p, r: float, normal, offset: float):
+    """The solid n·x <= offset, n its outward normal: depth = r - (n·p - offset) of a disc
+    (centre p, radius r)."""
+    return normal, r - (normal.dot(p) - offset)
+
+
+@ti.func
+def step_contact(p, r: float, edge: float, top: float):
+    """One step of the stairs, as the solid quadrant {x <= edge, y <= top} (the steps above it
+    cover its left side). Returns the outward normal and the depth of the disc inside: through the
+    nearer face when the centre is inside, else r - distance to the nearest point of the solid."""
+    normal, depth = vec2(0.0, 1.0), NO_CONTACT
+    if p.x <= edge and p.y <= top:
+        if edge - p.x < top - p.y:
+            normal, depth = vec2(1.0, 0.0), edge - p.x + r
+        else:
+            depth = top - p.y + r
+    else:
+        gap = p - vec2(ti.min(p.x, edge), ti.min(p.y, top))
+        dist = gap.norm()
+        depth = r - dist
+        if dist > 0.0:
+            normal = gap / dist
+    return normal, depth
+
+
+@ti.func
+def circle_contact(p, r: float, centre, big_r: float):
+    """A solid disc (centre c, radius R): depth = R + r - |p - c|, normal (p - c)/|p - c|."""
+    gap = p - centre
+    dist = gap.norm()
+    normal = vec2(0.0, 1.0)
+    if dist > 0.0:
+        normal = gap / dist
+    return normal, big_r + r - dist
+
+
+@ti.func
+def contact_response(p, p_prev, normal, depth: float, friction: float):
+    """Projection: p += depth·n. Friction: the tangential displacement of the substep,
+    t = (p - p*) - ((p - p*)·n) n, shrinks by μ·depth, and stops when it is smaller (static
+    friction) — Coulomb's |Δx_t| <= μ |Δx_n| on position corrections."""
+    if depth > 0.0:
+        p += depth * normal
+        moved = p - p_prev
+        t = moved - moved.dot(normal) * normal
+        t_len = t.norm()
+        if t_len <= friction * depth:
+            p -= t
+        else:
+            p -= t * (friction * depth / t_len)
+    return p
+
+
+@ti.func
+def step_range(p, n_steps: int, left: float, step_depth: float):
+    """The steps a disc over x = p.x can touch (step k spans x up to left + (k+1)·depth):
+    k - 1 .. k + 1, clipped to the stairs."""
+    k = ti.math.clamp(int(ti.floor((p.x - left) / step_depth)), 0, n_steps)
+    return ti.max(k - 1, 0), ti.min(k + 2, n_steps)
+
+
+@ti.func
+def collide(p, p_prev, r: float, friction: float, ground: ti.template(), walls: ti.template(),
+            obstacles: ti.template(), circles: ti.template(), half_width: float,
+            n_steps: int, step_depth: float, step_height: float):
+    """Project a particle out of the stairs, the obstacles, the walls and the ground, in that
+    order (the ground last, so nothing ends below it), with friction at each contact."""
+    left = -half_width
+    k0, k1 = step_range(p, n_steps, left, step_depth)
+    for k in range(k0, k1):
+        normal, depth = step_contact(p, r, left + (k + 1) * step_depth, (n_steps - k) * step_height)
+        p = contact_response(p, p_prev, normal, depth, friction)
+    if ti.static(obstacles):
+        for c in range(circles.shape[0]):
+            o = circles[c]
+            normal, depth = circle_contact(p, r, vec2(o[0], o[1]), o[2])
+            p = contact_response(p, p_prev, normal, depth, friction)
+    if ti.static(walls):
+        normal, depth = half_plane_contact(p, r, vec2(1.0, 0.0), -half_width)
+        p = contact_response(p, p_prev, normal, depth, friction)
+        normal, depth = half_plane_contact(p, r, vec2(-1.0, 0.0), -half_width)
+        p = contact_response(p, p_prev, normal, depth, friction)
+    if ti.static(ground):
+        normal, depth = half_plane_contact(p, r, vec2(0.0, 1.0), 0.0)
+        p = contact_response(p, p_prev, normal, depth, friction)
+    return p
+
+
+@ti.func
+def penetration(p, r: float, ground: ti.template(), walls: ti.template(), obstacles: ti.template(),
+                circles: ti.template(), half_width: float, n_steps: int, step_depth: float,
+                step_height: float):
+    """How deep the disc (p, r) is inside the deepest surface, max(0, max depth)."""
+    deepest = 0.0
+    left = -half_width
+    k0, k1 = step_range(p, n_steps, left, step_depth)
+    for k in range(k0, k1):
+        _, depth = step_contact(p, r, left + (k + 1) * step_depth, (n_steps - k) * step_height)
+        deepest = ti.max(deepest, depth)
+    if ti.static(obstacles):
+        for c in range(circles.shape[0]):
+            o = circles[c]
+            _, depth = circle_contact(p, r, vec2(o[0], o[1]), o[2])
+            deepest = ti.max(deepest, depth)
+    if ti.static(walls):
+        deepest = ti.max(deepest, r - (p.x + half_width), r - (half_width - p.x))
+    if ti.static(ground):
+        deepest = ti.max(deepest, r - p.y)
+    return deepest
+
+
+# -- formulas: what is measured ----------------------------------------------------------------------
+@ti.func
+def verlet_velocity(x, x_prev, dt: float):
+    """v = (x - x*) / dt: Verlet's implicit velocity."""
+    return (x - x_prev) / dt
+
+
+@ti.func
+def kinetic_energy(m: float, v):
+    """E_k = m |v|² / 2."""
+    return 0.5 * m * v.dot(v)
+
+
+@ti.func
+def potential_energy(m: float, x, gravity: float):
+    """E_p = m g y (zero at the ground, y = 0)."""
+    return m * gravity * x.y
+
+
+@ti.func
+def stick_rel_error(x1, x2, rest: float, d_min: float, d_max: float):
+    """|L - clamp(L, d_min, d_max)| / rest: |L - rest| / rest for a rigid stick."""
+    length = (x2 - x1).norm()
+    return ti.abs(length - ti.math.clamp(length, d_min, d_max)) / rest
+
+
+@ti.func
+def angle_violation(xi, xj, xk, theta_min: float, theta_max: float):
+    """|θ - clamp(θ, θ_min, θ_max)|: radians outside the allowed range."""
+    theta = chain_angle(xi, xj, xk)
+    return ti.abs(theta - ti.math.clamp(theta, theta_min, theta_max))
+
+
+# -- kernels -----------------------------------------------------------------------------------------
+@ti.func
+def inverse_mass(w: ti.template(), i, drag_index):
+    """w_i, or 0 for the particle the mouse holds (the constraints may not move it)."""
+    return 0.0 if i == drag_index else w[i]
+
+
+@ti.func
+def move_to_mean(x: ti.template(), i, inc_start: ti.template(), inc: ti.template(),
+                 delta: ti.template(), active: ti.template()):
+    """The lecture's parallel update: x_i ← mean of its candidates x_i + Δx_c over the active
+    constraints c that name it (gathered through the incidence list, in a fixed order)."""
+    total, count = vec2(0.0, 0.0), 0
+    for e in range(inc_start[i], inc_start[i + 1]):
+        c = inc[e, 0]
+        if active[c] == 1:
+            total += delta[c, inc[e, 1]]
+            count += 1
+    if count > 0:
+        x[i] = x[i] + total / count
+
+
+@ti.kernel
+def advance_bodies(x: ti.types.ndarray(), x_prev: ti.types.ndarray(), w: ti.types.ndarray(),
+                   radius: ti.types.ndarray(), body_start: ti.types.ndarray(),
+                   sticks: ti.types.ndarray(), stick_limits: ti.types.ndarray(),
+                   stick_start: ti.types.ndarray(), stick_inc_start: ti.types.ndarray(),
+                   stick_inc: ti.types.ndarray(), stick_delta: ti.types.ndarray(),
+                   stick_active: ti.types.ndarray(),
+                   chains: ti.types.ndarray(), chain_limits: ti.types.ndarray(),
+                   chain_start: ti.types.ndarray(), chain_inc_start: ti.types.ndarray(),
+                   chain_inc: ti.types.ndarray(), chain_delta: ti.types.ndarray(),
+                   chain_active: ti.types.ndarray(), circles: ti.types.ndarray(),
+                   gauss_seidel: ti.template(), angles: ti.template(), ground: ti.template(),
+                   walls: ti.template(), obstacles: ti.template(),
+                   substeps: int, iterations: int, dt: float, gravity: float, damping: float,
+                   friction: float, half_width: float, n_steps: int, step_depth: float,
+                   step_height: float, drag_index: int, drag_x: float, drag_y: float):
+    for b in range(body_start.shape[0] - 1):
+        p0, p1 = body_start[b], body_start[b + 1]
+        s0, s1 = stick_start[b], stick_start[b + 1]
+        for _ in range(substeps):
+            for i in range(p0, p1):
+                x_new = verlet_step(x[i], x_prev[i], dt, gravity, damping)
+                if i == drag_index:
+                    x_new = vec2(drag_x, drag_y)
+                if w[i] == 0.0:  # pinned
+                    x_new = x[i]
+                x_prev[i] = x[i]
+                x[i] = x_new
+            for _it in range(iterations):
+                if ti.static(gauss_seidel):
+                    for s in range(s0, s1):
+                        i, j = sticks[s, 0], sticks[s, 1]
+                        dxi, dxj, _a = stick_correction(
+                            x[i], x[j], inverse_mass(w, i, drag_index), inverse_mass(w, j, drag_index),
+                            stick_limits[s, 0], stick_limits[s, 1])
+                        x[i], x[j] = x[i] + dxi, x[j] + dxj
+                    if ti.static(angles):
+                        for c in range(chain_start[b], chain_start[b + 1]):
+                            i, j, k = chains[c, 0], chains[c, 1], chains[c, 2]
+                            dxi, dxj, dxk, _a = angle_correction(
+                                x[i], x[j], x[k], inverse_mass(w, i, drag_index),
+                                inverse_mass(w, j, drag_index), inverse_mass(w, k, drag_index),
+                                chain_limits[c, 0], chain_limits[c, 1])
+                            x[i], x[j], x[k] = x[i] + dxi, x[j] + dxj, x[k] + dxk
+                else:
+                    for s in range(s0, s1):
+                        i, j = sticks[s, 0], sticks[s, 1]
+                        dxi, dxj, active = stick_correction(
+                            x[i], x[j], inverse_mass(w, i, drag_index), inverse_mass(w, j, drag_index),
+                            stick_limits[s, 0], stick_limits[s, 1])
+                        stick_delta[s, 0], stick_delta[s, 1], stick_active[s] = dxi, dxj, active
+                    for i in range(p0, p1):
+                        move_to_mean(x, i, stick_inc_start, stick_inc, stick_delta, stick_active)
+                    if ti.static(angles):
+                        for c in range(chain_start[b], chain_start[b + 1]):
+                            i, j, k = chains[c, 0], chains[c, 1], chains[c, 2]
+                            dxi, dxj, dxk, active = angle_correction(
+                                x[i], x[j], x[k], inverse_mass(w, i, drag_index),
+                                inverse_mass(w, j, drag_index), inverse_mass(w, k, drag_index),
+                                chain_limits[c, 0], chain_limits[c, 1])
+                            chain_delta[c, 0], chain_delta[c, 1], chain_delta[c, 2] = dxi, dxj, dxk
+                            chain_active[c] = active
+                        for i in range(p0, p1):
+                            move_to_mean(x, i, chain_inc_start, chain_inc, chain_delta, chain_active)
+                for i in range(p0, p1):
+                    if inverse_mass(w, i, drag_index) > 0.0:
+                        x[i] = collide(x[i], x_prev[i], radius[i], friction, ground, walls, obstacles,
+                                       circles, half_width, n_steps, step_depth, step_height)
+
+
+@ti.kernel
+def start_verlet(x: ti.types.ndarray(), v: ti.types.ndarray(), x_prev: ti.types.ndarray(),
+                 dt: float, gravity: float):
+    """x* = x0 - v0 dt + a dt²/2: Verlet then follows x0 + v0 t + a t²/2 exactly in free fall."""
+    for i in x:
+        x_prev[i] = x[i] - dt * v[i] + 0.5 * dt * dt * vec2(0.0, -gravity)
+
+
+@ti.kernel
+def measure_terms(x: ti.types.ndarray(), x_prev: ti.types.ndarray(), mass: ti.types.ndarray(),
+                  radius: ti.types.ndarray(), sticks: ti.types.ndarray(), rest: ti.types.ndarray(),
+                  stick_limits: ti.types.ndarray(), chains: ti.types.ndarray(),
+                  chain_limits: ti.types.ndarray(), circles: ti.types.ndarray(),
+                  particle_out: ti.types.ndarray(), stick_out: ti.types.ndarray(),
+                  chain_out: ti.types.ndarray(),
+                  angles: ti.template(), ground: ti.template(), walls: ti.template(),
+                  obstacles: ti.template(), dt: float, gravity: float, half_width: float,
+                  n_steps: int, step_depth: float, step_height: float):
+    for i in x:
+        v = verlet_velocity(x[i], x_prev[i], dt)
+        particle_out[i, 0] = kinetic_energy(mass[i], v)
+        particle_out[i, 1] = potential_energy(mass[i], x[i], gravity)
+        particle_out[i, 2] = penetration(x[i], radius[i], ground, walls, obstacles, circles, half_width,
+                                         n_steps, step_depth, step_height)
+    for s in stick_out:
+        stick_out[s] = stick_rel_error(x[sticks[s, 0]], x[sticks[s, 1]], rest[s], stick_limits[s, 0],
+                                       stick_limits[s, 1])
+    if ti.static(angles):
+        for c in chain_out:
+            chain_out[c] = angle_violation(x[chains[c, 0]], x[chains[c, 1]], x[chains[c, 2]],
+                                           chain_limits[c, 0], chain_limits[c, 1])
+
+
+# -- the scene ----------------------------------------------------------------------------------------
+@sandbox.register("ragdoll")
+class Ragdoll(sandbox.Scene):
+    """The lecture's ragdoll (or a rope, or a crowd of ragdolls) under gravity, falling on stairs,
+    walls, the ground and circular obstacles."""
+
+    PARAMS = (
+        Param("solver", "jacobi", "distance/angle constraints in parallel (jacobi: each point moves "
+              "to the mean of its candidates) or one after the other (gauss_seidel)", choices=SOLVERS),
+        Param("iterations", 8, "constraint iterations per substep", low=1, high=10_000, interactive=True),
+        Param("dt", 1 / 600, "seconds per substep", "s", low=0.0, high=0.1, low_open=True),
+        Param("substeps", 20, "substeps per frame", low=1, high=10_000),
+        Param("gravity", 9.81, "gravitational acceleration (downward)", "m/s²", low=0.0, high=1000.0,
+              interactive=True),
+        Param("damping", 0.0, "velocity damping rate: x' = (2 - c)x - (1 - c)x* + a dt², c = damping·dt",
+              "1/s", low=0.0, high=100.0, interactive=True),
+        Param("friction", 0.8, "Coulomb friction coefficient of the contacts", low=0.0, high=10.0,
+              interactive=True),
+        Param("body", "ragdoll", "what is simulated: ragdolls or one rope", choices=BODIES),
+        Param("ragdolls", 1, "number of ragdolls (a grid; they pass through each other)", low=1,
+              high=100_000),
+        Param("scale", 0.0125, "metres per unit of the slide's coordinates (0.0125: 1.74 m tall)", "m",
+              low=0.0, high=1.0, low_open=True),
+        Param("mass", 1.0, "mass of each particle but the head (the slide's 1)", "kg", low=0.0,
+              high=1e6, low_open=True),
+        Param("head_mass", 1.0, "mass of the head", "kg", low=0.0, high=1e9, low_open=True),
+        Param("min_stretch", 1.0, "minimum distance of every joint, in rest lengths", low=0.0, high=100.0),
+        Param("max_stretch", 1.0, "maximum distance of every joint, in rest lengths", low=0.0,
+              high=100.0, low_open=True),
+        Param("extra_joints", "", "more joints between the slide's particles a..k, e.g. 'b-j,f-k'"),
+        Param("angle_constraints", True, "keep the angle of each chain (neck, shoulders, elbows, hips, "
+              "knees) within π ± angle_limit"),
+        Param("angle_limit", 0.6, "allowed bend of a chain away from straight", "rad", low=0.0,
+              high=math.pi),
+        Param("links", 100, "rope: number of links", low=1, high=1_000_000),
+        Param("link_length", 0.05, "rope: rest length of a link", "m", low=0.0, high=10.0, low_open=True),
+        Param("rope_radius", 0.02, "rope: particle radius", "m", low=0.0, high=1.0, low_open=True),
+        Param("pin", True, "rope: pin its first particle in place"),
+        Param("start_x", 0.0, "ragdoll: centre of the (first) ragdoll; rope: its first particle", "m",
+              low=-1e4, high=1e4),
+        Param("start_y", 0.001, "ragdoll: height of the (first) ragdoll's soles; rope: its height", "m",
+              low=-1e4, high=1e4),
+        Param("speed", 0.0, "initial speed", "m/s", low=0.0, high=1e4),
+        Param("launch_angle", 0.0, "direction of the initial velocity from the +x axis", "rad",
+              low=-3.2, high=3.2),
+        Param("jitter", 0.0, "random velocity added to each ragdoll, uniform ±jitter per axis (seeded)",
+              "m/s", low=0.0, high=1e3),
+        Param("ground", True, "collide with the ground y = 0"),
+        Param("walls", True, "collide with walls at x = ±box_width/2"),
+        Param("box_width", 8.0, "distance between the walls; the stairs start at the left one", "m",
+              low=0.1, high=1e5),
+        Param("stairs", 0, "number of steps, descending to the right from the left wall", low=0,
+              high=100_000),
+        Param("step_height", 0.3, "height of a step", "m", low=0.0, high=100.0, low_open=True),
+        Param("step_depth", 0.6, "depth of a step", "m", low=0.0, high=100.0, low_open=True),
+        Param("obstacles", "", "circular obstacles 'x,y,r;x,y,r'", "m"),
+    )
+    PRESETS = {
+        "default": dict(stairs=6, start_x=-3.3, start_y=2.6, speed=1.5, launch_angle=0.3,
+                        obstacles="2.2,0.35,0.35"),
+        "limp": dict(angle_constraints=False),
+        "standing": dict(),
+        "heavy_head": dict(stairs=6, start_x=-3.3, start_y=2.6, speed=1.5, launch_angle=0.3,
+                           head_mass=1000.0, obstacles="2.2,0.35,0.35"),
+        "thrown": dict(start_x=-2.5, start_y=0.6, speed=50.0, launch_angle=0.1, box_width=8.0),
+        "crowd": dict(ragdolls=1000, box_width=100.0, stairs=50, step_height=0.3, step_depth=2.0,
+                      start_x=-40.0, start_y=16.0, jitter=2.0),
+        "rope": dict(body="rope", links=100, link_length=0.05, min_stretch=0.0, iterations=16,
+                     walls=False, start_x=-2.5, start_y=5.0, obstacles="0.5,2.5,0.5"),
+    }
+    PRESET_DOCS = {
+        "default": "the lecture's ragdoll dropped on stairs, with a round obstacle at the bottom",
+        "limp": "released upright without angle constraints: it folds like a pile of spaghetti",
+        "standing": "released upright on the ground: with angle constraints it can almost stand",
+        "heavy_head": "the default drop with a head 1000 times heavier than a hand",
+        "thrown": "launched at 50 m/s into a wall: no tunnelling, no explosion",
+        "crowd": "1,000 ragdolls (11,000 particles, 10,000 sticks) raining on a staircase",
+        "rope": "a pinned rope of 100 max-distance links swinging onto an obstacle",
+    }
+    METRICS = {
+        "time": "simulated seconds",
+        "energy.kinetic": "Σ m |v|²/2 with Verlet's v = (x - x*)/dt (J)",
+        "energy.potential": "Σ m g y (J)",
+        "energy.total": "kinetic + potential (J)",
+        "momentum.x": "Σ m v_x (kg m/s)",
+        "momentum.y": "Σ m v_y (kg m/s)",
+        "constraint.max_rel_error": "max over joints of the distance outside [d_min, d_max], over the rest length",
+        "constraint.rms_rel_error": "root mean square of the same",
+        "angle.max_violation": "max over chains of the radians outside π ± angle_limit",
+        "penetration.max": "deepest particle inside a surface, counting its radius (m)",
+    }
+    energy_growth = 0.5
+    grab_radius = 0.3
+
+    # -- set-up --
+    def validate(self, p):
+        if p.min_stretch > p.max_stretch:
+            raise ParamError(f"min_stretch={p.min_stretch:g} is above max_stretch={p.max_stretch:g}: "
+                             "a joint's minimum distance may not exceed its maximum")
+        if p.body == "rope" and (p.extra_joints or p.ragdolls != 1):
+            raise ParamError("extra_joints and ragdolls apply to body=ragdoll only; the rope is one chain")
+        model.parse_joints(p.extra_joints)
+        model.parse_obstacles(p.obstacles)
+        if p.stairs and p.stairs * p.step_depth > p.box_width * (1 + 1e-12):
+            raise ParamError(f"stairs={p.stairs} of step_depth={p.step_depth:g} m do not fit between the "
+                             f"walls (box_width={p.box_width:g} m); allowed: stairs·step_depth <= box_width")
+
+    def build(self):
+        p = self.p
+        self.bodies = b = model.build_bodies(p, sandbox.settings()["seed"])
+        n, ns, na = len(b.x), len(b.sticks), len(b.chains)
+        self.x = self.array("x", n, "vec2")
+        self.x_prev = self.array("x_prev", n, "vec2")
+        self.v0 = self.array("v0", n, "vec2")
+        self.mass = self.array("mass", n)
+        self.inv_mass = self.array("inv_mass", n)
+        self.radius = self.array("radius", n)
+        self.body_start = self.array("body_start", b.n_bodies + 1, "int")
+        self.sticks = self.array("sticks", (ns, 2), "int")
+        self.rest = self.array("rest", ns)
+        self.stick_limits = self.array("stick_limits", (ns, 2))
+        self.stick_start = self.array("stick_start", b.n_bodies + 1, "int")
+        self.particle_terms = self.array("particle_terms", (n, 3))
+        self.stick_terms = self.array("stick_terms", ns)
+        if p.solver == "jacobi":
+            start, entries = model.incidence(n, b.sticks)
+            self.stick_inc_start = self.array("stick_inc_start", n + 1, "int")
+            self.stick_inc = self.array("stick_inc", entries.shape, "int")
+            self.stick_delta = self.array("stick_delta", (ns, 2), "vec2")
+            self.stick_active = self.array("stick_active", ns, "int")
+            self.stick_inc_start.from_numpy(start.astype(np.int32))
+            self.stick_inc.from_numpy(entries.astype(np.int32))
+        if p.angle_constraints and na:
+            self.chains = self.array("chains", (na, 3), "int")
+            self.chain_limits = self.array("chain_limits", (na, 2))
+            self.chain_start = self.array("chain_start", b.n_bodies + 1, "int")
+            self.chain_terms = self.array("chain_terms", na)
+            self.chains.from_numpy(b.chains.astype(np.int32))
+            self.chain_limits.from_numpy(b.chain_limits.astype(self.np_float))
+            self.chain_start.from_numpy(b.chain_start.astype(np.int32))
+            if p.solver == "jacobi":
+                start, entries = model.incidence(n, b.chains)
+                self.chain_inc_start = self.array("chain_inc_start", n + 1, "int")
+                self.chain_inc = self.array("chain_inc", entries.shape, "int")
+                self.chain_delta = self.array("chain_delta", (na, 3), "vec2")
+                self.chain_active = self.array("chain_active", na, "int")
+                self.chain_inc_start.from_numpy(start.astype(np.int32))
+                self.chain_inc.from_numpy(entries.astype(np.int32))
+        circles = model.parse_obstacles(p.obstacles)
+        if len(circles):
+            self.circles = self.array("circles", len(circles), "vec3")
+            self.circles.from_numpy(circles.astype(self.np_float))
+        for name, values in (("v0", b.v), ("mass", b.mass), ("inv_mass", b.inv_mass), ("radius", b.radius),
+                             ("rest", b.rest), ("stick_limits", b.stick_limits)):
+            getattr(self, name).from_numpy(values.astype(self.np_float))
+        for name, values in (("body_start", b.body_start), ("sticks", b.sticks), ("stick_start", b.stick_start)):
+            getattr(self, name).from_numpy(values.astype(np.int32))
+
+    @property
+    def np_float(self):
+        return sandbox.runtime.np_float()
+
+    @property
+    def angles_on(self):
+        return self.p.angle_constraints and len(self.bodies.chains) > 0
+
+    def initialize(self):
+        self.x.from_numpy(self.bodies.x.astype(self.np_float))
+        start_verlet(self.x, self.v0, self.x_prev, self.p.dt, self.p.gravity)
+
+    def load_state(self, x, x_prev=None):
+        """Put the particles at ``x`` (N, 2), with previous positions ``x_prev`` (default: at rest)."""
+        x = np.asarray(x, dtype=self.np_float)
+        self.x.from_numpy(x)
+        self.x_prev.from_numpy(x if x_prev is None else np.asarray(x_prev, dtype=self.np_float))
+        self._metrics = None
+
+    # -- stepping --
+    def _stand_in(self, name, fallback):
+        """The array ``name``, or ``fallback`` where the feature that needs it is off (the kernel's
+        static branch never reads it)."""
+        return getattr(self, name, fallback)
+
+    def _geometry(self):
+        p = self.p
+        return (p.ground, p.walls, hasattr(self, "circles"))
+
+    def _shapes(self):
+        p = self.p
+        return (p.box_width / 2, p.stairs, p.step_depth, p.step_height)
+
+    def advance(self):
+        p = self.p
+        jacobi = p.solver == "jacobi"
+        stand = self.sticks
+        advance_bodies(
+            self.x, self.x_prev, self.inv_mass, self.radius, self.body_start,
+            self.sticks, self.stick_limits, self.stick_start,
+            self._stand_in("stick_inc_start", stand), self._stand_in("stick_inc", stand),
+            self._stand_in("stick_delta", stand), self._stand_in("stick_active", stand),
+            self._stand_in("chains", stand), self._stand_in("chain_limits", stand),
+            self._stand_in("chain_start", stand), self._stand_in("chain_inc_start", stand),
+            self._stand_in("chain_inc", stand), self._stand_in("chain_delta", stand),
+            self._stand_in("chain_active", stand), self._stand_in("circles", stand),
+            not jacobi, self.angles_on, *self._geometry(),
+            p.substeps, p.iterations, p.dt, p.gravity, p.damping, p.friction, *self._shapes(),
+            self.drag_index, float(self.drag_target[0]), float(self.drag_target[1]))
+        return p.substeps * p.dt
+
+    # -- measuring --
+    def measure(self):
+        p = self.p
+        stand = self.sticks
+        measure_terms(self.x, self.x_prev, self.mass, self.radius, self.sticks, self.rest, self.stick_limits,
+                      self._stand_in("chains", stand), self._stand_in("chain_limits", stand),
+                      self._stand_in("circles", stand), self.particle_terms, self.stick_terms,
+                      self._stand_in("chain_terms", self.stick_terms), self.angles_on, *self._geometry(),
+                      p.dt, p.gravity, *self._shapes())
+        terms = self.particle_terms.to_numpy().astype(np.float64)
+        errors = self.stick_terms.to_numpy().astype(np.float64)
+        x, x_prev = self.x.to_numpy().astype(np.float64), self.x_prev.to_numpy().astype(np.float64)
+        momentum = self.bodies.mass @ ((x - x_prev) / p.dt)
+        kinetic, potential = terms[:, 0].sum(), terms[:, 1].sum()
+        out = {
+            "energy.kinetic": kinetic, "energy.potential": potential, "energy.total": kinetic + potential,
+            "momentum.x": momentum[0], "momentum.y": momentum[1],
+            "constraint.max_rel_error": errors.max(initial=0.0),
+            "constraint.rms_rel_error": math.sqrt(np.mean(errors ** 2)) if len(errors) else 0.0,
+            "penetration.max": terms[:, 2].max(initial=0.0),
+        }
+        if self.angles_on:
+            out["angle.max_violation"] = self.chain_terms.to_numpy().astype(np.float64).max()
+        return out
+
+    def energy_scale(self):
+        """The energy to lift every particle to the top of the view, plus the initial energy:
+        what the mouse can reasonably add (dragging is work done on the ragdoll)."""
+        top = self.view[3]
+        return float(self.bodies.mass.sum() * max(self.p.gravity, 1.0) * top + abs(self._reference_energy or 0.0))
+
+    def stability_limit(self):
+        x, x_prev = self.x.to_numpy(), self.x_prev.to_numpy()
+        step = float(np.linalg.norm(x - x_prev, axis=1).max())
+        r = float(self.bodies.radius.min())
+        return (f"largest move per substep |x - x*| = {step:.3g} m against the smallest particle radius "
+                f"{r:.3g} m ({'above' if step > r else 'below'}: thin surfaces could be stepped through)")
+
+    def state(self):
+        x, x_prev = self.x.to_numpy(), self.x_prev.to_numpy()
+        return {"x": x, "x_prev": x_prev, "v": (x - x_prev) / self.p.dt}
+
+    # -- drawing --
+    @property
+    def view(self):
+        w = self.p.box_width / 2
+        top = max(1.5 * w, float(self.bodies.x[:, 1].max()) + 1.0, self.p.stairs * self.p.step_height + 1.0)
+        if self.p.body == "rope":
+            span = self.p.links * self.p.link_length
+            return (self.p.start_x - 0.2 * span, self.p.start_y - 1.1 * span,
+                    self.p.start_x + 1.2 * span, self.p.start_y + 0.2 * span)
+        return (-w, -0.05 * top, w, top)
+
+    def draw(self, canvas):
+        p = self.p
+        canvas.clear((0.96, 0.96, 0.94))
+        x0, y0, x1, y1 = self.view
+        solid = (0.55, 0.5, 0.45)
+        if p.ground:
+            canvas.polygon(np.array([[x0 - 1, y0 - 1], [x1 + 1, y0 - 1], [x1 + 1, 0.0], [x0 - 1, 0.0]]), solid)
+        if p.stairs:
+            left = -p.box_width / 2
+            k = np.arange(p.stairs)
+            corners = np.stack([left + np.repeat(k, 2) + np.tile([0, 1], p.stairs),
+                                np.repeat(p.stairs - k, 2)], axis=1) * [1, p.step_height]
+            corners[:, 0] = left + (corners[:, 0] - left) * p.step_depth
+            canvas.polygon(np.vstack([[left, 0.0], corners, [left + p.stairs * p.step_depth, 0.0]]), solid)
+        if hasattr(self, "circles"):
+            c = model.parse_obstacles(p.obstacles)
+            canvas.discs(c[:, :2], c[:, 2], solid)
+        if p.walls:
+            w = p.box_width / 2
+            canvas.lines(np.array([[-w, 0.0], [w, 0.0]]), np.array([[-w, y1], [w, y1]]), 0.02 * (y1 - y0) / 8,
+                         (0.3, 0.3, 0.3))
+        x = self.x.to_numpy()
+        width = float(self.bodies.radius.min()) * 1.2
+        canvas.segments(x, self.bodies.sticks.astype(np.int32), width, (0.2, 0.2, 0.25))
+        canvas.discs(x, self.bodies.radius, (0.15, 0.35, 0.75))
