@@ -2,8 +2,9 @@
 
 Each test starts its own Xvfb server and runs the window in a subprocess (its own f32 runtime) on
 nine particles at rest at the origin; it waits until the window shows frames, drags a particle,
-pauses and single-steps or moves a slider with xdotool, quits with q and checks the final state
-that ``--state-out`` wrote. Without a display, ``sandbox play`` must exit with code 2 and one line.
+pauses and single-steps, resets or moves a slider with xdotool, quits with q and checks the final
+state that ``--state-out`` wrote. Without a display, ``sandbox play`` must exit with code 2 and one
+line.
 """
 import math
 import os
@@ -145,6 +146,18 @@ def test_paused_the_drag_waits_for_a_single_step(display, tmp_path):
         "mousemove", "--window", wid, *pixel(*A), "sleep", 0.3, "key", "s", "sleep", 0.3,
         "mousemove", "--window", wid, *pixel(*B), "sleep", 0.3, "mouseup", 1))["x"]
     assert only_one_at(x, A), x
+
+
+@needs_x
+def test_r_resets_the_scene(display, tmp_path):
+    # One particle dragged to A, r puts it back to the origin; one dragged to B stays there.
+    x = play_and_drive(display, tmp_path, lambda wid, pixel: (
+        "mousemove", "--window", wid, *pixel(0.0, 0.0), "mousedown", 1, "sleep", 0.2,
+        "mousemove", "--window", wid, *pixel(*A), "sleep", 0.3, "mouseup", 1, "sleep", 0.2,
+        "key", "r", "sleep", 0.2,
+        "mousemove", "--window", wid, *pixel(0.0, 0.0), "mousedown", 1, "sleep", 0.2,
+        "mousemove", "--window", wid, *pixel(*B), "sleep", 0.3, "mouseup", 1))["x"]
+    assert only_one_at(x, B), x
 
 
 @needs_x
