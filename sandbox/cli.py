@@ -71,6 +71,12 @@ def build_parser():
     p.add_argument("lesson", nargs="?", default=None, help="a lesson, or 'core'; default: everything")
     p.add_argument("--quick", action="store_true", help="fewer repeats")
     _runtime_options(p)
+    p = sub.add_parser("grade", help="grade a submission (or a folder of them) headlessly")
+    p.add_argument("lesson")
+    p.add_argument("submission", help="SUBMISSION.py, or a folder of them")
+    p.add_argument("--json", default=None, help="results.json path (Gradescope format)")
+    p.add_argument("--out", default="grades", help="for a folder: where the CSV and JSON files go")
+    p.add_argument("--timeout", type=float, default=60.0, help="seconds allowed per check")
     return parser
 
 
@@ -161,8 +167,30 @@ def cmd_bench(args):
     run_bench(args.lesson, quick=args.quick)
 
 
+def cmd_grade(args):
+    from .grade import check_names, grade, grade_folder
+    from .registry import scene_class
+    from .runtime import ensure_init
+    ensure_init()
+    scene_class(args.lesson)
+    check_names(args.lesson)
+    if os.path.isdir(args.submission):
+        print(f"wrote {grade_folder(args.lesson, args.submission, args.out, timeout=args.timeout)}")
+    else:
+        if not os.path.isfile(args.submission):
+            raise UsageError(f"submission {args.submission!r} is neither a file nor a folder")
+        if args.json:
+            folder = os.path.dirname(os.path.abspath(args.json))
+            if not os.path.isdir(folder) or not os.access(folder, os.W_OK):
+                raise UsageError(f"--json {args.json!r}: folder {folder} is missing or not writable")
+        grade(args.lesson, args.submission, args.json, timeout=args.timeout)
+        if args.json:
+            print(f"wrote {args.json}")
+
+
 COMMANDS = {"list": cmd_list, "info": cmd_info, "render": cmd_render, "play": cmd_play,
-            "study": cmd_study, "bench": cmd_bench}
+            "study": cmd_study, "bench": cmd_bench,
+            "grade": cmd_grade}
 
 
 def main(argv=None):

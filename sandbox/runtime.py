@@ -10,7 +10,6 @@ import warnings
 
 os.environ.setdefault("ENABLE_TAICHI_HEADER_PRINT", "False")
 os.environ.setdefault("TI_SKIP_VERSION_CHECK", "ON")
-os.environ.setdefault("TI_LOG_LEVEL", "error")
 
 import taichi as ti  # noqa: E402
 

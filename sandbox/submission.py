@@ -1,0 +1,61 @@
+"""Running a lesson with a student's functions: ``--with SUBMISSION.py``.
+
+The lesson's kernels call its exercise functions as module globals, which Taichi looks up when
+it compiles a kernel; :func:`install` puts the submission's functions in their place before
+anything compiles.
+"""
+import importlib
+import importlib.util
+import os
+import sys
+
+from .errors import SandboxError
+
+
+class SubmissionError(SandboxError):
+    """A submission that cannot be loaded (missing, a syntax error, an import that fails)."""
+
+
+def load_submission(path, name="submission"):
+    """Import the file ``path`` as a module; SubmissionError with one line if it cannot be."""
+    if not os.path.isfile(path):
+        raise SubmissionError(f"submission {path!r} is not a file")
+    spec = importlib.util.spec_from_file_location(f"_sandbox_{name}", path)
+    module = importlib.util.module_from_spec(spec)
+    try:
+        spec.loader.exec_module(module)
+    except SyntaxError as e:
+        raise SubmissionError(f"{os.path.basename(path)} line {e.lineno}: syntax error: {e.msg}") from None
+    except Exception as e:
+        raise SubmissionError(f"{os.path.basename(path)} cannot be imported: {type(e).__name__}: {e}") from None
+    sys.modules[spec.name] = module
+    return module
+
+
+def exercises(lesson):
+    """The lesson's exercises (its grading.py's EXERCISES)."""
+    from .registry import lesson_module
+    grading = lesson_module(lesson, "grading")
+    if grading is None:
+        raise SubmissionError(f"lesson {lesson} has no exercises")
+    return grading.EXERCISES
+
+
+def install(lesson, path_or_module, only=None):
+    """Put the submission's exercise functions in place of the lesson's; returns their names.
+
+    only: install just these exercise names (the grader's scene checks). Call before the
+    lesson's kernels compile, i.e. before the first scene of the lesson is built.
+    """
+    sub = load_submission(path_or_module) if isinstance(path_or_module, str) else path_or_module
+    installed = []
+    for ex in exercises(lesson):
+        if only is not None and ex.name not in only:
+            continue
+        if hasattr(sub, ex.name):
+            setattr(importlib.import_module(ex.module), ex.name, getattr(sub, ex.name))
+            installed.append(ex.name)
+    if not installed:
+        raise SubmissionError(f"the submission defines none of lesson {lesson}'s exercises: "
+                              + ", ".join(ex.name for ex in exercises(lesson)))
+    return installed

@@ -1,0 +1,17 @@
+"""Gravity pointing up: a = (0, +g) - k v."""
+import taichi as ti
+import sandbox
+from lessons.particles.scene import explicit_euler_step, symplectic_euler_step  # noqa: F401
+
+vec2 = sandbox.vec2
+
+
+@ti.func
+def acceleration(v, gravity: float, damping: float):
+    return vec2(0.0, gravity) - damping * v
+
+
+@ti.func
+def verlet_step(x, x_prev, dt: float, gravity: float, damping: float):
+    c = 0.5 * damping * dt
+    return (2.0 * x - (1.0 - c) * x_prev + vec2(0.0, gravity) * dt * dt) / (1.0 + c)

@@ -1,0 +1,12 @@
+"""The lecture slide's Verlet: a·dt instead of a·dt²."""
+import taichi as ti
+import sandbox
+from lessons.particles.scene import acceleration, explicit_euler_step, symplectic_euler_step  # noqa: F401
+
+vec2 = sandbox.vec2
+
+
+@ti.func
+def verlet_step(x, x_prev, dt: float, gravity: float, damping: float):
+    c = 0.5 * damping * dt
+    return (2.0 * x - (1.0 - c) * x_prev + vec2(0.0, -gravity) * dt) / (1.0 + c)
