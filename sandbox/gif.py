@@ -1,9 +1,9 @@
 """GIF writing with imageio: a file appears complete at its path or not at all.
 
-Frames are encoded by imageio's pillow plugin into a temporary file beside the target, which is
-renamed onto the target (``os.replace``, atomic on one file system) only when the writer closes
-normally. An error, or :meth:`GifWriter.abort`, removes the temporary file and leaves any file
-already at the target untouched.
+Frames are encoded by imageio's pillow plugin in memory when the writer closes normally, written
+to a temporary file beside the target and renamed onto it (``os.replace``, atomic on one file
+system). An error, or :meth:`GifWriter.abort`, writes nothing, removes any temporary file and
+leaves a file already at the target untouched.
 
 Palette: each frame gets its own 256-colour palette from Pillow's fast octree quantiser, a few
 milliseconds per 512x512 frame. (imageio hands RGB frames to Pillow's median-cut quantiser, about
@@ -15,6 +15,7 @@ error carried over: frame k lasts round(100 (k+1) / fps) - round(100 k / fps) cs
 3, 4, 3, ... cs) and the animation keeps its real-time length. Browsers play delays under 2 cs
 slowly, hence fps <= 50. Pillow merges identical consecutive frames into one longer frame.
 """
+import io
 import math
 import os
 import uuid
@@ -75,9 +76,8 @@ class GifWriter:
         self.frames = 0
         self._shape = None
         self._durations = []  # ms per frame, whole centiseconds
-        folder, name = os.path.split(os.path.abspath(self.path))
-        self._tmp = os.path.join(folder, f".{name}.{uuid.uuid4().hex[:12]}.tmp")
-        self._file = iio.imopen(self._tmp, "w", plugin="pillow", extension=".gif")
+        self._encoded = io.BytesIO()
+        self._file = iio.imopen(self._encoded, "w", plugin="pillow", extension=".gif")
 
     def __enter__(self):
         return self
@@ -106,8 +106,9 @@ class GifWriter:
         rgba[..., 3] = 255
         k = self.frames
         self._durations.append(10 * (_centiseconds(k + 1, self.fps) - _centiseconds(k, self.fps)))
-        # The same list each time: Pillow reads one duration per frame when the file is encoded.
-        options = dict(duration=self._durations, bits=8)
+        # Pillow takes one duration per frame as a list, but a single frame's as a number; the
+        # options of the last write are the ones used when the file is encoded.
+        options = dict(duration=self._durations if k else self._durations[0], bits=8)
         if self.loop is not None:
             options["loop"] = self.loop
         self._file.write(rgba, is_batch=False, **options)
@@ -120,23 +121,31 @@ class GifWriter:
         if self.frames == 0:
             self.abort()
             raise SandboxError(f"no frames were appended; {self.path!r} was not written")
+        folder, name = os.path.split(os.path.abspath(self.path))
+        tmp = os.path.join(folder, f".{name}.{uuid.uuid4().hex[:12]}.tmp")
         try:
             self._file.close()
-            os.replace(self._tmp, self.path)
+            self._file = None
+            with open(tmp, "xb") as out:
+                out.write(self._encoded.getbuffer())
+            os.replace(tmp, self.path)
         except BaseException:
             self.abort()
+            if os.path.exists(tmp):
+                os.remove(tmp)
             raise
-        self._file = None
 
     def abort(self):
-        """Drop the frames and the temporary file; a file already at ``path`` stays as it was."""
-        # The pillow plugin writes nothing before it is closed, so dropping it is enough; the
-        # temporary file is removed in case an interrupted close had begun writing it.
-        self._file = None
-        try:
-            os.remove(self._tmp)
-        except FileNotFoundError:
-            pass
+        """Drop the frames; nothing is written and a file already at ``path`` stays as it was."""
+        file, self._file = self._file, None
+        if file is not None:
+            # imageio cannot drop pending frames: closing (as its destructor would) encodes them
+            # into the in-memory buffer, which is then discarded.
+            try:
+                file.close()
+            except Exception:
+                pass
+        self._encoded = io.BytesIO()
 
 
 def _centiseconds(k, fps):
