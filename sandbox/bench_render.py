@@ -1,0 +1,100 @@
+"""Rendering figures for ``sandbox bench``: the canvas against ti.GUI, and GIF encoding.
+
+Both scenes are made here from a fixed seed, 512 x 512 pixels, timed warm (kernels compiled).
+"""
+import os
+import tempfile
+import time
+
+import numpy as np
+import taichi as ti
+
+from .bench import figure, median_seconds
+from .canvas import Canvas
+from .gif import GifWriter
+
+SIZE = 512
+ITEMS = 20_000
+GUI_SEGMENTS = 1_000
+
+
+def _scene(rng):
+    """A canvas, 20,000 discs of radius 2-4 px and 20,000 segments 10 px long and 1 px wide."""
+    canvas = Canvas(SIZE, (0.0, 0.0, 1.0, 1.0))
+    px = 1.0 / canvas.scale
+    discs = (rng.random((ITEMS, 2)), rng.uniform(2.0, 4.0, ITEMS) * px, rng.random((ITEMS, 3)))
+    tails = rng.random((ITEMS, 2))
+    angle = rng.uniform(0.0, 2.0 * np.pi, ITEMS)
+    heads = tails + 10.0 * px * np.stack([np.cos(angle), np.sin(angle)], axis=1)
+    points = np.concatenate([tails, heads])
+    edges = np.stack([np.arange(ITEMS), np.arange(ITEMS) + ITEMS], axis=1).astype(np.int32)
+    return canvas, discs, (points, edges, px, (0.1, 0.1, 0.1))
+
+
+def canvas_figures(repeats=7):
+    """Median ms per frame of the canvas (discs + segments + read-back), and its cost per segment
+    against ti.GUI's ``gui.lines`` drawing the same segments, measured in the same run."""
+    canvas, discs, springs = _scene(np.random.default_rng(0))
+
+    def frame():
+        canvas.clear()
+        canvas.discs(*discs)
+        canvas.segments(*springs)
+        canvas.to_numpy()
+
+    frame_s = median_seconds(frame, repeats)
+    ours_s = median_seconds(lambda: canvas.segments(*springs), repeats) / ITEMS
+
+    points, edges = springs[0], springs[1][:GUI_SEGMENTS]
+    gui = ti.GUI("bench", res=SIZE, show_gui=False)
+    ends = [np.stack(canvas.world_to_pixel(*points[edges[:, k]].T), axis=1) / SIZE for k in (0, 1)]
+    gui_s = median_seconds(lambda: gui.lines(ends[0], ends[1], radius=1, color=0x1A1A1A), repeats) / GUI_SEGMENTS
+    gui.close()
+
+    scene = f"{SIZE}x{SIZE}, {ITEMS:,} discs (r 2-4 px) + {ITEMS:,} segments (10 px, 1 px wide)"
+    return [
+        figure("canvas frame", frame_s * 1e3, "ms", f"{scene} + to_numpy, median of {repeats}; target ≤ 20 ms"),
+        figure("canvas segment", ours_s * 1e6, "µs", f"segments() alone over {ITEMS:,} segments"),
+        figure("ti.GUI segment", gui_s * 1e6, "µs", f"gui.lines() over {GUI_SEGMENTS:,} of the same segments"),
+        figure("canvas speed-up per segment over ti.GUI", gui_s / ours_s, "x", "target ≥ 50x"),
+    ]
+
+
+def _gif_frames(count=30):
+    """Realistic canvas output: 2,000 coloured particles falling over a floor, ``count`` frames."""
+    rng = np.random.default_rng(1)
+    canvas = Canvas(SIZE, (0.0, 0.0, 1.0, 1.0))
+    x = rng.random((2000, 2)) * [1.0, 0.8] + [0.0, 0.15]
+    v = rng.normal(0.0, 0.004, (2000, 2))
+    palette = np.array([(0.85, 0.45, 0.10), (0.20, 0.40, 0.80), (0.30, 0.65, 0.30)])
+    colors = palette[rng.integers(0, 3, 2000)]
+    floor = np.array([(0.0, 0.0), (1.0, 0.0), (1.0, 0.1), (0.0, 0.1)])
+    frames = []
+    for _ in range(count):
+        x = x + v - [0.0, 0.003]
+        canvas.clear((0.97, 0.96, 0.92))
+        canvas.polygon(floor, (0.45, 0.40, 0.35))
+        canvas.discs(x, 0.006, colors)
+        frames.append(canvas.to_numpy())
+    return frames
+
+
+def gif_figures(repeats=3):
+    """Median ms per 512 x 512 frame to quantise, encode and write a GIF of canvas output."""
+    frames = _gif_frames()
+    times, size = [], 0
+    with tempfile.TemporaryDirectory() as tmp:
+        path = os.path.join(tmp, "bench.gif")
+        for _ in range(repeats):
+            start = time.perf_counter()
+            with GifWriter(path, fps=30) as gif:
+                for f in frames:
+                    gif.append(f)
+            times.append(time.perf_counter() - start)
+            size = os.path.getsize(path)
+    scene = f"{len(frames)} frames of 2,000 particles over a floor"
+    return [
+        figure("gif encode per frame", np.median(times) / len(frames) * 1e3, "ms",
+               f"{SIZE}x{SIZE}, {scene}, median of {repeats}; target ≤ 15 ms"),
+        figure("gif size per frame", size / len(frames) / 1e3, "kB", scene),
+    ]
