@@ -12,7 +12,9 @@ and j = 0 is the bottom row, the convention of ``ti.GUI.set_image``.
 Every shape is a signed distance sd (in pixels, negative inside) evaluated at pixel centres; a
 pixel's coverage is clamp(0.5 - sd, 0, 1), a 1-px anti-aliasing band, and colours are composited
 "over" the image with the coverage as alpha. Kernels run in parallel over items, each item looping
-over its own pixel bounding box, so a frame costs one kernel launch per call whatever the count.
+over its own pixels, so a frame costs one kernel launch per call whatever the count. Where items of
+one call overlap, their blends may race and their order vary from run to run; a single item is
+exact, and calls are composited in order.
 
 Array arguments are NumPy arrays, scalar ``ti.ndarray``s (used in place) or Taichi fields and vector
 ndarrays (copied once with ``to_numpy``). Per-item arguments (radius, width, colour) are either one
@@ -58,35 +60,40 @@ def _ring_sd(p, c, m, h):
 
 
 @ti.func
-def _capsule_sd(p, a, b, h):
-    """Signed distance from p to the capsule of half-width h around segment ab:
-    sd = |p - a - t (b - a)| - h with t = clamp((p - a).(b - a) / |b - a|^2, 0, 1)."""
+def _from_segment(p, a, b):
+    """Vector to p from the nearest point of segment ab: p - a - t (b - a) with
+    t = clamp((p - a).(b - a) / |b - a|^2, 0, 1)."""
     ab = b - a
     t = ti.math.clamp((p - a).dot(ab) / ti.max(ab.dot(ab), 1e-12), 0.0, 1.0)
-    return (p - a - t * ab).norm() - h
+    return p - a - t * ab
+
+
+@ti.func
+def _capsule_sd(p, a, b, h):
+    """Signed distance from p to the capsule of half-width h around segment ab:
+    sd = |p - nearest point of ab| - h."""
+    return _from_segment(p, a, b).norm() - h
 
 
 @ti.func
 def _polygon_sd(p, points: ti.template(), start, count, scale, ox, oy):
     """Signed distance from p to the polygon of vertices points[start : start + count] (world
-    metres, mapped to pixels): sd = s * min_k |p - e_k|, the distance to the nearest edge e_k,
-    with s = -1 inside by the even-odd rule (the edges crossing the horizontal ray from p to the
-    right are counted), s = +1 outside. Convex or not, any orientation."""
+    metres, mapped to pixels): sd = s min_k |p - nearest point of edge k|, with s = -1 inside by the
+    even-odd rule (an odd number of edges crosses the ray from p towards +x), s = +1 outside.
+    Convex or not, either orientation."""
     d2 = float(1e30)
     s = 1.0
     b = _pixel_of(points, start + count - 1, scale, ox, oy)
     for k in range(start, start + count):
         a = _pixel_of(points, k, scale, ox, oy)
-        e = b - a
-        w = p - a
-        t = ti.math.clamp(w.dot(e) / ti.max(e.dot(e), 1e-12), 0.0, 1.0)
-        q = w - t * e
+        q = _from_segment(p, a, b)
         d2 = ti.min(d2, q.dot(q))
-        # The edge a-b straddles the ray's height and p lies on the side where the ray crosses it.
-        up = p.y >= a.y
-        down = p.y < b.y
-        left = e.x * w.y > e.y * w.x
-        if (up and down and left) or (not up and not down and not left):
+        # The ray crosses edge a-b when a.y <= p.y < b.y with p left of a->b, or b.y <= p.y < a.y
+        # with p right of it (half-open in y, so a shared vertex counts once).
+        above_a = p.y >= a.y
+        below_b = p.y < b.y
+        left = (b.x - a.x) * (p.y - a.y) > (b.y - a.y) * (p.x - a.x)
+        if (above_a and below_b and left) or (not above_a and not below_b and not left):
             s = -s
         b = a
     return s * ti.sqrt(d2)
@@ -141,7 +148,8 @@ def _span(lo, hi, first, last):
 
 
 # --- kernels: one launch per call, parallel over items, each item over its own pixels --------------
-# Items loop over their pixels row by row, each row cut to the span that the shape can reach.
+# Items loop over their pixels row by row; circles and capsules cut each row to the span that the
+# shape can reach, polygons scan their bounding box.
 
 @ti.kernel
 def _fill(image: ti.template(), color: _rgb):
@@ -513,7 +521,7 @@ def _single_color(value, name):
     rgb = np.asarray(value, dtype=np.float64).reshape(-1)
     if rgb.shape != (3,):
         raise ParamError(f"{name}={value!r} is not an RGB colour; give three floats in [0, 1]")
-    return (float(c) for c in rgb)
+    return tuple(float(c) for c in rgb)
 
 
 def _ints(value, name):

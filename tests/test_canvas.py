@@ -12,10 +12,16 @@ RED = (255, 0, 0)
 BLUE = (0, 0, 255)
 
 
-def canvas(size=(100, 100), view=(0.0, 0.0, 10.0, 10.0)):
-    """A white canvas, 10 px per metre by default, world (0, 0) at the bottom-left corner."""
-    c = Canvas(size, view)
-    c.clear((1.0, 1.0, 1.0))
+_canvases = {}
+
+
+def canvas(size=(100, 100), view=(0.0, 0.0, 10.0, 10.0), background=(1.0, 1.0, 1.0)):
+    """A cleared canvas, 10 px per metre by default, world (0, 0) at the bottom-left corner.
+    Shared between tests (kernels compile once per image), so read it before asking for another."""
+    if (size, view) not in _canvases:
+        _canvases[size, view] = Canvas(size, view)
+    c = _canvases[size, view]
+    c.clear(background)
     return c
 
 
@@ -143,10 +149,12 @@ def test_thin_segments_stay_visible():
 def test_lines_draw_the_same_capsules_as_segments():
     pts = np.array([[1.0, 1.0], [4.0, 8.0], [9.0, 2.0]])
     edges = np.array([[0, 1], [1, 2]])
-    seg, lin = canvas(), canvas()
-    seg.segments(pts, edges, [0.2, 0.5], [(1, 0, 0), (0, 0, 1)])
-    lin.lines(pts[edges[:, 0]], pts[edges[:, 1]], [0.2, 0.5], [(1, 0, 0), (0, 0, 1)])
-    np.testing.assert_array_equal(seg.to_numpy(), lin.to_numpy())
+    c = canvas()
+    c.segments(pts, edges, [0.2, 0.5], [(1, 0, 0), (0, 0, 1)])
+    by_edges = c.to_numpy()
+    c = canvas()
+    c.lines(pts[edges[:, 0]], pts[edges[:, 1]], [0.2, 0.5], [(1, 0, 0), (0, 0, 1)])
+    np.testing.assert_array_equal(c.to_numpy(), by_edges)
 
 
 # --- polygons --------------------------------------------------------------------------------------
@@ -195,8 +203,7 @@ def radial_field(cell=0.25, n=41, centre=(5.0, 5.0), radius=3.0):
 
 
 def test_scalar_field_with_iso_fills_inside_keeps_outside_and_draws_the_contour_at_the_radius():
-    c = Canvas(100, (0.0, 0.0, 10.0, 10.0))
-    c.clear((0.0, 0.0, 1.0))
+    c = canvas(background=(0.0, 0.0, 1.0))
     c.scalar_field(radial_field(), (0.0, 0.0), 0.25, "gray", vmin=-3.0, vmax=3.0, iso=0.0,
                    iso_color=(1.0, 0.0, 0.0), iso_width_px=1.5)
     img = c.to_numpy().astype(int)
@@ -222,8 +229,7 @@ def test_scalar_field_colours_every_pixel_of_its_grid_only():
 
 
 def test_scalar_field_below_iso_opaque_when_asked():
-    c = Canvas(100, (0.0, 0.0, 10.0, 10.0))
-    c.clear((0.0, 0.0, 1.0))
+    c = canvas(background=(0.0, 0.0, 1.0))
     c.scalar_field(radial_field(), (0.0, 0.0), 0.25, "amber", -3.0, 3.0, iso=0.0, below_iso_transparent=False)
     img = c.to_numpy()
     assert not (img == BLUE).all(axis=-1).any()  # the whole grid is coloured, outside included
