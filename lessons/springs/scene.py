@@ -1,0 +1,731 @@
+"""Mass-spring systems: point masses joined by damped springs — cloth, foam, a chain — and five
+time integrators, from explicit Euler to the implicit Euler of Baraff & Witkin (1998).
+
+The lecture's spring, on p from q, d = p - q, d̂ = d/|d|, rest length r:
+
+    f = -k_s (|d| - r) d̂                      (the elastic part; q gets the opposite)
+    f = -(k_s (|d| - r) + k_d (v_p - v_q)·d̂) d̂   (with the velocity-dependent damping it asks for)
+
+Forces are gathered per point through an adjacency list (one parallel loop, no float atomics: the
+result is bit-identical for any thread count). Each integrator is one kernel per substep:
+explicit and symplectic Euler one loop, velocity Verlet two, RK4 four, and implicit Euler an
+assembly, a conjugate-gradient solve (sandbox/cg.py) and a finishing loop.
+"""
+import math
+
+import numpy as np
+import taichi as ti
+
+import sandbox
+from sandbox import Param, ParamError
+from sandbox.cg import ConjugateGradient
+from sandbox.runtime import np_float
+
+from . import network as topology
+
+vec2 = sandbox.vec2
+mat2 = sandbox.mat2
+
+INTEGRATORS = ("explicit_euler", "symplectic_euler", "verlet", "rk4", "implicit_euler")
+#: dt·ω below which each integrator is stable on an undamped spring (REFERENCES.md); explicit
+#: Euler is stable for no dt.
+STABILITY_LIMITS = {"explicit_euler": 0.0, "symplectic_euler": 2.0, "verlet": 2.0, "rk4": 2.0 * math.sqrt(2.0)}
+
+
+# -- formulas -------------------------------------------------------------------------------------
+@ti.func
+def spring_force(d, dv, rest: float, k_s: float, k_d: float):
+    """f = -(k_s (|d| - r) + k_d (v_p - v_q)·d̂) d̂, the force on p from its spring to q, with
+    d = p - q, d̂ = d/|d|. Coincident points have no direction: f = 0 there (never NaN)."""
+    f = vec2(0.0, 0.0)
+    length = d.norm()
+    if length > 0.0:
+        n = d / length
+        f = -(k_s * (length - rest) + k_d * dv.dot(n)) * n
+    return f
+
+
+@ti.func
+def spring_energy(d, rest: float, k_s: float):
+    """E = k_s (|d| - r)² / 2, whose gradient with respect to p is -f (the elastic part)."""
+    stretch = d.norm() - rest
+    return 0.5 * k_s * stretch * stretch
+
+
+@ti.func
+def spring_stiffness(d, rest: float, k_s: float):
+    """S = -∂f/∂p = k_s [d̂d̂ᵀ + max(0, 1 - r/|d|) (I - d̂d̂ᵀ)]: the spring's Jacobian (Baraff &
+    Witkin), its transverse term clamped at 0 under compression so that S stays positive
+    semi-definite and the implicit system stays SPD."""
+    s = mat2([[0.0, 0.0], [0.0, 0.0]])
+    length = d.norm()
+    if length > 0.0:
+        n = d / length
+        nn = n.outer_product(n)
+        s = k_s * (nn + ti.max(0.0, 1.0 - rest / length) * (mat2([[1.0, 0.0], [0.0, 1.0]]) - nn))
+    return s
+
+
+@ti.func
+def spring_damping(d, k_d: float):
+    """D = -∂f/∂v_p = k_d d̂d̂ᵀ."""
+    dmat = mat2([[0.0, 0.0], [0.0, 0.0]])
+    length = d.norm()
+    if length > 0.0:
+        n = d / length
+        dmat = k_d * n.outer_product(n)
+    return dmat
+
+
+@ti.func
+def external_acceleration(v, gravity: float, drag: float):
+    """a = (0, -g) - c v: gravity and linear air drag of rate c."""
+    return vec2(0.0, -gravity) - drag * v
+
+
+@ti.func
+def cell_area(a, b, c, d):
+    """Signed area of the quadrilateral a b c d (shoelace): positive counter-clockwise, negative
+    when the cell is turned inside out — which no spring notices (the lecture)."""
+    return 0.5 * (a.cross(b) + b.cross(c) + c.cross(d) + d.cross(a))
+
+
+@ti.func
+def ground_contact(x, v, friction: float):
+    """Projection onto the ground y >= 0: the approaching normal velocity is removed (inelastic)
+    and the tangential speed shrinks by at most μ times that change (Coulomb friction)."""
+    if x.y < 0.0:
+        x.y = 0.0
+        if v.y < 0.0:
+            lost = -v.y
+            v.y = 0.0
+            v.x = ti.math.sign(v.x) * ti.max(ti.abs(v.x) - friction * lost, 0.0)
+    return x, v
+
+
+@ti.func
+def obstacle_contact(x, v, centre, velocity, radius: float):
+    """Projection out of the moving disc |x - c| < R: x = c + R n, n = (x - c)/|x - c|; the velocity
+    relative to the disc loses its inward normal part."""
+    d = x - centre
+    dist = d.norm()
+    if dist < radius:
+        n = vec2(0.0, 1.0)
+        if dist > 0.0:
+            n = d / dist
+        x = centre + radius * n
+        approach = (v - velocity).dot(n)
+        if approach < 0.0:
+            v -= approach * n
+    return x, v
+
+
+# -- per-point helpers used by the kernels ------------------------------------------------------
+@ti.func
+def internal_force(i, x: ti.template(), v: ti.template(), adj_start: ti.template(), adj_other: ti.template(),
+                   adj_rest: ti.template(), k_s: float, k_d: float):
+    """f_i = Σ over the springs (i, j) of spring_force(x_i - x_j, v_i - v_j, r_ij)."""
+    f = vec2(0.0, 0.0)
+    xi, vi = x[i], v[i]
+    for e in range(adj_start[i], adj_start[i + 1]):
+        j = adj_other[e]
+        f += spring_force(xi - x[j], vi - v[j], adj_rest[e], k_s, k_d)
+    return f
+
+
+@ti.func
+def contacts(x, v, ground: ti.template(), obstacle: ti.template(), friction: float, ob_x: float, ob_y: float,
+             ob_vy: float, ob_radius: float):
+    if ti.static(obstacle):
+        x, v = obstacle_contact(x, v, vec2(ob_x, ob_y), vec2(0.0, ob_vy), ob_radius)
+    if ti.static(ground):
+        x, v = ground_contact(x, v, friction)
+    return x, v
+
+
+# -- kernels: one launch per substep; kinematic points (pinned, dragged) move with their velocity --
+@ti.kernel
+def euler_substep(x: ti.types.ndarray(), v: ti.types.ndarray(), x_out: ti.types.ndarray(),
+                  v_out: ti.types.ndarray(), kinematic: ti.types.ndarray(), adj_start: ti.types.ndarray(),
+                  adj_other: ti.types.ndarray(), adj_rest: ti.types.ndarray(), symplectic: ti.template(),
+                  ground: ti.template(), obstacle: ti.template(), k_s: float, k_d: float, mass: float,
+                  gravity: float, drag: float, friction: float, dt: float, ob_x: float, ob_y: float,
+                  ob_vy: float, ob_radius: float, drag_index: int):
+    """Explicit Euler  x' = x + dt v,  v' = v + dt a(x, v);
+    symplectic Euler v' = v + dt a(x, v),  x' = x + dt v'.  Reads x, v; writes x_out, v_out."""
+    for i in x:
+        xi, vi = x[i], v[i]
+        if kinematic[i] or i == drag_index:
+            xi += dt * vi
+        else:
+            a = internal_force(i, x, v, adj_start, adj_other, adj_rest, k_s, k_d) / mass \
+                + external_acceleration(vi, gravity, drag)
+            if ti.static(symplectic):
+                vi += dt * a
+                xi += dt * vi
+            else:
+                xi += dt * vi
+                vi += dt * a
+            xi, vi = contacts(xi, vi, ground, obstacle, friction, ob_x, ob_y, ob_vy, ob_radius)
+        x_out[i], v_out[i] = xi, vi
+
+
+@ti.kernel
+def accelerations(x: ti.types.ndarray(), v: ti.types.ndarray(), a: ti.types.ndarray(),
+                  kinematic: ti.types.ndarray(), adj_start: ti.types.ndarray(), adj_other: ti.types.ndarray(),
+                  adj_rest: ti.types.ndarray(), k_s: float, k_d: float, mass: float, gravity: float,
+                  drag: float, drag_index: int):
+    """a_i = f_i/m + (0, -g) - c v_i (0 for kinematic points): what velocity Verlet starts from."""
+    for i in x:
+        a[i] = vec2(0.0, 0.0)
+        if not (kinematic[i] or i == drag_index):
+            a[i] = internal_force(i, x, v, adj_start, adj_other, adj_rest, k_s, k_d) / mass \
+                + external_acceleration(v[i], gravity, drag)
+
+
+@ti.kernel
+def verlet_substep(x: ti.types.ndarray(), v: ti.types.ndarray(), v_out: ti.types.ndarray(),
+                   a: ti.types.ndarray(), kinematic: ti.types.ndarray(), adj_start: ti.types.ndarray(),
+                   adj_other: ti.types.ndarray(), adj_rest: ti.types.ndarray(), ground: ti.template(),
+                   obstacle: ti.template(), k_s: float, k_d: float, mass: float, gravity: float, drag: float,
+                   friction: float, dt: float, ob_x: float, ob_y: float, ob_vy: float, ob_radius: float,
+                   drag_index: int):
+    """Velocity Verlet: v½ = v + dt/2 a;  x' = x + dt v½;  v' = v½ + dt/2 a(x', v½).
+    (The damping force is evaluated at v½, which keeps it second order only without k_d.)"""
+    for i in x:  # kick and drift, each point on its own
+        xi, vi = x[i], v[i]
+        if kinematic[i] or i == drag_index:
+            xi += dt * vi
+        else:
+            vi += 0.5 * dt * a[i]
+            xi += dt * vi
+            xi, vi = contacts(xi, vi, ground, obstacle, friction, ob_x, ob_y, ob_vy, ob_radius)
+        x[i], v[i] = xi, vi
+    for i in x:  # the new accelerations and the second half kick
+        ai = vec2(0.0, 0.0)
+        if not (kinematic[i] or i == drag_index):
+            ai = internal_force(i, x, v, adj_start, adj_other, adj_rest, k_s, k_d) / mass \
+                + external_acceleration(v[i], gravity, drag)
+        a[i] = ai
+        v_out[i] = v[i] + 0.5 * dt * ai
+
+
+@ti.func
+def rk4_derivative(i, x: ti.template(), v: ti.template(), kinematic: ti.template(), adj_start: ti.template(),
+                   adj_other: ti.template(), adj_rest: ti.template(), k_s: float, k_d: float, mass: float,
+                   gravity: float, drag: float, drag_index: int):
+    """(dx/dt, dv/dt) = (v, a(x, v)) at point i of the stage state (x, v)."""
+    a = vec2(0.0, 0.0)
+    if not (kinematic[i] or i == drag_index):
+        a = internal_force(i, x, v, adj_start, adj_other, adj_rest, k_s, k_d) / mass \
+            + external_acceleration(v[i], gravity, drag)
+    return v[i], a
+
+
+@ti.kernel
+def rk4_substep(x: ti.types.ndarray(), v: ti.types.ndarray(), xa: ti.types.ndarray(), va: ti.types.ndarray(),
+                xb: ti.types.ndarray(), vb: ti.types.ndarray(), kx: ti.types.ndarray(), kv: ti.types.ndarray(),
+                kinematic: ti.types.ndarray(), adj_start: ti.types.ndarray(), adj_other: ti.types.ndarray(),
+                adj_rest: ti.types.ndarray(), ground: ti.template(), obstacle: ti.template(), k_s: float,
+                k_d: float, mass: float, gravity: float, drag: float, friction: float, dt: float, ob_x: float,
+                ob_y: float, ob_vy: float, ob_radius: float, drag_index: int):
+    """Classical RK4 on (x, v): k1 at the state, k2 and k3 at the half steps, k4 at the full step;
+    y' = y + dt (k1 + 2 k2 + 2 k3 + k4)/6. One loop per stage; the contacts act after the step."""
+    for i in x:
+        dx, dv = rk4_derivative(i, x, v, kinematic, adj_start, adj_other, adj_rest, k_s, k_d, mass, gravity, drag,
+                                drag_index)
+        kx[i], kv[i] = dx, dv
+        xa[i], va[i] = x[i] + 0.5 * dt * dx, v[i] + 0.5 * dt * dv
+    for i in x:
+        dx, dv = rk4_derivative(i, xa, va, kinematic, adj_start, adj_other, adj_rest, k_s, k_d, mass, gravity,
+                                drag, drag_index)
+        kx[i] += 2.0 * dx
+        kv[i] += 2.0 * dv
+        xb[i], vb[i] = x[i] + 0.5 * dt * dx, v[i] + 0.5 * dt * dv
+    for i in x:
+        dx, dv = rk4_derivative(i, xb, vb, kinematic, adj_start, adj_other, adj_rest, k_s, k_d, mass, gravity,
+                                drag, drag_index)
+        kx[i] += 2.0 * dx
+        kv[i] += 2.0 * dv
+        xa[i], va[i] = x[i] + dt * dx, v[i] + dt * dv
+    for i in x:
+        dx, dv = rk4_derivative(i, xa, va, kinematic, adj_start, adj_other, adj_rest, k_s, k_d, mass, gravity,
+                                drag, drag_index)
+        xi = x[i] + dt / 6.0 * (kx[i] + dx)
+        vi = v[i] + dt / 6.0 * (kv[i] + dv)
+        if not (kinematic[i] or i == drag_index):
+            xi, vi = contacts(xi, vi, ground, obstacle, friction, ob_x, ob_y, ob_vy, ob_radius)
+        x[i], v[i] = xi, vi
+
+
+# Implicit Euler (Baraff & Witkin): with K = ∂f/∂x and D = ∂f/∂v, one Newton step of backward Euler,
+#     (M - dt D - dt² K) Δv = dt (f0 + dt K v0),   v' = v0 + Δv,   x' = x0 + dt v'.
+# Per spring s = (i, j) the matrix couples i and j through C_s = dt² S_s + dt D_s (S = -∂f/∂p):
+#     (A p)_i = m (1 + dt c) p_i + Σ_s C_s (p_i - p_j)
+# Kinematic points keep Δv = 0: their rows are the identity and the free rows drop their p_j, so
+# A stays symmetric positive definite on the free points.
+@ti.kernel
+def implicit_assemble(x: ti.types.ndarray(), v: ti.types.ndarray(), kinematic: ti.types.ndarray(),
+                      springs: ti.types.ndarray(), rest: ti.types.ndarray(), adj_start: ti.types.ndarray(),
+                      adj_other: ti.types.ndarray(), adj_rest: ti.types.ndarray(), coupling: ti.types.ndarray(),
+                      b: ti.types.ndarray(), diagonal: ti.types.ndarray(), k_s: float, k_d: float, mass: float,
+                      gravity: float, drag: float, dt: float, drag_index: int):
+    """C_s = dt² S_s + dt D_s per spring; b = dt (f0 + dt K v0) and diag(A) per point."""
+    for s in springs:
+        d = x[springs[s][0]] - x[springs[s][1]]
+        coupling[s] = dt * dt * spring_stiffness(d, rest[s], k_s) + dt * spring_damping(d, k_d)
+    for i in x:
+        if kinematic[i] or i == drag_index:
+            b[i] = vec2(0.0, 0.0)
+            diagonal[i] = vec2(1.0, 1.0)
+        else:
+            xi, vi = x[i], v[i]
+            f = mass * external_acceleration(vi, gravity, drag)
+            k_v = vec2(0.0, 0.0)
+            diag = vec2(1.0, 1.0) * mass * (1.0 + dt * drag)
+            for e in range(adj_start[i], adj_start[i + 1]):
+                j = adj_other[e]
+                d = xi - x[j]
+                f += spring_force(d, vi - v[j], adj_rest[e], k_s, k_d)
+                stiffness = spring_stiffness(d, adj_rest[e], k_s)
+                k_v -= stiffness @ (vi - v[j])
+                c = dt * dt * stiffness + dt * spring_damping(d, k_d)
+                diag += vec2(c[0, 0], c[1, 1])
+            b[i] = dt * (f + dt * k_v)
+            diagonal[i] = diag
+
+
+@ti.kernel
+def implicit_product(p: ti.types.ndarray(), out: ti.types.ndarray(), kinematic: ti.types.ndarray(),
+                     adj_start: ti.types.ndarray(), adj_other: ti.types.ndarray(), adj_spring: ti.types.ndarray(),
+                     coupling: ti.types.ndarray(), mass: float, drag: float, dt: float, drag_index: int):
+    """out = A p = m (1 + dt c) p_i + Σ_s C_s (p_i - p_j), identity rows for kinematic points."""
+    for i in p:
+        if kinematic[i] or i == drag_index:
+            out[i] = p[i]
+        else:
+            pi = p[i]
+            y = mass * (1.0 + dt * drag) * pi
+            for e in range(adj_start[i], adj_start[i + 1]):
+                j = adj_other[e]
+                pj = p[j]
+                if kinematic[j] or j == drag_index:
+                    pj = vec2(0.0, 0.0)
+                y += coupling[adj_spring[e]] @ (pi - pj)
+            out[i] = y
+
+
+@ti.kernel
+def implicit_finish(x: ti.types.ndarray(), v: ti.types.ndarray(), dv: ti.types.ndarray(),
+                    kinematic: ti.types.ndarray(), ground: ti.template(), obstacle: ti.template(), friction: float,
+                    dt: float, ob_x: float, ob_y: float, ob_vy: float, ob_radius: float, drag_index: int):
+    """v' = v0 + Δv,  x' = x0 + dt v', then the contacts."""
+    for i in x:
+        vi = v[i] + dv[i]
+        xi = x[i] + dt * vi
+        if not (kinematic[i] or i == drag_index):
+            xi, vi = contacts(xi, vi, ground, obstacle, friction, ob_x, ob_y, ob_vy, ob_radius)
+        x[i], v[i] = xi, vi
+
+
+@ti.kernel
+def set_velocity(v: ti.types.ndarray(), i: int, vx: float, vy: float):
+    v[i] = vec2(vx, vy)
+
+
+@ti.kernel
+def measure_terms(x: ti.types.ndarray(), v: ti.types.ndarray(), springs: ti.types.ndarray(),
+                  rest: ti.types.ndarray(), spring_terms: ti.types.ndarray(), point_terms: ti.types.ndarray(),
+                  k_s: float, mass: float, gravity: float):
+    """Per spring: elastic energy and |strain|; per point: kinetic and potential energy, momentum."""
+    for s in springs:
+        d = x[springs[s][0]] - x[springs[s][1]]
+        spring_terms[s, 0] = spring_energy(d, rest[s], k_s)
+        spring_terms[s, 1] = ti.abs(d.norm() - rest[s]) / rest[s]
+    for i in x:
+        point_terms[i, 0] = 0.5 * mass * v[i].dot(v[i])
+        point_terms[i, 1] = mass * gravity * x[i].y
+
+
+@ti.kernel
+def measure_cells(x: ti.types.ndarray(), cells: ti.types.ndarray(), area: ti.types.ndarray()):
+    for c in range(cells.shape[0]):
+        area[c] = cell_area(x[cells[c, 0]], x[cells[c, 1]], x[cells[c, 2]], x[cells[c, 3]])
+
+
+@ti.kernel
+def spring_forces(x: ti.types.ndarray(), v: ti.types.ndarray(), out: ti.types.ndarray(),
+                  adj_start: ti.types.ndarray(), adj_other: ti.types.ndarray(), adj_rest: ti.types.ndarray(),
+                  k_s: float, k_d: float):
+    for i in x:
+        out[i] = internal_force(i, x, v, adj_start, adj_other, adj_rest, k_s, k_d)
+
+
+@sandbox.register("springs")
+class Springs(sandbox.Scene):
+    """A mass-spring network (a grid by default) under gravity, with pins, ground and obstacle.
+
+    ``sandbox.load("springs", preset, network=Network(...), **params)`` simulates a network of
+    one's own instead of the grid (see lessons/springs/network.py); it is checked like the
+    parameters, before anything is allocated.
+    """
+
+    PARAMS = (
+        Param("nx", 32, "grid points along x (a chain when ny = 1)", low=1, high=2048),
+        Param("ny", 32, "grid points along y", low=1, high=2048),
+        Param("spacing", 1 / 31, "rest distance between grid neighbours", "m", low=0.0, high=100.0, low_open=True),
+        Param("origin_x", -0.5, "x of the grid's bottom-left point before rotation", "m", low=-1e3, high=1e3),
+        Param("origin_y", 0.6, "y of the grid's bottom-left point before rotation", "m", low=-1e3, high=1e3),
+        Param("angle", 0.0, "rotation of the grid about its centre", "rad", low=-7.0, high=7.0),
+        Param("structural", True, "springs to the right and upper neighbours"),
+        Param("shear", True, "springs along both diagonals of every cell"),
+        Param("bend", True, "springs two grid steps out along rows and columns"),
+        Param("pin", "top_corners", "which points are fixed", choices=topology.PINS),
+        Param("integrator", "symplectic_euler", "time integrator", choices=INTEGRATORS),
+        Param("dt", 1 / 2400, "seconds per substep", "s", low=0.0, high=1.0, low_open=True),
+        Param("substeps", 40, "substeps per frame", low=1, high=100_000),
+        Param("k_s", 500.0, "spring stiffness", "N/m", low=0.0, high=1e12, interactive=True),
+        Param("k_d", 0.02, "spring damping along the spring", "N s/m", low=0.0, high=1e9, interactive=True),
+        Param("mass", 0.002, "mass of each point", "kg", low=0.0, high=1e9, low_open=True),
+        Param("gravity", 9.81, "gravitational acceleration (downward)", "m/s²", low=0.0, high=1e4, interactive=True),
+        Param("drag", 0.1, "air drag rate c: a = g - c v", "1/s", low=0.0, high=1e6, interactive=True),
+        Param("ground", True, "collide with the ground y = 0"),
+        Param("friction", 0.5, "Coulomb friction of the ground", low=0.0, high=100.0, interactive=True),
+        Param("obstacle", False, "a disc that comes down from above and pushes the points away"),
+        Param("obstacle_x", 0.0, "disc centre x", "m", low=-1e3, high=1e3),
+        Param("obstacle_y", 2.0, "disc centre y at t = 0", "m", low=-1e3, high=1e3),
+        Param("obstacle_radius", 0.3, "disc radius", "m", low=0.0, high=1e3, low_open=True),
+        Param("obstacle_speed", 0.0, "downward speed of the disc", "m/s", low=0.0, high=1e3),
+        Param("obstacle_stop", 0.0, "the disc's centre stops at this height", "m", low=-1e3, high=1e3),
+        Param("mode", 0, "start a chain (ny = 1) in its n-th longitudinal normal mode (0: at rest)", low=0, high=10_000),
+        Param("amplitude", 0.01, "displacement amplitude of that mode", "m", low=0.0, high=100.0),
+        Param("cg_tolerance", 1e-4, "implicit Euler: CG stops at |r| <= tol |b|", low=0.0, high=1.0, low_open=True,
+              interactive=True),
+        Param("cg_max_iterations", 200, "implicit Euler: CG iteration cap", low=1, high=100_000, interactive=True),
+        Param("cg_warm_start", True, "implicit Euler: start CG from the previous substep's Δv", interactive=True),
+    )
+    _jelly = dict(nx=12, ny=12, spacing=0.05, origin_x=-0.275, origin_y=0.35, angle=0.35, pin="none",
+                  k_s=2000.0, k_d=0.05, mass=0.01, dt=1 / 2400, substeps=40, friction=0.8)
+    PRESETS = {
+        "default": {},
+        "cloth": {},
+        "jelly": _jelly,
+        "stiff": dict(k_s=50_000.0),
+        "inversion": dict(_jelly, angle=0.0, origin_y=0.0, obstacle=True, obstacle_y=1.2, obstacle_radius=0.35,
+                          obstacle_speed=1.0, obstacle_stop=0.38, k_d=0.5, friction=2.0),
+        "structural_only": dict(_jelly, shear=False, bend=False),
+        "chain": dict(nx=16, ny=1, spacing=0.1, origin_x=-0.75, origin_y=1.0, pin="ends", gravity=0.0, drag=0.0,
+                      ground=False, k_s=100.0, k_d=0.0, mass=0.01, mode=1, amplitude=0.02, integrator="verlet",
+                      dt=1e-3, substeps=10),
+        "big_cloth": dict(nx=128, ny=128, spacing=1 / 127, mass=0.002 / 16, dt=1 / 12000, substeps=200),
+    }
+    PRESET_DOCS = {
+        "default": "the cloth",
+        "cloth": "a 32 × 32 cloth hanging from its two top corners (springs near the pins over-stretch)",
+        "jelly": "a 12 × 12 foam block with shear and bend springs dropped on its corner onto the ground",
+        "stiff": "the cloth with k_s 100× larger: dt·ω ≈ 10, explicit methods explode, implicit Euler does not",
+        "inversion": "the jelly crushed by a heavy disc until cells turn inside out (elements.inverted)",
+        "structural_only": "the jelly without shear and bend springs: 'not enough', it shears flat",
+        "chain": "16 points fixed at both ends, oscillating in its lowest longitudinal mode "
+                 "ω = 2 √(k/m) sin(π / (2 (N - 1)))",
+        "big_cloth": "a 128 × 128 cloth (16,384 points, about 97,000 springs)",
+    }
+    METRICS = {
+        "time": "simulated seconds",
+        "energy.kinetic": "Σ m |v|²/2 (J)",
+        "energy.potential": "Σ m g y (J)",
+        "energy.elastic": "Σ k_s (|d| - r)²/2 over the springs (J)",
+        "energy.total": "kinetic + potential + elastic (J)",
+        "momentum.x": "Σ m v_x (kg m/s)",
+        "momentum.y": "Σ m v_y (kg m/s)",
+        "constraint.max_rel_error": "largest spring strain |(|d| - r)/r|",
+        "elements.inverted": "cells with negative signed area (turned inside out)",
+        "cg.iterations": "implicit Euler: CG iterations per substep, mean over the frame",
+        "cg.residual": "implicit Euler: largest relative CG residual |b - A Δv|/|b| of the frame",
+    }
+    grab_radius = 0.1
+
+    def __init__(self, scene="default", network=None, **overrides):
+        self._custom_network = network
+        super().__init__(scene, **overrides)
+
+    # -- setting up ---------------------------------------------------------------------------
+    def make_network(self, p):
+        """The network the parameters (or the ``network=`` given at load) describe, checked."""
+        if self._custom_network is not None:
+            return self._custom_network.check()
+        return topology.grid(p.nx, p.ny, p.spacing, (p.origin_x, p.origin_y), p.angle, p.structural, p.shear,
+                             p.bend, p.pin).check()
+
+    def validate(self, p):
+        net = self.make_network(p)
+        if p.mode > 0:
+            if self._custom_network is not None or p.ny != 1 or p.pin not in ("none", "ends"):
+                raise ParamError(f"mode={p.mode} needs a chain: ny = 1 (got {p.ny}) and pin none or ends "
+                                 f"(got {p.pin!r})")
+            modes = p.nx - 2 if p.pin == "ends" else p.nx - 1  # free points; a free chain also translates
+            if p.mode > modes:
+                raise ParamError(f"mode={p.mode} is not a mode of a chain of {p.nx} points with pin={p.pin}; "
+                                 f"allowed: 1..{modes}")
+        if len(net.pinned) == len(net.points):
+            raise ParamError(f"pin={p.pin!r} fixes every point; nothing could move")
+        self.network = net
+
+    def build(self):
+        net, n, m = self.network, len(self.network.points), len(self.network.springs)
+        self.n_points, self.n_springs = n, m
+        self.x = self.array("x", n, "vec2")
+        self.v = self.array("v", n, "vec2")
+        self.kinematic = self.array("kinematic", n, "int")
+        self.springs = self.array("springs", m, "ivec2")
+        self.rest = self.array("rest", m)
+        start, other, spring = net.adjacency()
+        self.adj_start = self.array("adj_start", n + 1, "int")
+        self.adj_other = self.array("adj_other", 2 * m, "int")
+        self.adj_rest = self.array("adj_rest", 2 * m)
+        integrator = self.p.integrator
+        if integrator in ("explicit_euler", "symplectic_euler"):
+            self.x_next = self.array("x_next", n, "vec2")
+            self.v_next = self.array("v_next", n, "vec2")
+        elif integrator == "verlet":
+            self.a = self.array("a", n, "vec2")
+            self.v_next = self.array("v_next", n, "vec2")
+        elif integrator == "rk4":
+            self.rk4_buffers = [self.array(name, n, "vec2") for name in ("xa", "va", "xb", "vb", "kx", "kv")]
+        else:
+            self.adj_spring = self.array("adj_spring", 2 * m, "int")
+            self.coupling = self.array("coupling", m, "mat2")
+            self.b = self.array("b", n, "vec2")
+            self.diagonal = self.array("diagonal", n, "vec2")
+            self.dv = self.array("dv", n, "vec2")
+            self.cg = ConjugateGradient(n, self.array)
+            self.adj_spring.from_numpy(spring.astype(np.int32))
+        self.spring_terms = self.array("spring_terms", (m, 2))
+        self.point_terms = self.array("point_terms", (n, 2))
+        if len(net.cells):
+            self.cells = self.array("cells", (len(net.cells), 4), "int")
+            self.cell_areas = self.array("cell_areas", len(net.cells))
+            self.cells.from_numpy(net.cells.astype(np.int32))
+        fl = np_float()
+        kinematic = np.zeros(n, np.int32)
+        kinematic[net.pinned] = 1
+        self.kinematic.from_numpy(kinematic)
+        self.springs.from_numpy(net.springs.astype(np.int32))
+        self.rest.from_numpy(net.rest.astype(fl))
+        self.adj_start.from_numpy(start.astype(np.int32))
+        self.adj_other.from_numpy(other.astype(np.int32))
+        self.adj_rest.from_numpy(net.rest[spring].astype(fl))
+        self._degree = net.stiffness_degree()
+
+    def initial_positions(self):
+        """The rest positions, plus the chain's normal mode u_i along the chain where mode > 0:
+        ends fixed, u_i = A sin(n π i/(N - 1)); ends free, u_i = A cos(n π (i + ½)/N)."""
+        p, x = self.p, self.network.points.copy()
+        if p.mode > 0:
+            i, n = np.arange(p.nx), p.nx
+            u = np.sin(p.mode * np.pi * i / (n - 1)) if p.pin == "ends" else np.cos(p.mode * np.pi * (i + 0.5) / n)
+            x += p.amplitude * u[:, None] * np.array([np.cos(p.angle), np.sin(p.angle)])
+        return x
+
+    def mode_frequency(self):
+        """ω of the chain's excited mode (rad/s): ends fixed 2 √(k/m) sin(n π/(2 (N - 1))), ends free
+        2 √(k/m) sin(n π/(2 N)) (N points, nearest-neighbour springs: bend springs off)."""
+        p = self.p
+        steps = p.nx - 1 if p.pin == "ends" else p.nx
+        return 2.0 * math.sqrt(p.k_s / p.mass) * math.sin(p.mode * math.pi / (2 * steps))
+
+    def initialize(self):
+        self._cg_iterations, self._cg_residuals = [], []
+        self.set_state(self.initial_positions(), np.zeros((self.n_points, 2)))
+
+    def set_state(self, x, v):
+        """Start from positions and velocities (N, 2) of one's own (tests, exercises): the guard
+        measures energy growth from this state on."""
+        fl = np_float()
+        self.x.from_numpy(np.asarray(x, dtype=fl))
+        self.v.from_numpy(np.asarray(v, dtype=fl))
+        if self.p.integrator == "implicit_euler":
+            self.dv.from_numpy(np.zeros((self.n_points, 2), fl))
+        if self.p.integrator == "verlet":
+            p = self.p
+            accelerations(self.x, self.v, self.a, self.kinematic, self.adj_start, self.adj_other, self.adj_rest,
+                          p.k_s, p.k_d, p.mass, p.gravity, p.drag, self.drag_index)
+        self._metrics = None
+        self._reference_energy = None
+        self._reference_energy = self.metrics()["energy.total"]
+
+    # -- time stepping --------------------------------------------------------------------------
+    def obstacle_at(self, t):
+        """(x, y, vy) of the disc's centre at time t: down at obstacle_speed until obstacle_stop."""
+        p = self.p
+        y = p.obstacle_y - p.obstacle_speed * t
+        if y > p.obstacle_stop:
+            return p.obstacle_x, y, -p.obstacle_speed
+        return p.obstacle_x, min(p.obstacle_y, p.obstacle_stop), 0.0
+
+    def advance(self):
+        p = self.p
+        frame_time = p.substeps * p.dt
+        if self.drag_index >= 0:  # the grabbed point moves to the target in a straight line this frame
+            x = self.x.to_numpy()[self.drag_index]
+            vx, vy = (np.asarray(self.drag_target) - x) / frame_time
+            set_velocity(self.v, self.drag_index, float(vx), float(vy))
+        self._cg_iterations, self._cg_residuals = [], []
+        for s in range(p.substeps):
+            self.substep_at(self.time + s * p.dt)
+        return frame_time
+
+    def substep_at(self, t):
+        p = self.p
+        ob = self.obstacle_at(t + p.dt) + (p.obstacle_radius,)
+        adj = (self.adj_start, self.adj_other, self.adj_rest)
+        forces = (p.k_s, p.k_d, p.mass, p.gravity, p.drag)
+        if p.integrator in ("explicit_euler", "symplectic_euler"):
+            euler_substep(self.x, self.v, self.x_next, self.v_next, self.kinematic, *adj,
+                          p.integrator == "symplectic_euler", p.ground, p.obstacle, *forces, p.friction, p.dt, *ob,
+                          self.drag_index)
+            self.x, self.x_next, self.v, self.v_next = self.x_next, self.x, self.v_next, self.v
+        elif p.integrator == "verlet":
+            verlet_substep(self.x, self.v, self.v_next, self.a, self.kinematic, *adj, p.ground, p.obstacle, *forces,
+                           p.friction, p.dt, *ob, self.drag_index)
+            self.v, self.v_next = self.v_next, self.v
+        elif p.integrator == "rk4":
+            rk4_substep(self.x, self.v, *self.rk4_buffers, self.kinematic, *adj, p.ground, p.obstacle, *forces,
+                        p.friction, p.dt, *ob, self.drag_index)
+        else:
+            self.implicit_substep(ob)
+
+    def implicit_substep(self, ob):
+        p = self.p
+        implicit_assemble(self.x, self.v, self.kinematic, self.springs, self.rest, self.adj_start, self.adj_other,
+                          self.adj_rest, self.coupling, self.b, self.diagonal, p.k_s, p.k_d, p.mass, p.gravity,
+                          p.drag, p.dt, self.drag_index)
+        if not p.cg_warm_start:
+            self.dv.fill(0.0)
+
+        def product(vector, out):
+            implicit_product(vector, out, self.kinematic, self.adj_start, self.adj_other, self.adj_spring,
+                             self.coupling, p.mass, p.drag, p.dt, self.drag_index)
+
+        iterations, residual = self.cg.solve(product, self.diagonal, self.b, self.dv, p.cg_tolerance,
+                                             p.cg_max_iterations)
+        self._cg_iterations.append(iterations)
+        self._cg_residuals.append(residual)
+        implicit_finish(self.x, self.v, self.dv, self.kinematic, p.ground, p.obstacle, p.friction, p.dt, *ob,
+                        self.drag_index)
+
+    # -- measuring -------------------------------------------------------------------------------
+    def measure(self):
+        p = self.p
+        measure_terms(self.x, self.v, self.springs, self.rest, self.spring_terms, self.point_terms, p.k_s, p.mass,
+                      p.gravity)
+        springs = self.spring_terms.to_numpy().astype(np.float64)
+        points = self.point_terms.to_numpy().astype(np.float64)
+        v = self.v.to_numpy().astype(np.float64)
+        kinetic, potential = points.sum(axis=0)
+        elastic = springs[:, 0].sum()
+        out = {
+            "energy.kinetic": kinetic, "energy.potential": potential, "energy.elastic": elastic,
+            "energy.total": kinetic + potential + elastic,
+            "momentum.x": p.mass * v[:, 0].sum(), "momentum.y": p.mass * v[:, 1].sum(),
+            "constraint.max_rel_error": springs[:, 1].max(),
+            "elements.inverted": float(np.count_nonzero(self.cell_area_values() < 0.0)),
+        }
+        if p.integrator == "implicit_euler":
+            out["cg.iterations"] = float(np.mean(self._cg_iterations)) if self._cg_iterations else 0.0
+            out["cg.residual"] = float(np.max(self._cg_residuals)) if self._cg_residuals else 0.0
+        return out
+
+    def cell_area_values(self):
+        """Signed area of every cell (m²); empty for networks without cells."""
+        if not len(self.network.cells):
+            return np.zeros(0)
+        measure_cells(self.x, self.cells, self.cell_areas)
+        return self.cell_areas.to_numpy().astype(np.float64)
+
+    def forces(self):
+        """The spring forces on every point at the current state, (N, 2) newtons."""
+        out = ti.ndarray(vec2, self.n_points)
+        spring_forces(self.x, self.v, out, self.adj_start, self.adj_other, self.adj_rest, self.p.k_s, self.p.k_d)
+        return out.to_numpy().astype(np.float64)
+
+    def dt_omega(self):
+        """z = dt ω_max with ω_max = √(k_s/m · max_i Σ_s (1 + [j free])) (Gershgorin; exact for one spring)."""
+        return self.p.dt * math.sqrt(self.p.k_s / self.p.mass * self._degree)
+
+    def stability_limit(self):
+        integrator, z = self.p.integrator, self.dt_omega()
+        if integrator == "implicit_euler":
+            return None
+        if integrator == "explicit_euler":
+            return (f"dt·ω = {z:.3g}: explicit Euler multiplies an undamped spring's energy by (1 + (dt·ω)²) "
+                    "every step, at any dt (symplectic Euler and Verlet need dt·ω < 2)")
+        limit = STABILITY_LIMITS[integrator]
+        return (f"dt·ω = {z:.3g} {'>' if z >= limit else '<'} {limit:.3g} ({integrator} needs dt·ω < {limit:.3g}, "
+                "ω = √(k_s/m · Σ(1 + [far end free])) the highest frequency bound)")
+
+    @property
+    def energy_growth(self):
+        """How far energy.total may rise (in energy_scale units): 0.5 plus the excursion a stable
+        run legitimately has — symplectic Euler conserves E_h, so E swings by up to
+        (1 + z/2)/(1 - z/2); Verlet's E swings by up to 1/(1 - z²/4) (REFERENCES.md). A moving
+        obstacle does work on the body, so there only finiteness is checked (None)."""
+        if self.p.obstacle and self.p.obstacle_speed > 0:
+            return None
+        z = self.dt_omega()
+        if self.p.integrator == "symplectic_euler" and z < 2.0:
+            return 0.5 + (1 + z / 2) / (1 - z / 2) - 1
+        if self.p.integrator == "verlet" and z < 2.0:
+            return 0.5 + 1 / (1 - z * z / 4) - 1
+        return 0.5
+
+    def energy_scale(self):
+        # The initial energy, or the weight times the body's height where that is larger.
+        x = self.network.points
+        height = float(x[:, 1].max() - x[:, 1].min()) if len(x) else 0.0
+        weight_height = self.p.mass * len(x) * self.p.gravity * max(height, float(np.abs(x[:, 1]).max()))
+        return max(abs(self._reference_energy or 0.0), weight_height, 1e-12)
+
+    def state(self):
+        return {"x": self.x.to_numpy(), "v": self.v.to_numpy()}
+
+    # -- drawing ---------------------------------------------------------------------------------
+    @property
+    def view(self):
+        x = self.network.points
+        lo, hi = x.min(axis=0), x.max(axis=0)
+        if self.p.ground:
+            lo[1] = min(lo[1], 0.0)
+        if self.p.obstacle:
+            r = self.p.obstacle_radius
+            lo = np.minimum(lo, [self.p.obstacle_x - r, self.p.obstacle_stop - r])
+            hi = np.maximum(hi, [self.p.obstacle_x + r, self.p.obstacle_y + r])
+        size = max(hi - lo) * 1.25 + 1e-3
+        centre = 0.5 * (lo + hi)
+        return (centre[0] - size / 2, centre[1] - size / 2, centre[0] + size / 2, centre[1] + size / 2)
+
+    def draw(self, canvas):
+        canvas.clear((0.96, 0.96, 0.94))
+        x0, y0, x1, y1 = self.view
+        if self.p.ground:
+            canvas.polygon(np.array([[x0, y0], [x1, y0], [x1, 0.0], [x0, 0.0]]), (0.55, 0.5, 0.45))
+        x = self.x.to_numpy().astype(np.float64)
+        cells = self.network.cells
+        if len(cells):
+            areas = self.cell_area_values()
+            colors = np.where(areas[:, None] < 0, [0.85, 0.2, 0.15], [0.75, 0.82, 0.95])
+            canvas.polygons(x[cells].reshape(-1, 2), np.arange(len(cells)) * 4, np.full(len(cells), 4), colors)
+        strain = self.spring_strain(x)
+        colors = np.clip(strain[:, None] * 10, 0, 1) * [0.6, -0.3, -0.5] + [0.2, 0.3, 0.6]
+        width = 0.15 * float(self.network.rest.min())
+        canvas.segments(x, self.network.springs, width, colors)
+        pinned = self.network.pinned
+        if len(pinned):
+            canvas.discs(x, 2 * width, (0.1, 0.1, 0.1), indices=pinned.astype(np.int32))
+        if self.p.obstacle:
+            ox, oy, _ = self.obstacle_at(self.time)
+            canvas.discs(np.array([[ox, oy]]), self.p.obstacle_radius, (0.35, 0.35, 0.4))
+
+    def spring_strain(self, x):
+        a, b = self.network.springs.T
+        return np.abs(np.linalg.norm(x[a] - x[b], axis=1) / self.network.rest - 1.0)
