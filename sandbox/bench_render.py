@@ -48,15 +48,24 @@ def canvas_figures(repeats=7):
     points, edges = springs[0], springs[1][:GUI_SEGMENTS]
     gui = ti.GUI("bench", res=SIZE, show_gui=False)
     ends = [np.stack(canvas.world_to_pixel(*points[edges[:, k]].T), axis=1) / SIZE for k in (0, 1)]
-    gui_s = median_seconds(lambda: gui.lines(ends[0], ends[1], radius=1, color=0x1A1A1A), repeats) / GUI_SEGMENTS
+    lines_s = median_seconds(lambda: gui.lines(ends[0], ends[1], radius=1, color=0x1A1A1A), repeats)
+
+    def one_by_one():
+        for a, b in zip(*ends):
+            gui.line(a, b, radius=1, color=0x1A1A1A)
+
+    line_s = median_seconds(one_by_one, repeats)
     gui.close()
 
+    per_gui = lines_s / GUI_SEGMENTS
     scene = f"{SIZE}x{SIZE}, {ITEMS:,} discs (r 2-4 px) + {ITEMS:,} segments (10 px, 1 px wide)"
     return [
         figure("canvas frame", frame_s * 1e3, "ms", f"{scene} + to_numpy, median of {repeats}; target ≤ 20 ms"),
         figure("canvas segment", ours_s * 1e6, "µs", f"segments() alone over {ITEMS:,} segments"),
-        figure("ti.GUI segment", gui_s * 1e6, "µs", f"gui.lines() over {GUI_SEGMENTS:,} of the same segments"),
-        figure("canvas speed-up per segment over ti.GUI", gui_s / ours_s, "x", "target ≥ 50x"),
+        figure("ti.GUI segment, gui.lines", per_gui * 1e6, "µs", f"{GUI_SEGMENTS:,} of the same segments in one call"),
+        figure("ti.GUI segment, gui.line", line_s / GUI_SEGMENTS * 1e6, "µs", "one call per segment"),
+        figure("canvas speed-up per segment over gui.lines", per_gui / ours_s, "x",
+               "target ≥ 50x; both anti-aliased"),
     ]
 
 

@@ -60,7 +60,7 @@ class GifWriter:
                 scene.step()
                 gif.append(canvas.to_numpy())
 
-    Frames are quantised as they arrive and held as 8-bit palette images (a quarter of the RGB
+    Frames are quantised as they arrive and held as 8-bit palette images (a third of the RGB
     size) until the file is encoded on close.
     """
 
