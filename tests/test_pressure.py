@@ -108,7 +108,7 @@ def test_pressure_force_is_minus_gradient_of_gas_energy():
 def test_all_shell_forces_are_minus_gradient_of_total_energy():
     """The assembled force of a whole scene (springs, bend springs, gas, gravity, the ground)
     with v = 0 and no damping is -∇(E_p + E_elastic + E_gas): read off one step as f = m v'/dt."""
-    s = load(n_points=12, k_bend=50.0, k_d=0.0, contact_damping=0.0, drop_height=0.2)
+    s = load(n_points=12, k_bend=50.0, k_d=0.0, contact_damping=0.0, drop_height=0.2, substeps=1)
     rng = np.random.default_rng(3)
     x0 = s.initial_conditions()[0] + rng.normal(scale=0.02, size=(12, 2))
     assert (x0[:, 1] < 0).any(), "some points should touch the ground"
@@ -124,7 +124,7 @@ def test_all_shell_forces_are_minus_gradient_of_total_energy():
     grad = numerical_gradient(energy, x0)
     s.x.from_numpy(x0)
     s.v.from_numpy(zero)
-    s.substep(0.0)
+    s.advance()  # one substep
     force = s.p.mass * s.v.to_numpy() / s.p.dt
     assert np.abs(force + grad).max() < 1e-6 * np.abs(force).max()
 

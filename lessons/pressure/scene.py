@@ -13,6 +13,7 @@ per-point contact record — so no float is ever added atomically into the state
 bit-identical across thread counts.
 """
 import math
+import types
 
 import numpy as np
 import taichi as ti
@@ -22,11 +23,12 @@ from sandbox import Param
 
 vec2 = sandbox.vec2
 
-#: Most balloons a balloon's contact search looks at: those whose bounding circles overlap its own.
-NEIGHBOUR_CAPACITY = 32
 #: The gas pressure never uses an area below this fraction of the rest area: P stays finite even if
 #: a shell were crushed flat or turned inside out (the crush preset shows it never needs to act).
 AREA_FLOOR = 1e-6
+#: Most neighbours (balloons whose bounding circles overlap) a balloon's contact search holds:
+#: round balloons of similar size that barely overlap have at most about six.
+NEIGHBOUR_CAPACITY = 24
 
 
 # -- formulas -----------------------------------------------------------------------------------
@@ -184,150 +186,167 @@ def wall_contacts(xi, vi, k_c: float, c_n: float, mu: float, m: float, dt: float
 
 
 # -- kernels ------------------------------------------------------------------------------------
-# One substep is 2 launches for lone balloons (shells, integrate) and 4 with balloon contacts
-# (shells, neighbours, contacts, integrate): each pass needs the whole previous one done.
+# A kernel launch costs tens of microseconds (more with every argument), so one substep is one
+# launch of three passes, each needing the whole previous one done: the balloons' shapes, the
+# contacts between balloons, the forces and the step. The coefficients travel in one table with a
+# row per substep of the frame (written once per frame), not as two dozen scalar arguments.
+COEFFICIENTS = ("dt", "mass", "gravity", "nRT", "area_floor", "rest_area", "rest", "rest_bend",
+                "k_s", "k_d", "k_bend", "k_contact", "contact_damping", "friction", "half_width",
+                "plate_low", "plate_high", "plate_speed", "drag_x", "drag_y")
+C = types.SimpleNamespace(**{name: k for k, name in enumerate(COEFFICIENTS)})
+
+
+@ti.func
+def shell_shape(x: ti.template(), base: int, n_points: int):
+    """A balloon's area A (shoelace), centroid c and reach r = max |x_j - c| (its bounding circle)."""
+    a = 0.0
+    c = vec2(0.0, 0.0)
+    for j in range(n_points):
+        a += shoelace_term(x[base + j], x[base + (j + 1) % n_points])
+        c += x[base + j]
+    c /= n_points
+    r = 0.0
+    for j in range(n_points):
+        r = ti.max(r, (x[base + j] - c).norm())
+    return a, c, r
+
+
+@ti.func
+def circles_overlap(centre: ti.template(), reach: ti.template(), b: int, c: int):
+    """Do the bounding circles of balloons b and c overlap: |c_b - c_c| <= r_b + r_c?"""
+    d = centre[c] - centre[b]
+    r = reach[b] + reach[c]
+    return d.dot(d) <= r * r
+
+
+@ti.func
+def deepest_contact(x: ti.template(), centre: ti.template(), reach: ti.template(),
+                    neighbours: ti.template(), i: int, n_points: int):
+    """The deepest other shell that point i is inside: (depth, nearest edge k or -1, t on it,
+    the edge's outward normal). Only the neighbours of i's balloon whose bounding circles hold
+    the point are tested."""
+    b = i // n_points
+    xi = x[i]
+    deepest, edge, t_edge = 0.0, -1, 0.0
+    normal = vec2(0.0, 0.0)
+    for q in range(ti.min(neighbours[b, 0], neighbours.shape[1] - 1)):
+        c = neighbours[b, q + 1]
+        d = xi - centre[c]
+        if d.dot(d) <= reach[c] * reach[c]:
+            inside, depth, k, t, n = polygon_contact(x, c * n_points, n_points, xi)
+            if inside and depth > deepest:
+                deepest, edge, t_edge, normal = depth, k, t, n
+    return deepest, edge, t_edge, normal
+
+
+@ti.func
+def edge_end(k: int, n_points: int):
+    """The point after k around its ring (the other end of edge k)."""
+    return k - k % n_points + (k % n_points + 1) % n_points
+
+
 @ti.kernel
-def measure_shells(x: ti.types.ndarray(), n_points: int, area: ti.types.ndarray(),
-                   centre: ti.types.ndarray(), reach: ti.types.ndarray()):
-    """Per balloon: its area A, its centroid and the radius of the circle about it that holds it."""
+def substep_kernel(x: ti.types.ndarray(), v: ti.types.ndarray(), x_out: ti.types.ndarray(),
+                   v_out: ti.types.ndarray(), area: ti.types.ndarray(), centre: ti.types.ndarray(),
+                   reach: ti.types.ndarray(), contact_edge: ti.types.ndarray(),
+                   contact_t: ti.types.ndarray(), contact_depth: ti.types.ndarray(),
+                   contact_push: ti.types.ndarray(), neighbours: ti.types.ndarray(),
+                   coef: ti.types.ndarray(), s: int, drag_index: int,
+                   bend: ti.template(), balloon_contacts: ti.template(), ground: ti.template(),
+                   walls: ti.template(), plates: ti.template()):
+    """One symplectic Euler step from (x, v) into (x_out, v_out) with the coefficients of row s:
+    gather f_i per point, then v' = v + dt f/m, x' = x + dt v'."""
     for b in area:
-        base = b * n_points
-        a = 0.0
-        c = vec2(0.0, 0.0)
-        for j in range(n_points):
-            a += shoelace_term(x[base + j], x[base + (j + 1) % n_points])
-            c += x[base + j]
-        c /= n_points
-        r = 0.0
-        for j in range(n_points):
-            r = ti.max(r, (x[base + j] - c).norm())
-        area[b], centre[b], reach[b] = a, c, r
-
-
-@ti.kernel
-def find_neighbours(centre: ti.types.ndarray(), reach: ti.types.ndarray(),
-                    neighbours: ti.types.ndarray(), n_neighbours: ti.types.ndarray()):
-    """Per balloon: the other balloons whose bounding circles overlap its own (a symmetric list)."""
-    n_balloons = centre.shape[0]
-    capacity = neighbours.shape[1]
-    for b in n_neighbours:
-        count = 0
-        for c in range(n_balloons):
-            if c != b and (centre[c] - centre[b]).norm() <= reach[b] + reach[c]:
-                if count < capacity:
-                    neighbours[b, count] = c
-                count += 1
-        n_neighbours[b] = count
-
-
-@ti.kernel
-def find_contacts(x: ti.types.ndarray(), v: ti.types.ndarray(), n_points: int,
-                  centre: ti.types.ndarray(), reach: ti.types.ndarray(),
-                  neighbours: ti.types.ndarray(), n_neighbours: ti.types.ndarray(),
-                  contact_edge: ti.types.ndarray(), contact_t: ti.types.ndarray(),
-                  contact_depth: ti.types.ndarray(), contact_push: ti.types.ndarray(),
-                  k_c: float, c_n: float, mu: float, m: float, dt: float):
-    """Per point: the deepest other shell it is inside, the nearest edge of that shell, and the
-    contact force on the point (the edge's two ends take the opposite, see integrate)."""
-    capacity = neighbours.shape[1]
-    for i in contact_edge:
-        b = i // n_points
-        xi = x[i]
-        deepest, edge, t_edge = 0.0, -1, 0.0
-        normal = vec2(0.0, 0.0)
-        for q in range(ti.min(n_neighbours[b], capacity)):
-            c = neighbours[b, q]
-            if (xi - centre[c]).norm() <= reach[c]:
-                inside, depth, k, t, n = polygon_contact(x, c * n_points, n_points, xi)
-                if inside and depth > deepest:
-                    deepest, edge, t_edge, normal = depth, k, t, n
-        push = vec2(0.0, 0.0)
-        if edge >= 0:
-            k_next = edge - edge % n_points + (edge % n_points + 1) % n_points
-            v_edge = (1.0 - t_edge) * v[edge] + t_edge * v[k_next]
-            push = contact_force(deepest, normal, v[i] - v_edge, k_c, c_n, mu, m, dt)
-        contact_edge[i], contact_t[i], contact_depth[i], contact_push[i] = edge, t_edge, deepest, push
-
-
-@ti.kernel
-def integrate(x: ti.types.ndarray(), v: ti.types.ndarray(), x_new: ti.types.ndarray(),
-              v_new: ti.types.ndarray(), area: ti.types.ndarray(),
-              neighbours: ti.types.ndarray(), n_neighbours: ti.types.ndarray(),
-              contact_edge: ti.types.ndarray(), contact_t: ti.types.ndarray(),
-              contact_push: ti.types.ndarray(),
-              bend: ti.template(), balloon_contacts: ti.template(), ground: ti.template(),
-              walls: ti.template(), plates: ti.template(),
-              n_points: int, dt: float, m: float, gravity: float, nRT: float, area_floor: float,
-              rest: float, rest_bend: float, k_s: float, k_d: float, k_bend: float,
-              k_c: float, c_n: float, mu: float, half_width: float,
-              plate_low: float, plate_high: float, plate_speed: float,
-              drag_index: int, drag_x: float, drag_y: float):
-    """Symplectic Euler for every point: gather f_i, then v' = v + dt f/m, x' = x + dt v'."""
+        n_points = x.shape[0] // area.shape[0]
+        area[b], centre[b], reach[b] = shell_shape(x, b * n_points, n_points)
+    if ti.static(balloon_contacts):
+        # neighbours[b] = (count, the balloons whose bounding circles overlap b's, in order).
+        for b in area:
+            count = 0
+            for c in range(area.shape[0]):
+                if c != b and circles_overlap(centre, reach, b, c):
+                    if count < neighbours.shape[1] - 1:
+                        neighbours[b, count + 1] = c
+                    count += 1
+            neighbours[b, 0] = count
+        for i in contact_edge:
+            n_points = x.shape[0] // area.shape[0]
+            depth, edge, t, normal = deepest_contact(x, centre, reach, neighbours, i, n_points)
+            push = vec2(0.0, 0.0)
+            if edge >= 0:
+                v_edge = (1.0 - t) * v[edge] + t * v[edge_end(edge, n_points)]
+                push = contact_force(depth, normal, v[i] - v_edge, coef[s, C.k_contact],
+                                     coef[s, C.contact_damping], coef[s, C.friction], coef[s, C.mass],
+                                     coef[s, C.dt])
+            contact_edge[i], contact_t[i], contact_depth[i], contact_push[i] = edge, t, depth, push
     for i in x:
+        n_points = x.shape[0] // area.shape[0]
+        dt, m, k_s, k_d = coef[s, C.dt], coef[s, C.mass], coef[s, C.k_s], coef[s, C.k_d]
         b, j = i // n_points, i % n_points
         base = b * n_points
         before, after = base + (j + n_points - 1) % n_points, base + (j + 1) % n_points
         xi, vi = x[i], v[i]
-        f = vec2(0.0, -m * gravity)
-        f += spring_force(xi, x[before], vi, v[before], rest, k_s, k_d)
-        f += spring_force(xi, x[after], vi, v[after], rest, k_s, k_d)
+        f = vec2(0.0, -m * coef[s, C.gravity])
+        f += spring_force(xi, x[before], vi, v[before], coef[s, C.rest], k_s, k_d)
+        f += spring_force(xi, x[after], vi, v[after], coef[s, C.rest], k_s, k_d)
         if ti.static(bend):
-            prev2, next2 = base + (j + n_points - 2) % n_points, base + (j + 2) % n_points
-            f += spring_force(xi, x[prev2], vi, v[prev2], rest_bend, k_bend, k_d)
-            f += spring_force(xi, x[next2], vi, v[next2], rest_bend, k_bend, k_d)
-        f += pressure_force(gas_pressure(nRT, area[b], area_floor), x[before], x[after])
-        wall_f, _ = wall_contacts(xi, vi, k_c, c_n, mu, m, dt, ground, walls, plates, half_width,
-                                  plate_low, plate_high, plate_speed)
+            before2, after2 = base + (j + n_points - 2) % n_points, base + (j + 2) % n_points
+            f += spring_force(xi, x[before2], vi, v[before2], coef[s, C.rest_bend], coef[s, C.k_bend], k_d)
+            f += spring_force(xi, x[after2], vi, v[after2], coef[s, C.rest_bend], coef[s, C.k_bend], k_d)
+        f += pressure_force(gas_pressure(coef[s, C.nRT], area[b], coef[s, C.area_floor]), x[before], x[after])
+        wall_f, _ = wall_contacts(xi, vi, coef[s, C.k_contact], coef[s, C.contact_damping], coef[s, C.friction],
+                                  m, dt, ground, walls, plates, coef[s, C.half_width], coef[s, C.plate_low],
+                                  coef[s, C.plate_high], coef[s, C.plate_speed])
         f += wall_f
         if ti.static(balloon_contacts):
             f += contact_push[i]
-            # Push back on this point's two edges from the points of other balloons inside us.
-            for q in range(ti.min(n_neighbours[b], neighbours.shape[1])):
-                other = neighbours[b, q] * n_points
-                for k in range(other, other + n_points):
+            # The push back on this point's two edges, from the points of other balloons inside
+            # this one (they can only be in balloons whose bounding circles overlap ours).
+            for q in range(ti.min(neighbours[b, 0], neighbours.shape[1] - 1)):
+                c = neighbours[b, q + 1]
+                for k in range(c * n_points, (c + 1) * n_points):
                     if contact_edge[k] == i:
                         f -= (1.0 - contact_t[k]) * contact_push[k]
                     elif contact_edge[k] == before:
                         f -= contact_t[k] * contact_push[k]
         if i == drag_index:
-            f += drag_force(xi, vi, vec2(drag_x, drag_y), m, dt)
+            f += drag_force(xi, vi, vec2(coef[s, C.drag_x], coef[s, C.drag_y]), m, dt)
         v_next = vi + dt * f / m
-        v_new[i] = v_next
-        x_new[i] = xi + dt * v_next
+        v_out[i] = v_next
+        x_out[i] = xi + dt * v_next
 
 
 @ti.kernel
 def point_energies(x: ti.types.ndarray(), v: ti.types.ndarray(), area: ti.types.ndarray(),
-                   contact_depth: ti.types.ndarray(), out: ti.types.ndarray(),
+                   contact_depth: ti.types.ndarray(), coef: ti.types.ndarray(), out: ti.types.ndarray(),
                    bend: ti.template(), balloon_contacts: ti.template(), ground: ti.template(),
-                   walls: ti.template(), plates: ti.template(),
-                   n_points: int, m: float, gravity: float, nRT: float, rest_area: float,
-                   area_floor: float, rest: float, rest_bend: float, k_s: float, k_bend: float,
-                   k_c: float, half_width: float, plate_low: float, plate_high: float):
-    """Per point: potential, elastic (its edge to i+1, its bend spring to i+2, its contacts) and,
-    on point 0 of each balloon, the balloon's gas energy. (Kinetic energy needs the synchronized
-    velocity: see Pressure.synchronized_velocity.)"""
+                   walls: ti.template(), plates: ti.template()):
+    """Per point, with the coefficients of row 0: potential, elastic (its edge to i+1, its bend
+    spring to i+2, its contacts) and, on point 0 of each balloon, the balloon's gas energy.
+    (Kinetic energy needs the synchronized velocity: see Pressure.synchronized_velocity.)"""
     for i in x:
+        n_points = x.shape[0] // area.shape[0]
         b, j = i // n_points, i % n_points
         base = b * n_points
         xi = x[i]
-        elastic = spring_energy(xi, x[base + (j + 1) % n_points], rest, k_s)
+        k_c = coef[0, C.k_contact]
+        elastic = spring_energy(xi, x[base + (j + 1) % n_points], coef[0, C.rest], coef[0, C.k_s])
         if ti.static(bend):
-            elastic += spring_energy(xi, x[base + (j + 2) % n_points], rest_bend, k_bend)
-        _, wall_e = wall_contacts(xi, v[i], k_c, 0.0, 0.0, m, 1.0, ground, walls, plates, half_width,
-                                  plate_low, plate_high, 0.0)
+            elastic += spring_energy(xi, x[base + (j + 2) % n_points], coef[0, C.rest_bend], coef[0, C.k_bend])
+        _, wall_e = wall_contacts(xi, v[i], k_c, 0.0, 0.0, 1.0, 1.0, ground, walls, plates,
+                                  coef[0, C.half_width], coef[0, C.plate_low], coef[0, C.plate_high], 0.0)
         elastic += wall_e
         if ti.static(balloon_contacts):
             elastic += contact_energy(contact_depth[i], k_c)
-        out[i, 0] = potential_energy(m, xi, gravity)
+        out[i, 0] = potential_energy(coef[0, C.mass], xi, coef[0, C.gravity])
         out[i, 1] = elastic
         out[i, 2] = 0.0
         if j == 0:
-            out[i, 2] = pressure_energy(nRT, area[b], rest_area, area_floor)
+            out[i, 2] = pressure_energy(coef[0, C.nRT], area[b], coef[0, C.rest_area], coef[0, C.area_floor])
 
 
 @ti.kernel
-def count_self_intersections(x: ti.types.ndarray(), n_points: int, out: ti.types.ndarray()):
+def count_self_intersections(x: ti.types.ndarray(), out: ti.types.ndarray(), n_points: int):
     """Per edge (i, i+1): how many later, non-adjacent edges of the same shell it crosses."""
     for i in out:
         b, j = i // n_points, i % n_points
@@ -430,7 +449,8 @@ class Pressure(sandbox.Scene):
         "area.rel_error": "max over balloons of |A / A_eq - 1|, A_eq the free equilibrium area for the current nRT",
         "area.min": "smallest enclosed area of any balloon (m²)",
         "shell.self_intersections": "crossing pairs of edges within a shell (a fold; 0 when healthy)",
-        "contact.max_depth": "deepest point of any shell inside another shell (m)",
+        "contact.max_depth": "deepest point of any shell inside another shell (m; with balloon contacts)",
+        "contact.overflow": "balloons with more overlapping neighbours than the contact search holds (must stay 0)",
     }
     grab_radius = 0.1
 
@@ -538,12 +558,13 @@ class Pressure(sandbox.Scene):
         self.centre = self.array("centre", p.n_balloons, "vec2")
         self.reach = self.array("reach", p.n_balloons)
         if self.contacts_on:
-            self.neighbours = self.array("neighbours", (p.n_balloons, min(p.n_balloons - 1, NEIGHBOUR_CAPACITY)), "int")
-            self.n_neighbours = self.array("n_neighbours", p.n_balloons, "int")
             self.contact_edge = self.array("contact_edge", n, "int")
             self.contact_t = self.array("contact_t", n)
             self.contact_depth = self.array("contact_depth", n)
             self.contact_push = self.array("contact_push", n, "vec2")
+            capacity = min(p.n_balloons - 1, NEIGHBOUR_CAPACITY)
+            self.neighbours = self.array("neighbours", (p.n_balloons, 1 + capacity), "int")
+        self.coefficients = self.array("coefficients", (p.substeps, len(COEFFICIENTS)))
         self.energy_terms = self.array("energy_terms", (n, 3))
         self.crossings = self.array("crossings", n, "int")
         r = p.radius
@@ -565,22 +586,6 @@ class Pressure(sandbox.Scene):
         self.v.from_numpy(v)
         self._energy_magnitude = None
 
-    def contact_arrays(self):
-        """The contact arrays, or stand-ins that the kernels compiled without contacts never read."""
-        if self.contacts_on:
-            return self.neighbours, self.n_neighbours, self.contact_edge, self.contact_t, self.contact_push
-        return self.crossings, self.crossings, self.crossings, self.area, self.x
-
-    def find_all_contacts(self):
-        """Areas, bounding circles and (with balloon contacts) the contact records of the state."""
-        p = self.p
-        measure_shells(self.x, p.n_points, self.area, self.centre, self.reach)
-        if self.contacts_on:
-            find_neighbours(self.centre, self.reach, self.neighbours, self.n_neighbours)
-            find_contacts(self.x, self.v, p.n_points, self.centre, self.reach, self.neighbours,
-                          self.n_neighbours, self.contact_edge, self.contact_t, self.contact_depth,
-                          self.contact_push, p.k_contact, p.contact_damping, p.friction, p.mass, p.dt)
-
     def surfaces(self, t):
         """(plate_low, plate_high, plate_speed) at time t (zeros without plates)."""
         if not self.p.plates:
@@ -589,26 +594,39 @@ class Pressure(sandbox.Scene):
         c = self.p.drop_height
         return c - 0.5 * gap, c + 0.5 * gap, speed
 
-    def step_into(self, t, x_out, v_out):
-        """One symplectic Euler step of the current state at time t, written into x_out, v_out."""
+    def write_coefficients(self, t0):
+        """The coefficient table of the frame starting at t0: row s holds the parameters (the
+        interactive ones as they are now) and the gas and plates at t0 + s dt."""
         p = self.p
-        self.find_all_contacts()
-        low, high, speed = self.surfaces(t)
-        integrate(self.x, self.v, x_out, v_out, self.area, *self.contact_arrays(),
-                  p.k_bend > 0, self.contacts_on, p.ground, p.walls, p.plates,
-                  p.n_points, p.dt, p.mass, p.gravity, self.gas_amount(t), AREA_FLOOR * self.rest_area,
-                  self.rest, self.rest_bend, p.k_s, p.k_d, p.k_bend, p.k_contact, p.contact_damping,
-                  p.friction, p.box_width / 2, low, high, speed,
-                  self.drag_index, float(self.drag_target[0]), float(self.drag_target[1]))
+        rows = []
+        for s in range(p.substeps):
+            t = t0 + s * p.dt
+            low, high, speed = self.surfaces(t)
+            values = dict(dt=p.dt, mass=p.mass, gravity=p.gravity, nRT=self.gas_amount(t),
+                          area_floor=AREA_FLOOR * self.rest_area, rest_area=self.rest_area,
+                          rest=self.rest, rest_bend=self.rest_bend, k_s=p.k_s, k_d=p.k_d,
+                          k_bend=p.k_bend, k_contact=p.k_contact, contact_damping=p.contact_damping,
+                          friction=p.friction, half_width=p.box_width / 2, plate_low=low,
+                          plate_high=high, plate_speed=speed, drag_x=float(self.drag_target[0]),
+                          drag_y=float(self.drag_target[1]))
+            rows.append([values[name] for name in COEFFICIENTS])
+        self.coefficients.from_numpy(np.array(rows, dtype=sandbox.runtime.np_float()))
 
-    def substep(self, t):
-        self.step_into(t, self.x_new, self.v_new)
-        self.x, self.x_new = self.x_new, self.x
-        self.v, self.v_new = self.v_new, self.v
+    def step_into(self, s, x_out, v_out):
+        """One symplectic Euler step of the state with coefficient row s, into x_out, v_out."""
+        p = self.p
+        contacts = (self.contact_edge, self.contact_t, self.contact_depth, self.contact_push, self.neighbours) \
+            if self.contacts_on else (self.crossings, self.area, self.area, self.x, self.energy_terms)  # stand-ins, never read
+        substep_kernel(self.x, self.v, x_out, v_out, self.area, self.centre, self.reach, *contacts,
+                       self.coefficients, s, self.drag_index, p.k_bend > 0, self.contacts_on,
+                       p.ground, p.walls, p.plates)
 
     def advance(self):
+        self.write_coefficients(self.time)
         for s in range(self.p.substeps):
-            self.substep(self.time + s * self.p.dt)
+            self.step_into(s, self.x_new, self.v_new)
+            self.x, self.x_new = self.x_new, self.x
+            self.v, self.v_new = self.v_new, self.v
         return self.p.substeps * self.p.dt
 
     # -- metrics, state, drawing ---------------------------------------------------------------
@@ -617,21 +635,19 @@ class Pressure(sandbox.Scene):
         the points to x_n is v at t_n - dt/2, so v(t_n) = v + (dt/2) f(x_n)/m = (v + v')/2 with v'
         the next step's velocity (computed here into scratch, the state is left alone). With it the
         measured energy error is O(dt²) and bounded; with v itself, free fall alone would show a
-        drift of g² dt t / 2 per kilogram."""
-        self.step_into(self.time, self.x_new, self.v_new)
+        drift of g² dt t / 2 per kilogram. The step also brings areas and contacts up to date."""
+        self.write_coefficients(self.time)
+        self.step_into(0, self.x_new, self.v_new)
         return 0.5 * (self.v.to_numpy().astype(np.float64) + self.v_new.to_numpy().astype(np.float64))
 
     def measure(self):
         p = self.p
         v = self.synchronized_velocity()
-        low, high, _ = self.surfaces(self.time)
         nRT = self.gas_amount(self.time)
-        depth = self.contact_depth if self.contacts_on else self.area
-        point_energies(self.x, self.v, self.area, depth, self.energy_terms, p.k_bend > 0, self.contacts_on,
-                       p.ground, p.walls, p.plates, p.n_points, p.mass, p.gravity, nRT, self.rest_area,
-                       AREA_FLOOR * self.rest_area, self.rest, self.rest_bend, p.k_s, p.k_bend,
-                       p.k_contact, p.box_width / 2, low, high)
-        count_self_intersections(self.x, p.n_points, self.crossings)
+        depth = self.contact_depth if self.contacts_on else self.area  # a stand-in, never read
+        point_energies(self.x, self.v, self.area, depth, self.coefficients, self.energy_terms,
+                       p.k_bend > 0, self.contacts_on, p.ground, p.walls, p.plates)
+        count_self_intersections(self.x, self.crossings, p.n_points)
         potential, elastic, gas = self.energy_terms.to_numpy().astype(np.float64).sum(axis=0)
         kinetic = 0.5 * p.mass * float((v * v).sum())  # E_k = Σ m |v|² / 2
         area = self.area.to_numpy().astype(np.float64)
@@ -643,8 +659,11 @@ class Pressure(sandbox.Scene):
             "area.rel_error": float(np.abs(area / regular_polygon_area(r_eq, p.n_points) - 1).max()),
             "area.min": float(area.min()),
             "shell.self_intersections": float(self.crossings.to_numpy().sum()),
-            "contact.max_depth": float(self.contact_depth.to_numpy().max()) if self.contacts_on else 0.0,
         }
+        if self.contacts_on:
+            out["contact.max_depth"] = float(self.contact_depth.to_numpy().max())
+            capacity = self.neighbours.shape[1] - 1
+            out["contact.overflow"] = float(np.count_nonzero(self.neighbours.to_numpy()[:, 0] > capacity))
         if self._energy_magnitude is None:
             self._energy_magnitude = abs(kinetic) + abs(potential) + abs(elastic) + abs(gas) + nRT * p.n_balloons
         return out
