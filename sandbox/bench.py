@@ -77,8 +77,10 @@ def render_wall_times(repeats=3, frames=120):
                    "--out", os.path.join(tmp, "p.gif")]
             for bucket in (cold, warm):
                 start = time.perf_counter()
-                subprocess.run(cmd, env=env, check=True, capture_output=True)
+                done = subprocess.run(cmd, env=env, capture_output=True, text=True)
                 bucket.append(time.perf_counter() - start)
+                if done.returncode != 0:
+                    raise RuntimeError(f"{' '.join(cmd[2:])} failed: {done.stderr.strip()[-500:]}")
     return statistics.median(cold), statistics.median(warm)
 
 

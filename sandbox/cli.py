@@ -70,6 +70,12 @@ def build_parser():
     p = sub.add_parser("bench", help="throughput, scaling and ratios against references")
     p.add_argument("lesson", nargs="?", default=None, help="a lesson, or 'core'; default: everything")
     p.add_argument("--quick", action="store_true", help="fewer repeats")
+    p.add_argument("--json", default=None, help="also write the figures to this JSON file")
+    _runtime_options(p)
+    p = sub.add_parser("report", help="every lesson's GIFs, study, stability and bench on one page")
+    p.add_argument("--out", default="report")
+    p.add_argument("--quick", action="store_true", help="a few minutes instead of the full runs")
+    p.add_argument("--lesson", action="append", default=None, help="only these lessons")
     _runtime_options(p)
     p = sub.add_parser("grade", help="grade a submission (or a folder of them) headlessly")
     p.add_argument("lesson")
@@ -164,7 +170,19 @@ def cmd_study(args):
 def cmd_bench(args):
     from .bench import run_bench
     _init(args, "f32")
-    run_bench(args.lesson, quick=args.quick)
+    results = run_bench(args.lesson, quick=args.quick)
+    if args.json:
+        import json
+        with open(args.json, "w") as f:
+            json.dump(results, f, indent=1)
+
+
+def cmd_report(args):
+    from .report import build, not_caught  # noqa: F401
+    _init(args, "f64")
+    path = build(args.out, quick=args.quick, lessons=args.lesson,
+                 progress=lambda msg: print(msg, file=sys.stderr) if sys.stderr.isatty() else None)
+    print(f"wrote {path}")
 
 
 def cmd_grade(args):
@@ -190,7 +208,7 @@ def cmd_grade(args):
 
 COMMANDS = {"list": cmd_list, "info": cmd_info, "render": cmd_render, "play": cmd_play,
             "study": cmd_study, "bench": cmd_bench,
-            "grade": cmd_grade}
+            "grade": cmd_grade, "report": cmd_report}
 
 
 def main(argv=None):
