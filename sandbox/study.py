@@ -97,8 +97,10 @@ def run_study(lesson, out_dir=".", quick=False, progress=None):
     module = lesson_module(lesson, "study")
     if module is None:
         raise ParamError(f"lesson {lesson} has no study")
-    if not os.path.isdir(out_dir):
-        raise ParamError(f"study output folder {out_dir!r} does not exist")
+    try:
+        os.makedirs(out_dir, exist_ok=True)
+    except OSError as e:
+        raise ParamError(f"study output folder {out_dir!r} cannot be made: {e.strerror}") from None
     if not os.access(out_dir, os.W_OK):
         raise ParamError(f"study output folder {out_dir!r} is not writable")
     study = module.study(quick=quick)
