@@ -278,11 +278,24 @@ def test_coincident_points_at_run_time_give_no_nan(integrator):
 
 
 # -- determinism and the command line --------------------------------------------------------------
-@pytest.mark.parametrize("preset, overrides", [("jelly", {}), ("cloth", dict(integrator="implicit_euler", nx=12, ny=12))])
+@pytest.mark.parametrize("preset, overrides", [("jelly", dict(serial_points=0)),
+                                               ("cloth", dict(integrator="implicit_euler", nx=12, ny=12))])
 def test_deterministic_across_runs_and_thread_counts(preset, overrides):
     one = state_digest("springs", preset, overrides, frames=5, threads=1)
     two = state_digest("springs", preset, overrides, frames=5, threads=2)
     assert one == two
+
+
+@pytest.mark.parametrize("integrator", ["symplectic_euler", "verlet", "rk4"])
+def test_whole_frames_in_one_serial_launch_are_bit_identical_to_parallel_substeps(integrator):
+    states = []
+    for serial_points in (10**6, 0):
+        scene = sandbox.load("springs", "jelly", integrator=integrator, serial_points=serial_points)
+        assert scene.serial == (serial_points > 0)
+        scene.run(8)
+        states.append(scene.state())
+    for key in ("x", "v"):
+        assert np.array_equal(states[0][key], states[1][key])
 
 
 def test_cli_stops_the_stiff_cloth_with_exit_3(tmp_path):

@@ -120,11 +120,22 @@ def obstacle_contact(x, v, centre, velocity, radius: float):
     return x, v
 
 
-# -- per-point helpers used by the kernels ------------------------------------------------------
+# -- what the kernels share ------------------------------------------------------------------------
+# The scalars of a substep travel in one small NumPy array (each kernel argument costs launch time;
+# the CPU backend reads the array in place): Springs.coefficients() fills it.
+K_S, K_D, MASS, GRAVITY, DRAG, FRICTION, DT, T0, OB_X, OB_Y, OB_SPEED, OB_STOP, OB_RADIUS = range(13)
+
+
+@ti.func
+def is_kinematic(i, kinematic: ti.template(), drag_index: int):
+    """Pinned points and the one the mouse drags move at their own velocity; no force acts on them."""
+    return kinematic[i] != 0 or i == drag_index
+
+
 @ti.func
 def internal_force(i, x: ti.template(), v: ti.template(), adj_start: ti.template(), adj_other: ti.template(),
                    adj_rest: ti.template(), k_s: float, k_d: float):
-    """f_i = Σ over the springs (i, j) of spring_force(x_i - x_j, v_i - v_j, r_ij)."""
+    """f_i = Σ over the springs (i, j) of spring_force(x_i - x_j, v_i - v_j, r_ij), gathered."""
     f = vec2(0.0, 0.0)
     xi, vi = x[i], v[i]
     for e in range(adj_start[i], adj_start[i + 1]):
@@ -134,128 +145,191 @@ def internal_force(i, x: ti.template(), v: ti.template(), adj_start: ti.template
 
 
 @ti.func
-def contacts(x, v, ground: ti.template(), obstacle: ti.template(), friction: float, ob_x: float, ob_y: float,
-             ob_vy: float, ob_radius: float):
-    if ti.static(obstacle):
-        x, v = obstacle_contact(x, v, vec2(ob_x, ob_y), vec2(0.0, ob_vy), ob_radius)
-    if ti.static(ground):
-        x, v = ground_contact(x, v, friction)
-    return x, v
-
-
-# -- kernels: one launch per substep; kinematic points (pinned, dragged) move with their velocity --
-@ti.kernel
-def euler_substep(x: ti.types.ndarray(), v: ti.types.ndarray(), x_out: ti.types.ndarray(),
-                  v_out: ti.types.ndarray(), kinematic: ti.types.ndarray(), adj_start: ti.types.ndarray(),
-                  adj_other: ti.types.ndarray(), adj_rest: ti.types.ndarray(), symplectic: ti.template(),
-                  ground: ti.template(), obstacle: ti.template(), k_s: float, k_d: float, mass: float,
-                  gravity: float, drag: float, friction: float, dt: float, ob_x: float, ob_y: float,
-                  ob_vy: float, ob_radius: float, drag_index: int):
-    """Explicit Euler  x' = x + dt v,  v' = v + dt a(x, v);
-    symplectic Euler v' = v + dt a(x, v),  x' = x + dt v'.  Reads x, v; writes x_out, v_out."""
-    for i in x:
-        xi, vi = x[i], v[i]
-        if kinematic[i] or i == drag_index:
-            xi += dt * vi
-        else:
-            a = internal_force(i, x, v, adj_start, adj_other, adj_rest, k_s, k_d) / mass \
-                + external_acceleration(vi, gravity, drag)
-            if ti.static(symplectic):
-                vi += dt * a
-                xi += dt * vi
-            else:
-                xi += dt * vi
-                vi += dt * a
-            xi, vi = contacts(xi, vi, ground, obstacle, friction, ob_x, ob_y, ob_vy, ob_radius)
-        x_out[i], v_out[i] = xi, vi
-
-
-@ti.kernel
-def accelerations(x: ti.types.ndarray(), v: ti.types.ndarray(), a: ti.types.ndarray(),
-                  kinematic: ti.types.ndarray(), adj_start: ti.types.ndarray(), adj_other: ti.types.ndarray(),
-                  adj_rest: ti.types.ndarray(), k_s: float, k_d: float, mass: float, gravity: float,
-                  drag: float, drag_index: int):
-    """a_i = f_i/m + (0, -g) - c v_i (0 for kinematic points): what velocity Verlet starts from."""
-    for i in x:
-        a[i] = vec2(0.0, 0.0)
-        if not (kinematic[i] or i == drag_index):
-            a[i] = internal_force(i, x, v, adj_start, adj_other, adj_rest, k_s, k_d) / mass \
-                + external_acceleration(v[i], gravity, drag)
-
-
-@ti.kernel
-def verlet_substep(x: ti.types.ndarray(), v: ti.types.ndarray(), v_out: ti.types.ndarray(),
-                   a: ti.types.ndarray(), kinematic: ti.types.ndarray(), adj_start: ti.types.ndarray(),
-                   adj_other: ti.types.ndarray(), adj_rest: ti.types.ndarray(), ground: ti.template(),
-                   obstacle: ti.template(), k_s: float, k_d: float, mass: float, gravity: float, drag: float,
-                   friction: float, dt: float, ob_x: float, ob_y: float, ob_vy: float, ob_radius: float,
-                   drag_index: int):
-    """Velocity Verlet: v½ = v + dt/2 a;  x' = x + dt v½;  v' = v½ + dt/2 a(x', v½).
-    (The damping force is evaluated at v½, which keeps it second order only without k_d.)"""
-    for i in x:  # kick and drift, each point on its own
-        xi, vi = x[i], v[i]
-        if kinematic[i] or i == drag_index:
-            xi += dt * vi
-        else:
-            vi += 0.5 * dt * a[i]
-            xi += dt * vi
-            xi, vi = contacts(xi, vi, ground, obstacle, friction, ob_x, ob_y, ob_vy, ob_radius)
-        x[i], v[i] = xi, vi
-    for i in x:  # the new accelerations and the second half kick
-        ai = vec2(0.0, 0.0)
-        if not (kinematic[i] or i == drag_index):
-            ai = internal_force(i, x, v, adj_start, adj_other, adj_rest, k_s, k_d) / mass \
-                + external_acceleration(v[i], gravity, drag)
-        a[i] = ai
-        v_out[i] = v[i] + 0.5 * dt * ai
+def acceleration(i, x: ti.template(), v: ti.template(), kinematic: ti.template(), adj_start: ti.template(),
+                 adj_other: ti.template(), adj_rest: ti.template(), c: ti.template(), drag_index: int):
+    """a_i = f_i/m + (0, -g) - c v_i; zero for kinematic points."""
+    a = vec2(0.0, 0.0)
+    if not is_kinematic(i, kinematic, drag_index):
+        a = internal_force(i, x, v, adj_start, adj_other, adj_rest, c[K_S], c[K_D]) / c[MASS] \
+            + external_acceleration(v[i], c[GRAVITY], c[DRAG])
+    return a
 
 
 @ti.func
-def rk4_derivative(i, x: ti.template(), v: ti.template(), kinematic: ti.template(), adj_start: ti.template(),
-                   adj_other: ti.template(), adj_rest: ti.template(), k_s: float, k_d: float, mass: float,
-                   gravity: float, drag: float, drag_index: int):
-    """(dx/dt, dv/dt) = (v, a(x, v)) at point i of the stage state (x, v)."""
-    a = vec2(0.0, 0.0)
-    if not (kinematic[i] or i == drag_index):
-        a = internal_force(i, x, v, adj_start, adj_other, adj_rest, k_s, k_d) / mass \
-            + external_acceleration(v[i], gravity, drag)
-    return v[i], a
+def contacts(x, v, t, ground: ti.template(), obstacle: ti.template(), c: ti.template()):
+    """The obstacle (its centre at time t comes down at OB_SPEED until OB_STOP), then the ground."""
+    if ti.static(obstacle):
+        y = c[OB_Y] - c[OB_SPEED] * t
+        vy = -c[OB_SPEED]
+        if y <= c[OB_STOP]:
+            y, vy = ti.min(c[OB_Y], c[OB_STOP]), 0.0
+        x, v = obstacle_contact(x, v, vec2(c[OB_X], y), vec2(0.0, vy), c[OB_RADIUS])
+    if ti.static(ground):
+        x, v = ground_contact(x, v, c[FRICTION])
+    return x, v
+
+
+# -- the integrators, one point at a time ------------------------------------------------------------
+@ti.func
+def euler_point(i, x: ti.template(), v: ti.template(), kinematic: ti.template(), adj_start: ti.template(),
+                adj_other: ti.template(), adj_rest: ti.template(), c: ti.template(), drag_index: int, t,
+                symplectic: ti.template(), ground: ti.template(), obstacle: ti.template()):
+    """Explicit Euler   x' = x + dt v,   v' = v + dt a(x, v);
+    symplectic Euler v' = v + dt a(x, v),   x' = x + dt v'   (the new velocity moves the point)."""
+    dt = c[DT]
+    xi, vi = x[i], v[i]
+    if is_kinematic(i, kinematic, drag_index):
+        xi += dt * vi
+    else:
+        a = acceleration(i, x, v, kinematic, adj_start, adj_other, adj_rest, c, drag_index)
+        if ti.static(symplectic):
+            vi += dt * a
+            xi += dt * vi
+        else:
+            xi += dt * vi
+            vi += dt * a
+        xi, vi = contacts(xi, vi, t + dt, ground, obstacle, c)
+    return xi, vi
+
+
+@ti.func
+def verlet_drift(i, x: ti.template(), v: ti.template(), a: ti.template(), kinematic: ti.template(),
+                 c: ti.template(), drag_index: int, t, ground: ti.template(), obstacle: ti.template()):
+    """Velocity Verlet, first half: v½ = v + dt/2 a;  x' = x + dt v½ (then the contacts)."""
+    dt = c[DT]
+    xi, vi = x[i], v[i] + 0.5 * dt * a[i]
+    xi += dt * vi
+    if not is_kinematic(i, kinematic, drag_index):
+        xi, vi = contacts(xi, vi, t + dt, ground, obstacle, c)
+    return xi, vi
+
+
+@ti.func
+def verlet_kick(i, x: ti.template(), v: ti.template(), kinematic: ti.template(), adj_start: ti.template(),
+                adj_other: ti.template(), adj_rest: ti.template(), c: ti.template(), drag_index: int):
+    """Velocity Verlet, second half: a' = a(x', v½);  v' = v½ + dt/2 a'. (The damping force is
+    taken at v½, so with k_d > 0 the method is no longer exactly symmetric.)"""
+    a = acceleration(i, x, v, kinematic, adj_start, adj_other, adj_rest, c, drag_index)
+    return a, v[i] + 0.5 * c[DT] * a
+
+
+@ti.func
+def rk4_stage(i, x: ti.template(), v: ti.template(), xs: ti.template(), vs: ti.template(), x_next: ti.template(),
+              v_next: ti.template(), kx: ti.template(), kv: ti.template(), kinematic: ti.template(),
+              adj_start: ti.template(), adj_other: ti.template(), adj_rest: ti.template(), c: ti.template(),
+              drag_index: int, weight: ti.template(), step: ti.template()):
+    """One RK4 stage at point i: the derivative k = (v_s, a(x_s, v_s)) of the stage state, added to
+    the sum with ``weight`` (1, 2, 2: the first stage starts the sum), and the next stage state
+    y + step dt k."""
+    dx = vs[i]
+    dv = acceleration(i, xs, vs, kinematic, adj_start, adj_other, adj_rest, c, drag_index)
+    if ti.static(weight == 1):
+        kx[i], kv[i] = dx, dv
+    else:
+        kx[i] += weight * dx
+        kv[i] += weight * dv
+    x_next[i] = x[i] + step * c[DT] * dx
+    v_next[i] = v[i] + step * c[DT] * dv
+
+
+@ti.func
+def rk4_last_stage(i, x: ti.template(), v: ti.template(), xs: ti.template(), vs: ti.template(), kx: ti.template(),
+                   kv: ti.template(), kinematic: ti.template(), adj_start: ti.template(), adj_other: ti.template(),
+                   adj_rest: ti.template(), c: ti.template(), drag_index: int, t, ground: ti.template(),
+                   obstacle: ti.template()):
+    """RK4's last stage: y' = y + dt (k1 + 2 k2 + 2 k3 + k4)/6, then the contacts."""
+    dt = c[DT]
+    dv = acceleration(i, xs, vs, kinematic, adj_start, adj_other, adj_rest, c, drag_index)
+    xi = x[i] + dt / 6.0 * (kx[i] + vs[i])
+    vi = v[i] + dt / 6.0 * (kv[i] + dv)
+    if not is_kinematic(i, kinematic, drag_index):
+        xi, vi = contacts(xi, vi, t + dt, ground, obstacle, c)
+    return xi, vi
+
+
+# -- kernels ---------------------------------------------------------------------------------------
+# serial=False: one substep, each loop parallel over the points (every loop costs ~50 µs of launch
+# on the CPU backend, so a substep is one loop for Euler, two for Verlet, four for RK4).
+# serial=True: all `substeps` of a frame in one launch on one thread — faster for small networks,
+# and bit-identical, since each point's update reads only the previous state.
+@ti.kernel
+def euler_frame(x: ti.types.ndarray(), v: ti.types.ndarray(), x_next: ti.types.ndarray(),
+                v_next: ti.types.ndarray(), kinematic: ti.types.ndarray(), adj_start: ti.types.ndarray(),
+                adj_other: ti.types.ndarray(), adj_rest: ti.types.ndarray(), c: ti.types.ndarray(),
+                drag_index: int, substeps: int, symplectic: ti.template(), ground: ti.template(),
+                obstacle: ti.template(), serial: ti.template()):
+    """(x, v) → (x_next, v_next) once (parallel) or `substeps` times ending in (x, v) (serial)."""
+    if ti.static(serial):
+        ti.loop_config(serialize=True)
+        for s in range(substeps):
+            t = c[T0] + s * c[DT]
+            for i in range(x.shape[0]):
+                x_next[i], v_next[i] = euler_point(i, x, v, kinematic, adj_start, adj_other, adj_rest, c,
+                                                   drag_index, t, symplectic, ground, obstacle)
+            for i in range(x.shape[0]):
+                x[i], v[i] = x_next[i], v_next[i]
+    else:
+        for i in x:
+            x_next[i], v_next[i] = euler_point(i, x, v, kinematic, adj_start, adj_other, adj_rest, c, drag_index,
+                                               c[T0], symplectic, ground, obstacle)
 
 
 @ti.kernel
-def rk4_substep(x: ti.types.ndarray(), v: ti.types.ndarray(), xa: ti.types.ndarray(), va: ti.types.ndarray(),
-                xb: ti.types.ndarray(), vb: ti.types.ndarray(), kx: ti.types.ndarray(), kv: ti.types.ndarray(),
-                kinematic: ti.types.ndarray(), adj_start: ti.types.ndarray(), adj_other: ti.types.ndarray(),
-                adj_rest: ti.types.ndarray(), ground: ti.template(), obstacle: ti.template(), k_s: float,
-                k_d: float, mass: float, gravity: float, drag: float, friction: float, dt: float, ob_x: float,
-                ob_y: float, ob_vy: float, ob_radius: float, drag_index: int):
+def verlet_frame(x: ti.types.ndarray(), v: ti.types.ndarray(), v_next: ti.types.ndarray(), a: ti.types.ndarray(),
+                 kinematic: ti.types.ndarray(), adj_start: ti.types.ndarray(), adj_other: ti.types.ndarray(),
+                 adj_rest: ti.types.ndarray(), c: ti.types.ndarray(), drag_index: int, substeps: int,
+                 ground: ti.template(), obstacle: ti.template(), serial: ti.template()):
+    """Drift (in place), then kick into v_next: once (parallel) or `substeps` times ending in v (serial)."""
+    if ti.static(serial):
+        ti.loop_config(serialize=True)
+        for s in range(substeps):
+            t = c[T0] + s * c[DT]
+            for i in range(x.shape[0]):
+                x[i], v[i] = verlet_drift(i, x, v, a, kinematic, c, drag_index, t, ground, obstacle)
+            for i in range(x.shape[0]):
+                a[i], v_next[i] = verlet_kick(i, x, v, kinematic, adj_start, adj_other, adj_rest, c, drag_index)
+            for i in range(x.shape[0]):
+                v[i] = v_next[i]
+    else:
+        for i in x:
+            x[i], v[i] = verlet_drift(i, x, v, a, kinematic, c, drag_index, c[T0], ground, obstacle)
+        for i in x:
+            a[i], v_next[i] = verlet_kick(i, x, v, kinematic, adj_start, adj_other, adj_rest, c, drag_index)
+
+
+@ti.kernel
+def rk4_frame(x: ti.types.ndarray(), v: ti.types.ndarray(), xa: ti.types.ndarray(), va: ti.types.ndarray(),
+              xb: ti.types.ndarray(), vb: ti.types.ndarray(), kx: ti.types.ndarray(), kv: ti.types.ndarray(),
+              kinematic: ti.types.ndarray(), adj_start: ti.types.ndarray(), adj_other: ti.types.ndarray(),
+              adj_rest: ti.types.ndarray(), c: ti.types.ndarray(), drag_index: int, substeps: int,
+              ground: ti.template(), obstacle: ti.template(), serial: ti.template()):
     """Classical RK4 on (x, v): k1 at the state, k2 and k3 at the half steps, k4 at the full step;
-    y' = y + dt (k1 + 2 k2 + 2 k3 + k4)/6. One loop per stage; the contacts act after the step."""
-    for i in x:
-        dx, dv = rk4_derivative(i, x, v, kinematic, adj_start, adj_other, adj_rest, k_s, k_d, mass, gravity, drag,
-                                drag_index)
-        kx[i], kv[i] = dx, dv
-        xa[i], va[i] = x[i] + 0.5 * dt * dx, v[i] + 0.5 * dt * dv
-    for i in x:
-        dx, dv = rk4_derivative(i, xa, va, kinematic, adj_start, adj_other, adj_rest, k_s, k_d, mass, gravity,
-                                drag, drag_index)
-        kx[i] += 2.0 * dx
-        kv[i] += 2.0 * dv
-        xb[i], vb[i] = x[i] + 0.5 * dt * dx, v[i] + 0.5 * dt * dv
-    for i in x:
-        dx, dv = rk4_derivative(i, xb, vb, kinematic, adj_start, adj_other, adj_rest, k_s, k_d, mass, gravity,
-                                drag, drag_index)
-        kx[i] += 2.0 * dx
-        kv[i] += 2.0 * dv
-        xa[i], va[i] = x[i] + dt * dx, v[i] + dt * dv
-    for i in x:
-        dx, dv = rk4_derivative(i, xa, va, kinematic, adj_start, adj_other, adj_rest, k_s, k_d, mass, gravity,
-                                drag, drag_index)
-        xi = x[i] + dt / 6.0 * (kx[i] + dx)
-        vi = v[i] + dt / 6.0 * (kv[i] + dv)
-        if not (kinematic[i] or i == drag_index):
-            xi, vi = contacts(xi, vi, ground, obstacle, friction, ob_x, ob_y, ob_vy, ob_radius)
-        x[i], v[i] = xi, vi
+    the stage states alternate between (xa, va) and (xb, vb). In place in (x, v)."""
+    if ti.static(serial):
+        ti.loop_config(serialize=True)
+        for s in range(substeps):
+            for i in range(x.shape[0]):
+                rk4_stage(i, x, v, x, v, xa, va, kx, kv, kinematic, adj_start, adj_other, adj_rest, c, drag_index,
+                          1, 0.5)
+            for i in range(x.shape[0]):
+                rk4_stage(i, x, v, xa, va, xb, vb, kx, kv, kinematic, adj_start, adj_other, adj_rest, c, drag_index,
+                          2, 0.5)
+            for i in range(x.shape[0]):
+                rk4_stage(i, x, v, xb, vb, xa, va, kx, kv, kinematic, adj_start, adj_other, adj_rest, c, drag_index,
+                          2, 1.0)
+            for i in range(x.shape[0]):
+                x[i], v[i] = rk4_last_stage(i, x, v, xa, va, kx, kv, kinematic, adj_start, adj_other, adj_rest, c,
+                                            drag_index, c[T0] + s * c[DT], ground, obstacle)
+    else:
+        for i in x:
+            rk4_stage(i, x, v, x, v, xa, va, kx, kv, kinematic, adj_start, adj_other, adj_rest, c, drag_index, 1, 0.5)
+        for i in x:
+            rk4_stage(i, x, v, xa, va, xb, vb, kx, kv, kinematic, adj_start, adj_other, adj_rest, c, drag_index, 2, 0.5)
+        for i in x:
+            rk4_stage(i, x, v, xb, vb, xa, va, kx, kv, kinematic, adj_start, adj_other, adj_rest, c, drag_index, 2, 1.0)
+        for i in x:
+            x[i], v[i] = rk4_last_stage(i, x, v, xa, va, kx, kv, kinematic, adj_start, adj_other, adj_rest, c,
+                                        drag_index, c[T0], ground, obstacle)
 
 
 # Implicit Euler (Baraff & Witkin): with K = ∂f/∂x and D = ∂f/∂v, one Newton step of backward Euler,
@@ -268,29 +342,29 @@ def rk4_substep(x: ti.types.ndarray(), v: ti.types.ndarray(), xa: ti.types.ndarr
 def implicit_assemble(x: ti.types.ndarray(), v: ti.types.ndarray(), kinematic: ti.types.ndarray(),
                       springs: ti.types.ndarray(), rest: ti.types.ndarray(), adj_start: ti.types.ndarray(),
                       adj_other: ti.types.ndarray(), adj_rest: ti.types.ndarray(), coupling: ti.types.ndarray(),
-                      b: ti.types.ndarray(), diagonal: ti.types.ndarray(), k_s: float, k_d: float, mass: float,
-                      gravity: float, drag: float, dt: float, drag_index: int):
+                      b: ti.types.ndarray(), diagonal: ti.types.ndarray(), c: ti.types.ndarray(), drag_index: int):
     """C_s = dt² S_s + dt D_s per spring; b = dt (f0 + dt K v0) and diag(A) per point."""
+    dt, k_s, k_d, mass = c[DT], c[K_S], c[K_D], c[MASS]
     for s in springs:
         d = x[springs[s][0]] - x[springs[s][1]]
         coupling[s] = dt * dt * spring_stiffness(d, rest[s], k_s) + dt * spring_damping(d, k_d)
     for i in x:
-        if kinematic[i] or i == drag_index:
+        if is_kinematic(i, kinematic, drag_index):
             b[i] = vec2(0.0, 0.0)
             diagonal[i] = vec2(1.0, 1.0)
         else:
             xi, vi = x[i], v[i]
-            f = mass * external_acceleration(vi, gravity, drag)
+            f = mass * external_acceleration(vi, c[GRAVITY], c[DRAG])
             k_v = vec2(0.0, 0.0)
-            diag = vec2(1.0, 1.0) * mass * (1.0 + dt * drag)
+            diag = vec2(1.0, 1.0) * mass * (1.0 + dt * c[DRAG])
             for e in range(adj_start[i], adj_start[i + 1]):
                 j = adj_other[e]
                 d = xi - x[j]
                 f += spring_force(d, vi - v[j], adj_rest[e], k_s, k_d)
                 stiffness = spring_stiffness(d, adj_rest[e], k_s)
                 k_v -= stiffness @ (vi - v[j])
-                c = dt * dt * stiffness + dt * spring_damping(d, k_d)
-                diag += vec2(c[0, 0], c[1, 1])
+                block = dt * dt * stiffness + dt * spring_damping(d, k_d)
+                diag += vec2(block[0, 0], block[1, 1])
             b[i] = dt * (f + dt * k_v)
             diagonal[i] = diag
 
@@ -298,18 +372,18 @@ def implicit_assemble(x: ti.types.ndarray(), v: ti.types.ndarray(), kinematic: t
 @ti.kernel
 def implicit_product(p: ti.types.ndarray(), out: ti.types.ndarray(), kinematic: ti.types.ndarray(),
                      adj_start: ti.types.ndarray(), adj_other: ti.types.ndarray(), adj_spring: ti.types.ndarray(),
-                     coupling: ti.types.ndarray(), mass: float, drag: float, dt: float, drag_index: int):
-    """out = A p = m (1 + dt c) p_i + Σ_s C_s (p_i - p_j), identity rows for kinematic points."""
+                     coupling: ti.types.ndarray(), c: ti.types.ndarray(), drag_index: int):
+    """out = A p:  (A p)_i = m (1 + dt c) p_i + Σ_s C_s (p_i - p_j), identity rows for kinematic points."""
     for i in p:
-        if kinematic[i] or i == drag_index:
+        if is_kinematic(i, kinematic, drag_index):
             out[i] = p[i]
         else:
             pi = p[i]
-            y = mass * (1.0 + dt * drag) * pi
+            y = c[MASS] * (1.0 + c[DT] * c[DRAG]) * pi
             for e in range(adj_start[i], adj_start[i + 1]):
                 j = adj_other[e]
                 pj = p[j]
-                if kinematic[j] or j == drag_index:
+                if is_kinematic(j, kinematic, drag_index):
                     pj = vec2(0.0, 0.0)
                 y += coupling[adj_spring[e]] @ (pi - pj)
             out[i] = y
@@ -317,15 +391,24 @@ def implicit_product(p: ti.types.ndarray(), out: ti.types.ndarray(), kinematic: 
 
 @ti.kernel
 def implicit_finish(x: ti.types.ndarray(), v: ti.types.ndarray(), dv: ti.types.ndarray(),
-                    kinematic: ti.types.ndarray(), ground: ti.template(), obstacle: ti.template(), friction: float,
-                    dt: float, ob_x: float, ob_y: float, ob_vy: float, ob_radius: float, drag_index: int):
+                    kinematic: ti.types.ndarray(), c: ti.types.ndarray(), drag_index: int, ground: ti.template(),
+                    obstacle: ti.template()):
     """v' = v0 + Δv,  x' = x0 + dt v', then the contacts."""
     for i in x:
         vi = v[i] + dv[i]
-        xi = x[i] + dt * vi
-        if not (kinematic[i] or i == drag_index):
-            xi, vi = contacts(xi, vi, ground, obstacle, friction, ob_x, ob_y, ob_vy, ob_radius)
+        xi = x[i] + c[DT] * vi
+        if not is_kinematic(i, kinematic, drag_index):
+            xi, vi = contacts(xi, vi, c[T0] + c[DT], ground, obstacle, c)
         x[i], v[i] = xi, vi
+
+
+@ti.kernel
+def accelerations(x: ti.types.ndarray(), v: ti.types.ndarray(), a: ti.types.ndarray(),
+                  kinematic: ti.types.ndarray(), adj_start: ti.types.ndarray(), adj_other: ti.types.ndarray(),
+                  adj_rest: ti.types.ndarray(), c: ti.types.ndarray(), drag_index: int):
+    """a_i = a(x, v)_i: what velocity Verlet starts from."""
+    for i in x:
+        a[i] = acceleration(i, x, v, kinematic, adj_start, adj_other, adj_rest, c, drag_index)
 
 
 @ti.kernel
@@ -403,6 +486,8 @@ class Springs(sandbox.Scene):
               interactive=True),
         Param("cg_max_iterations", 200, "implicit Euler: CG iteration cap", low=1, high=100_000, interactive=True),
         Param("cg_warm_start", True, "implicit Euler: start CG from the previous substep's Δv", interactive=True),
+        Param("serial_points", 256, "networks of at most this many points run a whole frame in one single-threaded "
+              "kernel launch (explicit methods; the result is bit-identical)", low=0, high=10**9),
     )
     _jelly = dict(nx=12, ny=12, spacing=0.05, origin_x=-0.275, origin_y=0.35, angle=0.35, pin="none",
                   k_s=2000.0, k_d=0.05, mass=0.01, dt=1 / 2400, substeps=40, friction=0.8)
@@ -484,7 +569,7 @@ class Springs(sandbox.Scene):
         self.adj_other = self.array("adj_other", 2 * m, "int")
         self.adj_rest = self.array("adj_rest", 2 * m)
         integrator = self.p.integrator
-        if integrator in ("explicit_euler", "symplectic_euler"):
+        if integrator in ("explicit_euler", "symplectic_euler"):  # ping-pong buffers
             self.x_next = self.array("x_next", n, "vec2")
             self.v_next = self.array("v_next", n, "vec2")
         elif integrator == "verlet":
@@ -515,6 +600,7 @@ class Springs(sandbox.Scene):
         self.adj_start.from_numpy(start.astype(np.int32))
         self.adj_other.from_numpy(other.astype(np.int32))
         self.adj_rest.from_numpy(net.rest[spring].astype(fl))
+        self.adjacency = (self.adj_start, self.adj_other, self.adj_rest)
         self._degree = net.stiffness_degree()
 
     def initial_positions(self):
@@ -545,23 +631,36 @@ class Springs(sandbox.Scene):
         self.x.from_numpy(np.asarray(x, dtype=fl))
         self.v.from_numpy(np.asarray(v, dtype=fl))
         if self.p.integrator == "implicit_euler":
-            self.dv.from_numpy(np.zeros((self.n_points, 2), fl))
+            self.dv.fill(0.0)
         if self.p.integrator == "verlet":
-            p = self.p
-            accelerations(self.x, self.v, self.a, self.kinematic, self.adj_start, self.adj_other, self.adj_rest,
-                          p.k_s, p.k_d, p.mass, p.gravity, p.drag, self.drag_index)
+            accelerations(self.x, self.v, self.a, self.kinematic, *self.adjacency, self.coefficients(self.time),
+                          self.drag_index)
         self._metrics = None
         self._reference_energy = None
         self._reference_energy = self.metrics()["energy.total"]
 
     # -- time stepping --------------------------------------------------------------------------
+    def coefficients(self, t):
+        """The scalars the kernels read, at time t (see K_S, K_D, ... above)."""
+        p = self.p
+        c = np.zeros(13, dtype=np_float())
+        c[[K_S, K_D, MASS, GRAVITY, DRAG, FRICTION, DT, T0]] = p.k_s, p.k_d, p.mass, p.gravity, p.drag, \
+            p.friction, p.dt, t
+        c[[OB_X, OB_Y, OB_SPEED, OB_STOP, OB_RADIUS]] = p.obstacle_x, p.obstacle_y, p.obstacle_speed, \
+            p.obstacle_stop, p.obstacle_radius
+        return c
+
     def obstacle_at(self, t):
-        """(x, y, vy) of the disc's centre at time t: down at obstacle_speed until obstacle_stop."""
+        """(x, y) of the disc's centre at time t: it comes down at obstacle_speed until obstacle_stop
+        (as ``contacts`` computes it in the kernels)."""
         p = self.p
         y = p.obstacle_y - p.obstacle_speed * t
-        if y > p.obstacle_stop:
-            return p.obstacle_x, y, -p.obstacle_speed
-        return p.obstacle_x, min(p.obstacle_y, p.obstacle_stop), 0.0
+        return p.obstacle_x, (y if y > p.obstacle_stop else min(p.obstacle_y, p.obstacle_stop))
+
+    @property
+    def serial(self):
+        """Whether whole frames run in one single-threaded launch (small networks, explicit methods)."""
+        return self.n_points <= self.p.serial_points and self.p.integrator != "implicit_euler"
 
     def advance(self):
         p = self.p
@@ -570,49 +669,50 @@ class Springs(sandbox.Scene):
             x = self.x.to_numpy()[self.drag_index]
             vx, vy = (np.asarray(self.drag_target) - x) / frame_time
             set_velocity(self.v, self.drag_index, float(vx), float(vy))
+        c = self.coefficients(self.time)
+        model = (self.kinematic, *self.adjacency, c, self.drag_index)
+        if self.serial:
+            if p.integrator in ("explicit_euler", "symplectic_euler"):
+                euler_frame(self.x, self.v, self.x_next, self.v_next, *model, p.substeps,
+                            p.integrator == "symplectic_euler", p.ground, p.obstacle, True)
+            elif p.integrator == "verlet":
+                verlet_frame(self.x, self.v, self.v_next, self.a, *model, p.substeps, p.ground, p.obstacle, True)
+            else:
+                rk4_frame(self.x, self.v, *self.rk4_buffers, *model, p.substeps, p.ground, p.obstacle, True)
+            return frame_time
         self._cg_iterations, self._cg_residuals = [], []
         for s in range(p.substeps):
-            self.substep_at(self.time + s * p.dt)
+            c[T0] = self.time + s * p.dt
+            if p.integrator in ("explicit_euler", "symplectic_euler"):
+                euler_frame(self.x, self.v, self.x_next, self.v_next, *model, 1, p.integrator == "symplectic_euler",
+                            p.ground, p.obstacle, False)
+                self.x, self.x_next, self.v, self.v_next = self.x_next, self.x, self.v_next, self.v
+            elif p.integrator == "verlet":
+                verlet_frame(self.x, self.v, self.v_next, self.a, *model, 1, p.ground, p.obstacle, False)
+                self.v, self.v_next = self.v_next, self.v
+            elif p.integrator == "rk4":
+                rk4_frame(self.x, self.v, *self.rk4_buffers, *model, 1, p.ground, p.obstacle, False)
+            else:
+                self.implicit_substep(c)
         return frame_time
 
-    def substep_at(self, t):
+    def implicit_substep(self, c):
+        """One Baraff–Witkin step: assemble, solve A Δv = b by CG from the last Δv, move."""
         p = self.p
-        ob = self.obstacle_at(t + p.dt) + (p.obstacle_radius,)
-        adj = (self.adj_start, self.adj_other, self.adj_rest)
-        forces = (p.k_s, p.k_d, p.mass, p.gravity, p.drag)
-        if p.integrator in ("explicit_euler", "symplectic_euler"):
-            euler_substep(self.x, self.v, self.x_next, self.v_next, self.kinematic, *adj,
-                          p.integrator == "symplectic_euler", p.ground, p.obstacle, *forces, p.friction, p.dt, *ob,
-                          self.drag_index)
-            self.x, self.x_next, self.v, self.v_next = self.x_next, self.x, self.v_next, self.v
-        elif p.integrator == "verlet":
-            verlet_substep(self.x, self.v, self.v_next, self.a, self.kinematic, *adj, p.ground, p.obstacle, *forces,
-                           p.friction, p.dt, *ob, self.drag_index)
-            self.v, self.v_next = self.v_next, self.v
-        elif p.integrator == "rk4":
-            rk4_substep(self.x, self.v, *self.rk4_buffers, self.kinematic, *adj, p.ground, p.obstacle, *forces,
-                        p.friction, p.dt, *ob, self.drag_index)
-        else:
-            self.implicit_substep(ob)
-
-    def implicit_substep(self, ob):
-        p = self.p
-        implicit_assemble(self.x, self.v, self.kinematic, self.springs, self.rest, self.adj_start, self.adj_other,
-                          self.adj_rest, self.coupling, self.b, self.diagonal, p.k_s, p.k_d, p.mass, p.gravity,
-                          p.drag, p.dt, self.drag_index)
+        implicit_assemble(self.x, self.v, self.kinematic, self.springs, self.rest, *self.adjacency, self.coupling,
+                          self.b, self.diagonal, c, self.drag_index)
         if not p.cg_warm_start:
             self.dv.fill(0.0)
 
         def product(vector, out):
             implicit_product(vector, out, self.kinematic, self.adj_start, self.adj_other, self.adj_spring,
-                             self.coupling, p.mass, p.drag, p.dt, self.drag_index)
+                             self.coupling, c, self.drag_index)
 
         iterations, residual = self.cg.solve(product, self.diagonal, self.b, self.dv, p.cg_tolerance,
                                              p.cg_max_iterations)
         self._cg_iterations.append(iterations)
         self._cg_residuals.append(residual)
-        implicit_finish(self.x, self.v, self.dv, self.kinematic, p.ground, p.obstacle, p.friction, p.dt, *ob,
-                        self.drag_index)
+        implicit_finish(self.x, self.v, self.dv, self.kinematic, c, self.drag_index, p.ground, p.obstacle)
 
     # -- measuring -------------------------------------------------------------------------------
     def measure(self):
@@ -646,7 +746,7 @@ class Springs(sandbox.Scene):
     def forces(self):
         """The spring forces on every point at the current state, (N, 2) newtons."""
         out = ti.ndarray(vec2, self.n_points)
-        spring_forces(self.x, self.v, out, self.adj_start, self.adj_other, self.adj_rest, self.p.k_s, self.p.k_d)
+        spring_forces(self.x, self.v, out, *self.adjacency, self.p.k_s, self.p.k_d)
         return out.to_numpy().astype(np.float64)
 
     def dt_omega(self):
@@ -723,7 +823,7 @@ class Springs(sandbox.Scene):
         if len(pinned):
             canvas.discs(x, 2 * width, (0.1, 0.1, 0.1), indices=pinned.astype(np.int32))
         if self.p.obstacle:
-            ox, oy, _ = self.obstacle_at(self.time)
+            ox, oy = self.obstacle_at(self.time)
             canvas.discs(np.array([[ox, oy]]), self.p.obstacle_radius, (0.35, 0.35, 0.4))
 
     def spring_strain(self, x):
