@@ -22,8 +22,10 @@ def project_stick(x: ti.types.ndarray(), w: ti.types.ndarray(), d_min: float, d_
 
 
 @ti.kernel
-def project_angle(x: ti.types.ndarray(), w: ti.types.ndarray(), theta_min: float, theta_max: float) -> int:
-    dxi, dxj, dxk, active = ragdoll.angle_correction(x[0], x[1], x[2], w[0], w[1], w[2], theta_min, theta_max)
+def project_angle(x: ti.types.ndarray(), w: ti.types.ndarray(), theta_min: float, theta_max: float,
+                  cone: ti.types.ndarray()) -> int:
+    dxi, dxj, dxk, active = ragdoll.angle_correction(x[0], x[1], x[2], w[0], w[1], w[2], theta_min, theta_max,
+                                                     ragdoll.vec3(cone[0], cone[1], cone[2]))
     x[0] += dxi
     x[1] += dxj
     x[2] += dxk
@@ -76,15 +78,13 @@ def test_angle_projection_conserves_momentum_and_reaches_the_range():
     x0 = np.array([[-1.0, 0.0], [0.0, 0.0], [0.3, 0.9]]) + rng.normal(0, 0.05, (3, 2))
     m = np.array([1.0, 2.5, 0.4])
     lo, hi = math.pi - 0.3, math.pi + 0.3
-    x, w = vec_array(x0), float_array(1.0 / m)
+    x, w, cone = vec_array(x0), float_array(1.0 / m), float_array(model.angle_cone(lo, hi))
     assert not lo <= angle_of(x) <= hi
     for _ in range(20):
-        project_angle(x, w, lo, hi)
+        project_angle(x, w, lo, hi, cone)
         np.testing.assert_allclose(m @ x.to_numpy(), m @ x0, rtol=0, atol=1e-12)
     assert lo - 1e-9 <= angle_of(x) <= hi + 1e-9
-    # Rotation-invariant constraint: angular momentum about the origin is preserved too (first order),
-    # so a projection from rest turns nothing.
-    assert project_angle(x, w, lo, hi) == 0
+    assert project_angle(x, w, lo, hi, cone) == 0  # inside now: nothing more to do
 
 
 # -- the scene -----------------------------------------------------------------------------------------
@@ -127,3 +127,154 @@ def test_default_drop_keeps_constraints_and_stays_out_of_the_surfaces():
     # It went down the stairs: the hip ends well below and to the right of where it started.
     start, end = scene.bodies.x[6], scene.state()["x"][6]
     assert end[0] > start[0] + 1.0 and end[1] < start[1] - 1.0
+
+
+def perturbed(scene, sigma, seed=1):
+    """The scene's initial positions with Gaussian noise of ``sigma`` metres, at rest."""
+    return scene.bodies.x + np.random.default_rng(seed).normal(0.0, sigma, scene.bodies.x.shape)
+
+
+def error_after_one_substep(solver, iterations, x):
+    """constraint.max_rel_error after one weightless, collision-free substep from positions x at rest:
+    the projection alone."""
+    scene = sandbox.load("ragdoll", "standing", solver=solver, iterations=iterations, substeps=1, gravity=0.0,
+                         ground=False, walls=False)
+    scene.load_state(x)
+    scene.advance()
+    scene._metrics = None
+    return scene.metrics()["constraint.max_rel_error"]
+
+
+def test_constraint_error_falls_with_iterations_and_faster_for_gauss_seidel():
+    x = perturbed(sandbox.load("ragdoll", "standing"), 0.03)
+    counts = [1, 2, 4, 8, 16, 32]
+    jacobi = [error_after_one_substep("jacobi", n, x) for n in counts]
+    seidel = [error_after_one_substep("gauss_seidel", n, x) for n in counts]
+    assert all(np.diff(jacobi) < 0) and all(np.diff(seidel) < 0)
+    assert all(s < j for s, j in zip(seidel, jacobi))
+    assert seidel[-1] < 1e-3 * jacobi[-1]   # Gauss–Seidel converges at a far better rate per iteration
+
+
+def asymmetry(x, partner):
+    """How far positions are from their mirror image across x = 0."""
+    return max(np.abs(x[:, 0] + x[partner, 0]).max(), np.abs(x[:, 1] - x[partner, 1]).max())
+
+
+def test_jacobi_keeps_the_mirror_symmetric_ragdoll_symmetric_and_gauss_seidel_does_not():
+    partner = model.mirror_partner()
+    assert asymmetry(sandbox.load("ragdoll", "limp", tilt=0.0).bodies.x, partner) == 0.0
+    worst = {}
+    for solver in ("jacobi", "gauss_seidel"):
+        scene = sandbox.load("ragdoll", "limp", solver=solver, tilt=0.0, walls=False, start_y=1.0)
+        worst[solver] = 0.0
+        for _ in range(100):
+            scene.step()
+            worst[solver] = max(worst[solver], asymmetry(scene.state()["x"], partner))
+    assert worst["jacobi"] <= 1e-9
+    assert worst["gauss_seidel"] > 1e-3      # the sequential order tips it over to one side
+
+
+@pytest.mark.parametrize("solver", ["jacobi", "gauss_seidel"])
+def test_angle_constraints_bring_a_bent_ragdoll_into_range(solver):
+    scene = sandbox.load("ragdoll", "standing", solver=solver, iterations=500, substeps=1, gravity=0.0,
+                         ground=False, walls=False, tilt=0.0, angle_limit=0.5)
+    x = scene.bodies.x.copy()
+    x[[1, 2]] = x[3] + (x[[1, 2]] - x[3]) @ np.array([[0.0, -1.0], [1.0, 0.0]])   # left arm up 90°
+    x[9] = x[7] + (x[9] - x[7]) @ np.array([[0.0, 1.0], [-1.0, 0.0]])             # left shin bent 90°
+    scene.load_state(x)
+    assert scene.metrics()["angle.max_violation"] > 0.5
+    scene.advance()
+    scene._metrics = None
+    m = scene.metrics()
+    assert m["angle.max_violation"] < 1e-8 and m["constraint.max_rel_error"] < 1e-8
+    moved = scene.bodies.mass @ scene.state()["x"] - scene.bodies.mass @ x
+    if solver == "gauss_seidel":   # a sequence of projections that each keep Σ m x (Jacobi's mean
+        np.testing.assert_allclose(moved, 0.0, atol=1e-12)   # does not quite: see the README)
+
+
+def test_with_angle_constraints_the_standing_ragdoll_stays_up():
+    heads = {}
+    for preset in ("standing", "limp"):
+        scene = sandbox.load("ragdoll", preset)
+        scene.run(90)                                  # 3 s
+        heads[preset] = scene.state()["x"][model.HEAD, 1]
+    top = sandbox.load("ragdoll", "standing").bodies.x[model.HEAD, 1]
+    assert heads["standing"] > 0.9 * top                # "it can almost stand by itself"
+    assert heads["limp"] < 0.2 * top                    # the pile of spaghetti
+
+
+def test_friction_stops_a_sliding_pair_after_the_coulomb_distance():
+    for mu in (0.2, 0.5):
+        scene = sandbox.load("ragdoll", "rope", links=1, pin=False, speed=3.0, launch_angle=0.0, start_x=-2.0,
+                             start_y=0.02, obstacles="", friction=mu, walls=False)
+        x0 = scene.state()["x"][:, 0].copy()
+        scene.run(90)
+        slid = scene.state()["x"][:, 0] - x0
+        np.testing.assert_allclose(slid, 3.0 ** 2 / (2 * mu * 9.81), rtol=1e-4)   # v²/(2 μ g)
+        assert scene.metrics()["energy.kinetic"] == 0.0
+
+
+@pytest.mark.parametrize("preset", ["thrown", "heavy_head"])
+def test_extreme_presets_stay_finite_and_out_of_the_surfaces(preset):
+    scene = sandbox.load("ragdoll", preset)
+    rec = scene.run(60)                                # the guard would raise on NaN or energy growth
+    assert np.isfinite(scene.state()["x"]).all()
+    assert rec["penetration.max"].max() <= scene.bodies.radius.min()
+    assert rec["constraint.max_rel_error"][-1] < 0.01
+    assert rec["energy.total"].max() <= rec["energy.total"][0] * (1 + 1e-9)
+    w = scene.p.box_width / 2
+    assert (np.abs(scene.state()["x"][:, 0]) <= w).all()   # nothing went through a wall
+
+
+def test_the_rope_is_max_distance_only():
+    rope = dict(gravity=0.0, substeps=1, obstacles="", pin=False, links=10)
+    for min_stretch, expected in ((0.0, 0.5), (1.0, 1.0)):     # a rope keeps its slack; sticks push back
+        scene = sandbox.load("ragdoll", "rope", min_stretch=min_stretch, iterations=2000, **rope)
+        x = scene.bodies.x.copy()
+        x[:, 0] = x[0, 0] + 0.5 * (x[:, 0] - x[0, 0])            # every link at half its length
+        scene.load_state(x)
+        scene.advance()
+        length = np.linalg.norm(np.diff(scene.state()["x"], axis=0), axis=1)
+        np.testing.assert_allclose(length, expected * scene.p.link_length, rtol=1e-6)
+    scene = sandbox.load("ragdoll", "rope")
+    rec = scene.run(30)
+    assert rec["constraint.max_rel_error"].max() < 0.1            # a swinging rope stretches a little
+    np.testing.assert_array_equal(scene.state()["x"][0], scene.bodies.x[0])    # the pinned end stays put
+
+
+def test_dragging_moves_the_grabbed_hand():
+    scene = sandbox.load("ragdoll", "standing")
+    hand = scene.state()["x"][model.HANDS[0]]
+    assert scene.grab(hand + 0.01) == model.HANDS[0]
+    target = hand + np.array([-0.3, 0.5])
+    scene.drag(target)
+    scene.run(15)
+    np.testing.assert_allclose(scene.state()["x"][model.HANDS[0]], target, atol=1e-12)
+    assert scene.metrics()["constraint.max_rel_error"] < 0.01
+    scene.release()
+    scene.run(5)
+    assert scene.state()["x"][model.HANDS[0], 1] < target[1]   # let go, it falls
+
+
+def test_a_feature_that_is_off_allocates_nothing():
+    on = {f["name"] for f in sandbox.load("ragdoll", "default").fields}
+    off = {f["name"] for f in sandbox.load("ragdoll", "limp", solver="gauss_seidel").fields}
+    assert {"chains", "chain_delta", "stick_delta", "circles"} <= on
+    assert not any(name.startswith("chain") or name.startswith("stick_inc") or name == "circles" for name in off)
+
+
+def test_determinism_across_runs_and_threads():
+    overrides = dict(ragdolls=12, box_width=30.0, stairs=10, step_depth=2.0, start_x=-10.0, start_y=4.0)
+    one = state_digest("ragdoll", "crowd", overrides, frames=8, threads=1)
+    assert one == state_digest("ragdoll", "crowd", overrides, frames=8, threads=2)
+    assert one == state_digest("ragdoll", "crowd", overrides, frames=8, threads=2)
+
+
+def test_cli_render_and_a_refused_parameter(tmp_path):
+    out = tmp_path / "ragdoll.gif"
+    done = run_cli("render", "ragdoll", "--scene", "default", "--frames", "3", "--out", str(out))
+    assert done.returncode == 0, done.stderr
+    assert out.stat().st_size > 0
+    bad = run_cli("render", "ragdoll", "--set", "iterations=0", "--frames", "3", "--out", str(tmp_path / "x.gif"))
+    assert bad.returncode == 2 and "iterations" in bad.stderr + bad.stdout
+    assert not (tmp_path / "x.gif").exists()

@@ -28,9 +28,10 @@ SLIDE_PARTICLES = (
 )
 # The slide's NewJoint calls: head–shoulder, the arms, shoulder–hip, the legs.
 SLIDE_JOINTS = ("ad", "bc", "cd", "de", "ef", "dg", "gh", "gi", "hj", "ik")
-# Chains of three points whose middle angle stays within π ± angle_limit: the neck, the line of
-# the shoulders, the elbows, the hips and the knees. (The slides give no list; these are the
-# joints of the figure that are straight or nearly so at rest.)
+# Chains of three points whose middle angle stays within angle_limit of its rest angle: the neck,
+# the line of the shoulders, the elbows, the hips and the knees. (The slides give no list; these
+# are the joints of the figure that are straight at rest, angle π, or nearly so: the hips, whose
+# legs the figure spreads by 0.38 rad.)
 ANGLE_CHAINS = ("adg", "cde", "bcd", "def", "dgh", "dgi", "ghj", "gik")
 HEAD, HANDS = 0, (1, 5)
 
@@ -51,7 +52,7 @@ class Bodies:
     rest: np.ndarray           # (S,) rest length: the initial distance (m)
     stick_start: np.ndarray    # (B + 1,) sticks of each body
     chains: np.ndarray         # (A, 3) particle triples i–j–k, angle at j
-    chain_limits: np.ndarray   # (A, 2) [θ_min, θ_max] (rad)
+    chain_limits: np.ndarray   # (A, 5) [θ_min, θ_max] (rad) and their angle_cone
     chain_start: np.ndarray    # (B + 1,) chains of each body
 
     @property
@@ -103,6 +104,9 @@ def slide_ragdoll(scale, mass, head_mass):
 def ragdoll_tables(p):
     """One ragdoll's particles and constraints (local indices)."""
     x, m, r = slide_ragdoll(p.scale, p.mass, p.head_mass)
+    c, s = math.cos(p.tilt), math.sin(p.tilt)
+    x = x @ np.array([[c, s], [-s, c]])           # counter-clockwise by tilt, then lifted to y >= 0
+    x[:, 1] -= (x[:, 1] - r).min()
     pairs = [(LETTERS.index(s[0]), LETTERS.index(s[1])) for s in SLIDE_JOINTS] + parse_joints(p.extra_joints)
     chains = [tuple(LETTERS.index(c) for c in chain) for chain in ANGLE_CHAINS] if p.angle_constraints else []
     return x, m, r, pairs, chains
@@ -147,6 +151,7 @@ def build_bodies(p, seed):
     sticks = (pairs[None] + base[:, None, None]).reshape(-1, 2)
     rest = np.tile(rest, nb)
     alpha = p.angle_limit
+    rest_angle = np.array([chain_angle(x[i], x[j], x[k]) for i, j, k in chains])
     return Bodies(
         x=xs, v=vs, mass=masses, inv_mass=inv, radius=np.tile(r, nb),
         body_start=np.arange(nb + 1) * n1,
@@ -154,8 +159,21 @@ def build_bodies(p, seed):
         stick_limits=np.stack([p.min_stretch * rest, p.max_stretch * rest], axis=1),
         stick_start=np.arange(nb + 1) * len(pairs),
         chains=(chains[None] + base[:, None, None]).reshape(-1, 3),
-        chain_limits=np.tile([math.pi - alpha, math.pi + alpha], (nb * len(chains), 1)),
+        chain_limits=np.tile([[t - alpha, t + alpha, *angle_cone(t - alpha, t + alpha)] for t in rest_angle],
+                             (nb, 1)).reshape(-1, 5),
         chain_start=np.arange(nb + 1) * len(chains))
+
+
+def chain_angle(xi, xj, xk):
+    """The angle at j from xi - xj counter-clockwise to xk - xj, in [0, 2π) (as the kernels)."""
+    u, w = xi - xj, xk - xj
+    return math.atan2(u[0] * w[1] - u[1] * w[0], u @ w) % (2 * math.pi)
+
+
+def angle_cone(theta_min, theta_max):
+    """(cos θ_c, sin θ_c, cos h) of the range [θ_min, θ_max]: its centre θ_c and half-width h."""
+    centre, half = 0.5 * (theta_min + theta_max), 0.5 * (theta_max - theta_min)
+    return math.cos(centre), math.sin(centre), math.cos(half)
 
 
 def incidence(n, constraints):

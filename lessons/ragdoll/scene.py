@@ -26,6 +26,7 @@ from sandbox import Param, ParamError
 from . import model
 
 vec2 = sandbox.vec2
+vec3 = sandbox.vec3
 
 SOLVERS = ("jacobi", "gauss_seidel")
 BODIES = ("ragdoll", "rope")
@@ -76,7 +77,16 @@ def perp(u):
 
 
 @ti.func
-def angle_correction(xi, xj, xk, wi: float, wj: float, wk: float, theta_min: float, theta_max: float):
+def angle_in_range(u, w, cone):
+    """θ within [θ_min, θ_max] without an atan2: with the range's centre θ_c and half-width h,
+    cos(θ - θ_c) >= cos h, i.e. (u·w) cos θ_c + (u × w) sin θ_c >= cos h |u| |w|.
+    cone = (cos θ_c, sin θ_c, cos h), from model.angle_cone."""
+    return u.dot(w) * cone[0] + (u.x * w.y - u.y * w.x) * cone[1] >= cone[2] * ti.sqrt(u.dot(u) * w.dot(w))
+
+
+@ti.func
+def angle_correction(xi, xj, xk, wi: float, wj: float, wk: float, theta_min: float, theta_max: float,
+                     cone):
     """Keep θ (chain_angle) in [θ_min, θ_max] by moving all three points:
     C = θ - clamp(θ, θ_min, θ_max), gradients g_i = -u⊥/|u|², g_k = w⊥/|w|², g_j = -(g_i + g_k),
     λ = C / Σ w_p |g_p|²,  Δx_p = -λ w_p g_p.
@@ -84,16 +94,16 @@ def angle_correction(xi, xj, xk, wi: float, wj: float, wk: float, theta_min: flo
     rotation-invariant, angular momentum too). First order in C: iterations finish the job.
     Returns (Δx_i, Δx_j, Δx_k, 1) when θ is outside the range, else zeros."""
     u, w = xi - xj, xk - xj
-    theta = chain_angle(xi, xj, xk)
-    c = theta - ti.math.clamp(theta, theta_min, theta_max)
     dxi, dxj, dxk, active = vec2(0.0, 0.0), vec2(0.0, 0.0), vec2(0.0, 0.0), 0
     uu, ww = u.dot(u), w.dot(w)
-    if c != 0.0 and uu > 0.0 and ww > 0.0:
+    if uu > 0.0 and ww > 0.0 and not angle_in_range(u, w, cone):
+        theta = chain_angle(xi, xj, xk)
+        c = theta - ti.math.clamp(theta, theta_min, theta_max)
         gi = -perp(u) / uu
         gk = perp(w) / ww
         gj = -(gi + gk)
         norm = wi * gi.dot(gi) + wj * gj.dot(gj) + wk * gk.dot(gk)
-        if norm > 0.0:
+        if c != 0.0 and norm > 0.0:
             lam = c / norm
             dxi, dxj, dxk, active = -lam * wi * gi, -lam * wj * gj, -lam * wk * gk, 1
     return dxi, dxj, dxk, active
@@ -287,11 +297,14 @@ def advance_bodies(x: ti.types.ndarray(), x_prev: ti.types.ndarray(), w: ti.type
     for b in range(body_start.shape[0] - 1):
         p0, p1 = body_start[b], body_start[b + 1]
         s0, s1 = stick_start[b], stick_start[b + 1]
-        for _ in range(substeps):
+        drag_from = vec2(0.0, 0.0)
+        if p0 <= drag_index < p1:
+            drag_from = x[drag_index]
+        for step in range(substeps):
             for i in range(p0, p1):
                 x_new = verlet_step(x[i], x_prev[i], dt, gravity, damping)
-                if i == drag_index:
-                    x_new = vec2(drag_x, drag_y)
+                if i == drag_index:  # the mouse moves it to the target at constant speed over the frame
+                    x_new = drag_from + (vec2(drag_x, drag_y) - drag_from) * (step + 1) / substeps
                 if w[i] == 0.0:  # pinned
                     x_new = x[i]
                 x_prev[i] = x[i]
@@ -310,7 +323,8 @@ def advance_bodies(x: ti.types.ndarray(), x_prev: ti.types.ndarray(), w: ti.type
                             dxi, dxj, dxk, _a = angle_correction(
                                 x[i], x[j], x[k], inverse_mass(w, i, drag_index),
                                 inverse_mass(w, j, drag_index), inverse_mass(w, k, drag_index),
-                                chain_limits[c, 0], chain_limits[c, 1])
+                                chain_limits[c, 0], chain_limits[c, 1],
+                                vec3(chain_limits[c, 2], chain_limits[c, 3], chain_limits[c, 4]))
                             x[i], x[j], x[k] = x[i] + dxi, x[j] + dxj, x[k] + dxk
                 else:
                     for s in range(s0, s1):
@@ -327,7 +341,8 @@ def advance_bodies(x: ti.types.ndarray(), x_prev: ti.types.ndarray(), w: ti.type
                             dxi, dxj, dxk, active = angle_correction(
                                 x[i], x[j], x[k], inverse_mass(w, i, drag_index),
                                 inverse_mass(w, j, drag_index), inverse_mass(w, k, drag_index),
-                                chain_limits[c, 0], chain_limits[c, 1])
+                                chain_limits[c, 0], chain_limits[c, 1],
+                                vec3(chain_limits[c, 2], chain_limits[c, 3], chain_limits[c, 4]))
                             chain_delta[c, 0], chain_delta[c, 1], chain_delta[c, 2] = dxi, dxj, dxk
                             chain_active[c] = active
                         for i in range(p0, p1):
@@ -402,9 +417,9 @@ class Ragdoll(sandbox.Scene):
               high=100.0, low_open=True),
         Param("extra_joints", "", "more joints between the slide's particles a..k, e.g. 'b-j,f-k'"),
         Param("angle_constraints", True, "keep the angle of each chain (neck, shoulders, elbows, hips, "
-              "knees) within π ± angle_limit"),
-        Param("angle_limit", 0.6, "allowed bend of a chain away from straight", "rad", low=0.0,
-              high=math.pi),
+              "knees) within its rest angle ± angle_limit"),
+        Param("angle_limit", 0.5, "how far a chain may bend from its rest angle (π for the straight ones)",
+              "rad", low=0.0, high=math.pi),
         Param("links", 100, "rope: number of links", low=1, high=1_000_000),
         Param("link_length", 0.05, "rope: rest length of a link", "m", low=0.0, high=10.0, low_open=True),
         Param("rope_radius", 0.02, "rope: particle radius", "m", low=0.0, high=1.0, low_open=True),
@@ -413,6 +428,8 @@ class Ragdoll(sandbox.Scene):
               low=-1e4, high=1e4),
         Param("start_y", 0.001, "ragdoll: height of the (first) ragdoll's soles; rope: its height", "m",
               low=-1e4, high=1e4),
+        Param("tilt", 0.0, "ragdoll: initial rotation, counter-clockwise (0: upright)", "rad", low=-3.2,
+              high=3.2),
         Param("speed", 0.0, "initial speed", "m/s", low=0.0, high=1e4),
         Param("launch_angle", 0.0, "direction of the initial velocity from the +x axis", "rad",
               low=-3.2, high=3.2),
@@ -431,8 +448,8 @@ class Ragdoll(sandbox.Scene):
     PRESETS = {
         "default": dict(stairs=6, start_x=-3.3, start_y=2.6, speed=1.5, launch_angle=0.3,
                         obstacles="2.2,0.35,0.35"),
-        "limp": dict(angle_constraints=False),
-        "standing": dict(),
+        "limp": dict(angle_constraints=False, tilt=0.05),
+        "standing": dict(angle_limit=0.15, tilt=0.05),
         "heavy_head": dict(stairs=6, start_x=-3.3, start_y=2.6, speed=1.5, launch_angle=0.3,
                            head_mass=1000.0, obstacles="2.2,0.35,0.35"),
         "thrown": dict(start_x=-2.5, start_y=0.6, speed=50.0, launch_angle=0.1, box_width=8.0),
@@ -443,8 +460,8 @@ class Ragdoll(sandbox.Scene):
     }
     PRESET_DOCS = {
         "default": "the lecture's ragdoll dropped on stairs, with a round obstacle at the bottom",
-        "limp": "released upright without angle constraints: it folds like a pile of spaghetti",
-        "standing": "released upright on the ground: with angle constraints it can almost stand",
+        "limp": "released on the ground, tilted 0.05 rad, without angle constraints: a pile of spaghetti",
+        "standing": "the same with tight angle constraints (±0.15 rad): it can almost stand by itself",
         "heavy_head": "the default drop with a head 1000 times heavier than a hand",
         "thrown": "launched at 50 m/s into a wall: no tunnelling, no explosion",
         "crowd": "1,000 ragdolls (11,000 particles, 10,000 sticks) raining on a staircase",
@@ -459,7 +476,7 @@ class Ragdoll(sandbox.Scene):
         "momentum.y": "Σ m v_y (kg m/s)",
         "constraint.max_rel_error": "max over joints of the distance outside [d_min, d_max], over the rest length",
         "constraint.rms_rel_error": "root mean square of the same",
-        "angle.max_violation": "max over chains of the radians outside π ± angle_limit",
+        "angle.max_violation": "max over chains of the radians outside rest angle ± angle_limit",
         "penetration.max": "deepest particle inside a surface, counting its radius (m)",
     }
     energy_growth = 0.5
@@ -505,7 +522,7 @@ class Ragdoll(sandbox.Scene):
             self.stick_inc.from_numpy(entries.astype(np.int32))
         if p.angle_constraints and na:
             self.chains = self.array("chains", (na, 3), "int")
-            self.chain_limits = self.array("chain_limits", (na, 2))
+            self.chain_limits = self.array("chain_limits", (na, 5))
             self.chain_start = self.array("chain_start", b.n_bodies + 1, "int")
             self.chain_terms = self.array("chain_terms", na)
             self.chains.from_numpy(b.chains.astype(np.int32))
@@ -606,10 +623,12 @@ class Ragdoll(sandbox.Scene):
         return out
 
     def energy_scale(self):
-        """The energy to lift every particle to the top of the view, plus the initial energy:
-        what the mouse can reasonably add (dragging is work done on the ragdoll)."""
-        top = self.view[3]
-        return float(self.bodies.mass.sum() * max(self.p.gravity, 1.0) * top + abs(self._reference_energy or 0.0))
+        """The energy the mouse can give the bodies: lifting all of them through the view's height H
+        and sweeping them across it in one frame, Σm (g H + (H / T_frame)² / 2). Energy growing past
+        this is not the mouse's doing but an explosion."""
+        x0, y0, x1, y1 = self.view
+        height, frame = y1 - y0, self.p.substeps * self.p.dt
+        return float(self.bodies.mass.sum() * (max(self.p.gravity, 1.0) * height + 0.5 * (height / frame) ** 2))
 
     def stability_limit(self):
         x, x_prev = self.x.to_numpy(), self.x_prev.to_numpy()
