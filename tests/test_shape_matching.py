@@ -1,0 +1,188 @@
+"""Shape matching (Müller et al. 2005): exact goals, proper rotations, momentum, no overshoot,
+unconditional stability, recovery, exact affine and quadratic fits, refused parameters, determinism."""
+import numpy as np
+import pytest
+
+import sandbox
+from helpers import numerical_gradient, run_cli, state_digest
+
+LESSON = "shape_matching"
+#: No gravity, boundaries, contacts or damping: the shape-matching update alone.
+FREE = dict(gravity=0.0, ground=False, walls=False, collisions=False, damping=0.0, body_size=0.3)
+
+
+def load(scene="default", **overrides):
+    return sandbox.load(LESSON, scene, **overrides)
+
+
+def rotation(angle):
+    c, s = np.cos(angle), np.sin(angle)
+    return np.array([[c, -s], [s, c]])
+
+
+def per_body(scene, fn):
+    """New positions: fn(b, rest points of body b) for every body, concatenated."""
+    rest = scene.x0.to_numpy()
+    ends = np.append(scene.body_first[1:], len(rest))
+    return np.concatenate([fn(b, rest[a:e]) for b, (a, e) in enumerate(zip(scene.body_first, ends))])
+
+
+def random_deformation(scene, rng, amount=0.3):
+    """Each body rotated, moved and deformed by a random linear map plus noise."""
+    def deform(b, q):
+        m = np.eye(2) + amount * rng.normal(size=(2, 2))
+        return q @ m.T @ rotation(rng.uniform(0, 2 * np.pi)).T + rng.uniform(-2, 2, 2) \
+            + amount * 0.1 * rng.normal(size=q.shape)
+    return per_body(scene, deform)
+
+
+# -- goals ------------------------------------------------------------------------------------------
+@pytest.mark.parametrize("mode,clusters", [("rigid", 1), ("linear", 1), ("quadratic", 1), ("all", 2)])
+def test_rigidly_moved_rest_shape_is_its_own_goal(mode, clusters):
+    scene = load(mode=mode, clusters=clusters, **FREE)
+    rng = np.random.default_rng(1)
+    x = per_body(scene, lambda b, q: q @ rotation(rng.uniform(0, 2 * np.pi)).T + rng.uniform(-3, 3, 2))
+    scene.set_state(x)
+    assert np.abs(scene.goals() - x).max() < 1e-12
+
+
+def test_rotation_is_proper_for_any_apq_including_singular_and_reflected():
+    scene = load(bodies=40, mode="rigid", **FREE)
+    rng = np.random.default_rng(2)
+    maps = []
+    for b in range(40):
+        m = rng.normal(size=(2, 2))
+        if b % 4 == 1:
+            m = np.outer(rng.normal(size=2), rng.normal(size=2))     # rank 1: points on a line
+        elif b % 4 == 2:
+            m = m @ np.diag([1.0, -1.0])                              # a reflection
+        elif b % 4 == 3 and b < 20:
+            m = np.zeros((2, 2))                                      # every point on one spot
+        maps.append(m)
+    x = per_body(scene, lambda b, q: q @ maps[b].T + rng.uniform(-2, 2, 2))
+    scene.set_state(x)
+    r = scene.rotations()
+    assert np.abs(np.einsum("cki,ckj->cij", r, r) - np.eye(2)).max() < 1e-12
+    assert np.abs(np.linalg.det(r) - 1.0).max() < 1e-12
+    # Against Kabsch by SVD: the rotation maximising tr(Rᵀ A_pq) is U diag(1, det(U Vᵀ)) Vᵀ.
+    rest, xx = scene.x0.to_numpy(), x
+    ends = np.append(scene.body_first[1:], len(rest))
+    for b, (a, e) in enumerate(zip(scene.body_first, ends)):
+        a_pq = (xx[a:e] - xx[a:e].mean(0)).T @ (rest[a:e] - rest[a:e].mean(0))
+        if np.abs(a_pq).max() < 1e-12:
+            continue  # all points on one spot: A_pq is round-off, any rotation will do
+        u, _, vt = np.linalg.svd(a_pq)
+        best = u @ np.diag([1.0, np.linalg.det(u @ vt)]) @ vt
+        assert np.abs(r[b] - best).max() < 1e-9
+
+
+def test_linear_mode_with_beta_one_reproduces_affine_deformations():
+    rng = np.random.default_rng(3)
+    free = load(mode="linear", beta=1.0, preserve_area=False, clusters=2, **FREE)
+    x = per_body(free, lambda b, q: q @ (np.eye(2) + 0.5 * rng.normal(size=(2, 2))).T + rng.uniform(-1, 1, 2))
+    free.set_state(x)
+    assert np.abs(free.goals() - x).max() < 1e-12
+    # With the area kept, the affine maps of det 1 (stretch and shear, no change of area).
+    kept = load(mode="linear", beta=1.0, **FREE)
+    shear = np.array([[1.0, 0.7], [0.0, 1.0]]) @ np.diag([1.6, 1 / 1.6])
+    x = per_body(kept, lambda b, q: q @ (rotation(b) @ shear).T + [b, 0.0])
+    kept.set_state(x)
+    assert np.abs(kept.goals() - x).max() < 1e-12
+
+
+@pytest.mark.parametrize("clusters", [1, 2])
+def test_quadratic_mode_with_beta_one_reproduces_quadratic_deformations(clusters):
+    scene = load(mode="quadratic", beta=1.0, clusters=clusters, **FREE)
+    rng = np.random.default_rng(4)
+
+    def bend(b, q):
+        quad = np.stack([q[:, 0] ** 2, q[:, 1] ** 2, q[:, 0] * q[:, 1]], axis=1)
+        return q @ (np.eye(2) + 0.3 * rng.normal(size=(2, 2))).T + quad @ rng.normal(size=(3, 2)) + [b, 0.0]
+    x = per_body(scene, bend)
+    scene.set_state(x)
+    assert np.abs(scene.goals() - x).max() < 1e-12
+
+
+# -- the update ---------------------------------------------------------------------------------------
+@pytest.mark.parametrize("mode,clusters", [("rigid", 1), ("linear", 2), ("quadratic", 1)])
+def test_goal_pull_conserves_linear_and_angular_momentum(mode, clusters):
+    scene = load(mode=mode, clusters=clusters, substeps=10, **dict(FREE, damping=5.0))
+    rng = np.random.default_rng(5)
+    scene.set_state(random_deformation(scene, rng), rng.normal(size=(scene.n_points, 2)))
+    before = scene.metrics()
+    rec = scene.run(5)  # 50 steps: round-off alone moves the sums by ~5e-15 a step
+    for name in ("momentum.x", "momentum.y", "angular_momentum"):
+        assert np.abs(rec[name] - before[name]).max() < 1e-12 * max(1.0, abs(before[name])), name
+
+
+@pytest.mark.parametrize("alpha", [1.0, 0.35])
+def test_one_step_from_rest_goes_the_fraction_alpha_of_the_way(alpha):
+    scene = load(mode="all", alpha=alpha, substeps=1, **FREE)
+    x = random_deformation(scene, np.random.default_rng(6))
+    scene.set_state(x)
+    g = scene.goals()
+    scene.step()
+    x_new = scene.state()["x"]
+    # x' = x + α (g - x): the point is left (1 - α) of its way short of its goal, never beyond it.
+    assert np.abs(x_new - (x + alpha * (g - x))).max() < 1e-12
+    assert np.abs((x_new - g) - (1 - alpha) * (x - g)).max() < 1e-12
+
+
+@pytest.mark.parametrize("alpha,dt", [(1.0, 1e-4), (1.0, 1.0), (0.4, 1e-2)])
+def test_unconditionally_stable_over_ten_thousand_steps(alpha, dt):
+    """Without contacts the error e = x - g and u = dt v follow e' = (1 - α) e + u, u' = u - α e
+    for fixed goals: |eigenvalues| = 1, and from rest |e| stays within 2/sqrt(4 - α) <= 1.155 of
+    its start, whatever dt. Rigid, linear (β blend) and quadratic goals, one body each at least."""
+    scene = load(mode="all", alpha=alpha, dt=dt, substeps=100, preserve_area=False, **FREE)
+    scene.set_state(random_deformation(scene, np.random.default_rng(7)))
+    start = scene.metrics()["shape.rms_error"]
+    rec = scene.run(100)
+    errors = rec["shape.rms_error"]
+    assert np.all(np.isfinite(errors)) and np.all(np.isfinite(scene.state()["x"]))
+    assert errors.max() <= 1.2 * start
+
+
+def test_area_preserving_goals_are_not_covered_by_the_guarantee():
+    """Â = A / sqrt(det A) is no least-squares fit: the goal swells as the body shrinks, and the
+    pull pumps energy into the deformation (the same case without the normalisation is stable)."""
+    growth = {}
+    for keep in (True, False):
+        scene = load(mode="linear", alpha=1.0, beta=0.9, substeps=30, preserve_area=keep, **FREE)
+        scene.set_state(random_deformation(scene, np.random.default_rng(0)))
+        start = scene.metrics()["shape.rms_error"]
+        errors = []
+        for _ in range(10):  # stepped without the guard, which would stop the growth being measured
+            scene.advance()
+            errors.append(scene.measure()["shape.rms_error"])
+        growth[keep] = max(errors) / start
+    assert growth[True] > 2.0 and growth[False] <= 1.2
+
+
+def test_squash_recovers_its_rest_shape_and_plastic_clusters_keep_the_dent():
+    """Pressed to 40 % of its height for 0.5 s, then released: within 1 % RMS of its rest shape a
+    second after the plate has gone (what remains is the sag under gravity, ~ g dt²/α). With
+    plasticity the dent stays."""
+    for preset, recovered in (("squash", True), ("plastic", False)):
+        rec = load(preset).run(150)  # the plate presses, holds, rises by t = 1.5 s; 5 s in all
+        error = rec["shape.rest_rms_error"]
+        assert error[(rec["time"] > 0.6) & (rec["time"] < 1.0)].min() > 0.3  # squashed flat
+        settled = error[rec["time"] > 4.0]
+        assert (settled.max() < 0.01) if recovered else (settled.min() > 0.2), preset
+
+
+# -- parameters -------------------------------------------------------------------------------------
+@pytest.mark.parametrize("overrides,name", [
+    (dict(alpha=1.5), "alpha"), (dict(alpha=-0.1), "alpha"), (dict(beta=1.01), "beta"),
+    (dict(beta=-1.0), "beta"), (dict(dt=0.0), "dt"), (dict(dt=-0.01), "dt"),
+    (dict(body_size=0.06), "body_size"), (dict(mode="quadratic", plasticity=True), "plasticity")])
+def test_bad_parameters_are_refused(overrides, name):
+    with pytest.raises(sandbox.ParamError, match=name):
+        load(**overrides)
+
+
+# -- determinism ------------------------------------------------------------------------------------
+def test_deterministic_across_runs_and_thread_counts():
+    overrides = dict(bodies=8, box_width=2.0)
+    one_thread = state_digest(LESSON, "default", overrides, frames=15, threads=1)
+    assert one_thread == state_digest(LESSON, "default", overrides, frames=15, threads=2)
+    assert one_thread == state_digest(LESSON, "default", overrides, frames=15, threads=2)
