@@ -68,6 +68,15 @@ def ring_forces(points, nRT=3.0):
     return area.to_numpy()[0], f.to_numpy(), energy.to_numpy()[0]
 
 
+def inside_polygon(points, ring):
+    """Even-odd test of each point against the closed polygon ``ring`` (NumPy, brute force)."""
+    a, b = ring, np.roll(ring, -1, axis=0)
+    px, py = points[:, None, 0], points[:, None, 1]
+    straddles = (a[:, 1] > py) != (b[:, 1] > py)
+    cross_x = a[:, 0] + (py - a[:, 1]) * (b[:, 0] - a[:, 0]) / np.where(b[:, 1] == a[:, 1], 1.0, b[:, 1] - a[:, 1])
+    return (straddles & (cross_x > px)).sum(axis=1) % 2 == 1
+
+
 def random_star_polygon(rng, n):
     angle = np.sort(rng.uniform(0, 2 * np.pi, n))
     r = rng.uniform(0.3, 1.5, n)
@@ -188,3 +197,123 @@ def test_momentum_conserved_in_balloon_collisions_without_gravity():
     scale = s.p.mass * np.abs(v).sum()
     for axis in ("x", "y"):
         assert np.abs(rec[f"momentum.{axis}"] - start[f"momentum.{axis}"]).max() < 1e-12 * scale
+
+
+# -- the hard cases ---------------------------------------------------------------------------------
+def test_crush_keeps_area_positive_and_forces_finite():
+    """The plates close to a zero gap and stay: the gas pressure P = nRT/A rises as the area falls
+    and holds them off; the area stays well above the floor of the pressure formula."""
+    s = load("crush")
+    rec = s.run(100)  # closing takes 0.95 s, then 0.7 s closed
+    gap, _ = s.plate_schedule(s.time)
+    assert gap == 0.0
+    for name in rec.names:
+        assert np.isfinite(rec[name]).all(), name
+    assert rec["area.min"].min() > 100 * pressure.AREA_FLOOR * s.rest_area
+    assert rec["area.min"][-1] < 0.1 * rec["area.min"][0]  # it is crushed
+    assert rec["shell.self_intersections"].max() == 0
+    assert np.isfinite(s.state()["x"]).all()
+
+
+def test_pile_settles_without_a_balloon_inside_another():
+    s = load("pile")
+    rec = s.run(120)  # the top row lands after 0.9 s
+    assert rec["contact.overflow"].max() == 0
+    x = s.state()["x"].astype(np.float64).reshape(s.p.n_balloons, s.p.n_points, 2)
+    centres = x.mean(axis=1)
+    for b in range(s.p.n_balloons):
+        others = np.delete(np.arange(s.p.n_balloons), b)
+        assert not inside_polygon(centres[others], x[b]).any()
+    radius = s.start_radius(s.p)
+    assert rec["contact.max_depth"][-1] < 0.05 * radius
+    assert rec["shell.self_intersections"][-1] == 0
+    half = s.p.box_width / 2
+    assert (np.abs(x[..., 0]) < half + 0.05 * radius).all() and (x[..., 1] > -0.05 * radius).all()
+
+
+def test_hard_is_stopped_by_the_guard_beyond_the_limit_and_stable_below():
+    """dt·ω against symplectic Euler's bound √(4 - 2γdt): 2.5 beyond it, the guard stops the run
+    quoting the limit; at 1.67 (dt = 1/6000 s) the same stiff balloon bounces stably."""
+    with pytest.raises(sandbox.InstabilityError) as caught:
+        load("hard").run(20)
+    assert "dt·ω = 2.5 >" in str(caught.value)
+    s = load("hard", dt=1 / 6000, substeps=100)
+    assert "<=" in s.stability_limit()
+    rec = s.run(45)  # past the landing at 0.5 s
+    assert rec["energy.potential"].min() < rec["energy.potential"][0] - 1.0  # it fell onto the ground
+    assert rec["energy.total"].max() <= rec["energy.total"][0] + 1e-3 * s.energy_scale()
+
+
+@pytest.mark.parametrize("bad", [dict(n_points=2), dict(nRT=-1.0), dict(k_s=-5.0), dict(k_s=0.0),
+                                 dict(k_d=-1.0), dict(k_bend=-1.0), dict(k_contact=-1.0),
+                                 dict(dt=0.0), dict(dt=-1e-3), dict(mass=0.0),
+                                 dict(k_bend=10.0, n_points=4), dict(plates=True, plate_gap=1.0),
+                                 dict(walls=True, box_width=0.3)])
+def test_bad_parameters_are_refused(bad):
+    with pytest.raises(sandbox.ParamError) as caught:
+        load(**bad)
+    assert list(bad)[-1] in str(caught.value)
+
+
+def test_deterministic_across_runs_and_threads():
+    args = ("pressure", "pile", dict(n_balloons=6, drop_height=0.3), 30)
+    one = state_digest(*args, threads=1)
+    assert state_digest(*args, threads=2) == one
+    assert state_digest(*args, threads=2) == one
+
+
+# -- the other presets, the mouse, allocation and the command line --------------------------------
+def test_cell_is_squeezed_and_recovers_its_round_shape():
+    s = load("cell")
+    rec = s.run(240)
+    closed = np.array([s.plate_schedule(t)[0] == s.p.plate_gap for t in rec["time"]])
+    assert closed.sum() > 20
+    assert rec["area.rel_error"][closed].min() > 0.2
+    assert rec["area.rel_error"][-1] < 0.01
+    assert rec["shell.self_intersections"].max() == 0
+    x = s.state()["x"]
+    r = np.linalg.norm(x - x.mean(axis=0), axis=1)
+    assert r.max() < 1.05 * r.min()
+
+
+def test_inflate_ramp_keeps_the_balloon_at_the_equilibrium_of_the_current_gas():
+    """nRT ramps up from 2% to 12 J over 3 s, slowly against the breathing period: the free
+    balloon follows A_eq(nRT(t)) the whole way and ends Δ = (R_eq(12 J) / R0)² larger."""
+    s = load("inflate", **FREE)
+    rec = s.run(200)
+    p = s.p
+    assert s.gas_amount(0.0) == pytest.approx(p.inflate_from * p.nRT)
+    assert rec["area.rel_error"].max() < 0.005
+    grown = (balanced_radius(p.nRT, p.radius, p.n_points, p.k_s) / s.start_radius(p)) ** 2
+    assert grown > 1.5
+    assert rec["area.min"][-1] / rec["area.min"][0] == pytest.approx(grown, rel=0.005)
+
+
+def test_mouse_drags_a_point_to_the_cursor():
+    s = load(**FREE)
+    grabbed = s.grab(s.positions()[0] + [0.01, 0.0])
+    assert grabbed == 0
+    target = s.positions()[0] + [0.4, 0.2]
+    s.drag(target)
+    s.run(60)
+    assert np.linalg.norm(s.positions()[0] - target) < 0.02
+    s.release()
+    assert s.drag_index == -1
+    s.run(30)  # the guard measures from the release: the mouse's work is no instability
+
+
+def test_a_lone_balloon_allocates_no_contact_arrays():
+    lone = {f["name"] for f in load().fields}
+    assert "contact_edge" not in lone and "neighbours" not in lone
+    assert {"contact_edge", "neighbours"} <= {f["name"] for f in load(n_balloons=2).fields}
+
+
+def test_cli_renders_and_refuses_bad_parameters(tmp_path):
+    out = tmp_path / "balloon.gif"
+    done = run_cli("render", "pressure", "--frames", "3", "--out", str(out))
+    assert done.returncode == 0, done.stderr
+    assert out.stat().st_size > 0
+    refused = run_cli("render", "pressure", "--set", "n_points=2", "--out", str(tmp_path / "no.gif"))
+    assert refused.returncode == 2
+    assert "n_points" in refused.stderr + refused.stdout
+    assert not (tmp_path / "no.gif").exists()
