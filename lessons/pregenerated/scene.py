@@ -8,7 +8,8 @@ a wobble), and its shape in a frame is a blend of them:
     x_i = x_rest,i + Σ_k w_k (x_k,i - x_rest,i).
 
 Each target is authored with a per-vertex mask m_k that keeps it local: x_k = x_rest + m_k D_k,
-with D_k the target's raw displacement field. Games drive the weights w_k by triggers: when the
+with D_k the target's raw displacement field. As games store blend shapes, the library keeps the
+offsets δ_k = x_k - x_rest = m_k D_k, so that a weight 1 gives x_rest + δ_k = x_k exactly. Games drive the weights w_k by triggers: when the
 body hits a wall, the dent nearest the contact point gains ``damage_per_hit`` of weight (clamped
 at 1), and the wobble plays as a keyframed loop. The body's path is scripted in closed form (a
 straight line reflected by the walls), not integrated: there is no integrator, no force, no mass
@@ -108,10 +109,10 @@ def target_offset(kind: int, phase: float, p, half, depth: float, radius: float,
 
 
 @ti.func
-def add_target(x, x_rest, x_target, w: float):
-    """One term of the blend: x + w (x_k - x_rest). Summed over the targets from x = x_rest it
-    gives x_rest + Σ_k w_k (x_k - x_rest)."""
-    return x + w * (x_target - x_rest)
+def add_target(x, offset, w: float):
+    """One term of the blend: x + w δ_k, with δ_k = x_k - x_rest the target's offset. Summed over
+    the targets from x = x_rest it gives x_rest + Σ_k w_k (x_k - x_rest)."""
+    return x + w * offset
 
 
 @ti.func
@@ -134,18 +135,19 @@ def wobble_keyframes(t: float, period: float, frames: int):
 # -- kernels ------------------------------------------------------------------------------------
 @ti.kernel
 def author_targets(rest: ti.types.ndarray(), kind: ti.types.ndarray(), phase: ti.types.ndarray(),
-                   mask: ti.types.ndarray(), targets: ti.types.ndarray(), half_x: float, half_y: float,
+                   mask: ti.types.ndarray(), offsets: ti.types.ndarray(), half_x: float, half_y: float,
                    depth: float, radius: float, squash: float, bend: float, amplitude: float):
-    """The library, made once: x_k = x_rest + m_k D_k for every target k and vertex i."""
+    """The library, made once: the mask m_k and offset δ_k = m_k D_k of every target k at every
+    vertex i."""
     for k, i in mask:
         m, d = target_offset(kind[k], phase[k], rest[i], vec2(half_x, half_y), depth, radius,
                              squash, bend, amplitude)
         mask[k, i] = m
-        targets[k, i] = rest[i] + m * d
+        offsets[k, i] = m * d
 
 
 @ti.kernel
-def trigger_and_blend(rest: ti.types.ndarray(), targets: ti.types.ndarray(), kind: ti.types.ndarray(),
+def trigger_and_blend(rest: ti.types.ndarray(), offsets: ti.types.ndarray(), kind: ti.types.ndarray(),
                       base: ti.types.ndarray(), damage: ti.types.ndarray(), weight: ti.types.ndarray(),
                       hits: ti.types.ndarray(), contact: ti.types.ndarray(), x_local: ti.types.ndarray(),
                       terms: ti.types.ndarray(), half_x: float, half_y: float, gain: float,
@@ -154,7 +156,7 @@ def trigger_and_blend(rest: ti.types.ndarray(), targets: ti.types.ndarray(), kin
     sliders' plus the damage (clamped to 1), and the wobble loop's two keyframes; then every
     vertex of every body is blended over all K targets."""
     half = vec2(half_x, half_y)
-    n_targets = targets.shape[0]
+    n_targets = offsets.shape[0]
     for b in range(weight.shape[0]):
         for wall in range(4):
             if hits[b, wall] > 0:
@@ -172,7 +174,7 @@ def trigger_and_blend(rest: ti.types.ndarray(), targets: ti.types.ndarray(), kin
     for b, i in x_local:
         x = rest[i]
         for k in range(n_targets):
-            x = add_target(x, rest[i], targets[k, i], weight[b, k])
+            x = add_target(x, offsets[k, i], weight[b, k])
         x_local[b, i] = x
         terms[b, i] = n_targets
 
@@ -373,7 +375,7 @@ class Pregenerated(sandbox.Scene):
         self.kind = self.array("kind", k, "int")
         self.phase = self.array("phase", k)
         self.mask = self.array("mask", (k, n))
-        self.targets = self.array("targets", (k, n), "vec2")
+        self.offsets = self.array("offsets", (k, n), "vec2")
         self.base = self.array("base", k)
         self.damage = self.array("damage", (p.cars, k))
         self.weight = self.array("weight", (p.cars, k))
@@ -391,7 +393,7 @@ class Pregenerated(sandbox.Scene):
         self.rest.from_numpy(outline.astype(f))
         self.kind.from_numpy(np.array([kind for _, kind, _ in lib], dtype=np.int32))
         self.phase.from_numpy(np.array([phase for _, _, phase in lib], dtype=f))
-        author_targets(self.rest, self.kind, self.phase, self.mask, self.targets, *self.half,
+        author_targets(self.rest, self.kind, self.phase, self.mask, self.offsets, *self.half,
                        p.dent_depth, p.dent_radius, p.squash, p.bend, p.wobble_amplitude)
         self.contact.from_numpy(np.stack([path.contact for path in self.path]).astype(f))
         self.damage.from_numpy(np.zeros((p.cars, len(lib)), dtype=f))
@@ -406,7 +408,7 @@ class Pregenerated(sandbox.Scene):
                                        for name in self.names], dtype=sandbox.runtime.np_float()))
         self.hit_counts.from_numpy(hits.astype(np.int32))
         wobbles = [i for i, name in enumerate(self.names) if name.startswith("wobble_")]
-        trigger_and_blend(self.rest, self.targets, self.kind, self.base, self.damage, self.weight,
+        trigger_and_blend(self.rest, self.offsets, self.kind, self.base, self.damage, self.weight,
                           self.hit_counts, self.contact, self.x_local, self.terms, *self.half,
                           p.damage_per_hit, wobbles[0] if wobbles else 0, len(wobbles), p.wobble,
                           t, p.wobble_period)
