@@ -12,8 +12,9 @@ For α <= 1 this never overshoots, whatever dt: the method is unconditionally st
 the analysis). Bodies meet the ground, the walls, a moving plate and each other (points of
 different bodies through a uniform grid), with friction; the mouse drags single points.
 
-Each substep is four kernel launches (a launch costs ~50 µs on the CPU backend): match the clusters;
-pull the points to their goals; sort the points into the grid; resolve body-body contacts.
+With body-body contacts a substep is four kernel launches (a launch costs ~50 µs on the CPU
+backend): match the clusters; pull the points to their goals; sort the points into the grid; resolve
+the contacts. Bodies that never touch run a whole frame in one launch, each body on its own.
 """
 import math
 
@@ -261,76 +262,113 @@ def averaged_goal(i, xi, x0: ti.template(), point_first: ti.template(), shares: 
     return g / n, v_rigid / n
 
 
+# -- one cluster, one point: the steps that the kernels loop over -------------------------------
+@ti.func
+def match_cluster(c, x: ti.template(), v: ti.template(), x0: ti.template(), m: ti.template(),
+                  shares: ti.template(), members: ti.template(), member_first: ti.template(),
+                  member_count: ti.template(), cluster_mode: ti.template(), rest_cm: ti.template(),
+                  a_qq: ti.template(), q2_mean: ti.template(), at_qq: ti.template(),
+                  plastic_state: ti.template(), cm: ti.template(), linear: ti.template(),
+                  quad: ti.template(), rot: ti.template(), vcm: ti.template(), omega: ti.template(),
+                  quadratic: ti.template(), plastic: ti.template(), flow: ti.template(),
+                  preserve_area: ti.template(), beta: float, dt: float, c_yield: float, c_creep: float,
+                  c_max: float):
+    """Cluster c, summing its own points in order (deterministic, no atomics): the centre of mass
+    x_cm = Σ w x / Σ w, A_pq = Σ w p qᵀ (p = x - x_cm, q = x0 - x0_cm), R, the goal matrices, and
+    the rigid motion v_cm, ω = Σ w p × (v - v_cm) / Σ w |p|² for the damping. A point in n clusters
+    weighs w = m/n in each, which makes the averaged goals keep momentum exactly."""
+    first, count = member_first[c], member_count[c]
+    mass, x_sum, v_sum = 0.0, vec2(0.0), vec2(0.0)
+    for k in range(first, first + count):
+        i = members[k]
+        w = m[i] / shares[i]
+        mass += w
+        x_sum += w * x[i]
+        v_sum += w * v[i]
+    x_cm, v_cm = x_sum / mass, v_sum / mass
+    a_pq = mat2(0.0)
+    a_p2 = ti.Matrix.zero(float, 2, 3)
+    spin, inertia = 0.0, 0.0
+    for k in range(first, first + count):
+        i = members[k]
+        w = m[i] / shares[i]
+        p = x[i] - x_cm
+        q = x0[i] - rest_cm[c]
+        a_pq += w * p.outer_product(q)
+        if ti.static(quadratic):
+            a_p2 += w * p.outer_product(centred_quadratic_terms(q, q2_mean, c))
+        spin += w * cross(p, v[i] - v_cm)
+        inertia += w * p.dot(p)
+    # The plastic rest shape is q' = S_p q: A_pq' = A_pq S_pᵀ and A_q'q' = S_p^-ᵀ A_qq S_p^-1.
+    s_p = mat2([[1.0, 0.0], [0.0, 1.0]])
+    if ti.static(plastic):
+        s_p = plastic_state[c]
+    a_pq_p = a_pq @ s_p.transpose()
+    r = optimal_rotation(a_pq_p)
+    goal = r
+    quad_goal = ti.Matrix.zero(float, 2, 3)
+    if ti.static(plastic):
+        s_inv = s_p.inverse()
+        a = a_pq_p @ s_inv.transpose() @ a_qq[c] @ s_inv
+        if cluster_mode[c] == LINEAR:
+            goal = linear_goal_matrix(a, r, beta, preserve_area)
+        if ti.static(flow):
+            plastic_state[c] = plastic_flow(a, s_p, dt, c_yield, c_creep, c_max)
+    else:
+        if cluster_mode[c] == LINEAR:
+            goal = linear_goal_matrix(a_pq @ a_qq[c], r, beta, preserve_area)
+    if ti.static(quadratic):
+        if cluster_mode[c] == QUADRATIC:
+            lin, quad_fit = quadratic_fit(a_pq, a_p2, at_qq, c)
+            goal = beta * lin + (1.0 - beta) * r
+            quad_goal = beta * quad_fit
+        for row in ti.static(range(2)):
+            for k in ti.static(range(3)):
+                quad[c, row, k] = quad_goal[row, k]
+    cm[c] = x_cm
+    linear[c] = goal @ s_p  # g = T q' + x_cm = T S_p q + x_cm
+    rot[c] = r
+    vcm[c] = v_cm
+    omega[c] = spin / inertia if inertia > 0.0 else 0.0
+
+
+@ti.func
+def pull_point(i, x: ti.template(), v: ti.template(), x0: ti.template(), point_first: ti.template(),
+               shares: ti.template(), point_clusters: ti.template(), rest_cm: ti.template(),
+               cm: ti.template(), linear: ti.template(), quad: ti.template(), q2_mean: ti.template(),
+               vcm: ti.template(), omega: ti.template(), quadratic: ti.template(), ground: ti.template(),
+               walls: ti.template(), alpha: float, dt: float, gravity: float, damping: float,
+               radius: float, half_width: float, plate_y: float, plate_vy: float, friction: float,
+               drag_index: int, drag_x: float, drag_y: float):
+    """Point i: damping, the goal pull and gravity, the mouse, the step x += dt v and the
+    boundaries; returns the new (x_i, v_i). Reads only its own point and the clusters."""
+    xi, vi = x[i], v[i]
+    g, v_rigid = averaged_goal(i, xi, x0, point_first, shares, point_clusters, rest_cm, cm, linear,
+                               quad, q2_mean, vcm, omega, quadratic)
+    vi = damp_to_rigid(vi, v_rigid, damping, dt)
+    vi = goal_pull_velocity(vi, xi, g, alpha, dt, gravity)
+    if i == drag_index:
+        vi = (vec2(drag_x, drag_y) - xi) / dt
+    return collide_boundaries(xi + dt * vi, vi, radius, half_width, plate_y, plate_vy, friction, ground, walls)
+
+
 # -- kernels ----------------------------------------------------------------------------------
 @ti.kernel
 def match_clusters(x: ti.types.ndarray(), v: ti.types.ndarray(), x0: ti.types.ndarray(),
                    m: ti.types.ndarray(), shares: ti.types.ndarray(), members: ti.types.ndarray(),
                    member_first: ti.types.ndarray(), member_count: ti.types.ndarray(),
-                   cluster_mode: ti.types.ndarray(), rest_cm: ti.types.ndarray(),
-                   a_qq: ti.types.ndarray(), q2_mean: ti.types.ndarray(), at_qq: ti.types.ndarray(),
+                   cluster_mode: ti.types.ndarray(), rest_cm: ti.types.ndarray(), a_qq: ti.types.ndarray(),
+                   q2_mean: ti.types.ndarray(), at_qq: ti.types.ndarray(),
                    plastic_state: ti.types.ndarray(), cm: ti.types.ndarray(), linear: ti.types.ndarray(),
                    quad: ti.types.ndarray(), rot: ti.types.ndarray(), vcm: ti.types.ndarray(),
                    omega: ti.types.ndarray(), quadratic: ti.template(), plastic: ti.template(),
                    flow: ti.template(), preserve_area: ti.template(), beta: float, dt: float,
                    c_yield: float, c_creep: float, c_max: float):
-    """Per cluster, summing its own points in order (deterministic, no atomics): the centre of mass
-    x_cm = Σ w x / Σ w, A_pq = Σ w p qᵀ (p = x - x_cm, q = x0 - x0_cm), R, the goal matrices, and
-    the rigid motion v_cm, ω = Σ w p × (v - v_cm) / Σ w |p|² for the damping. A point in n clusters
-    weighs w = m/n in each, which makes the averaged goals keep momentum exactly."""
+    """Every cluster matched to the current points (see match_cluster)."""
     for c in cm:
-        first, count = member_first[c], member_count[c]
-        mass, x_sum, v_sum = 0.0, vec2(0.0), vec2(0.0)
-        for k in range(first, first + count):
-            i = members[k]
-            w = m[i] / shares[i]
-            mass += w
-            x_sum += w * x[i]
-            v_sum += w * v[i]
-        x_cm, v_cm = x_sum / mass, v_sum / mass
-        a_pq = mat2(0.0)
-        a_p2 = ti.Matrix.zero(float, 2, 3)
-        spin, inertia = 0.0, 0.0
-        for k in range(first, first + count):
-            i = members[k]
-            w = m[i] / shares[i]
-            p = x[i] - x_cm
-            q = x0[i] - rest_cm[c]
-            a_pq += w * p.outer_product(q)
-            if ti.static(quadratic):
-                a_p2 += w * p.outer_product(centred_quadratic_terms(q, q2_mean, c))
-            spin += w * cross(p, v[i] - v_cm)
-            inertia += w * p.dot(p)
-        # The plastic rest shape is q' = S_p q: A_pq' = A_pq S_pᵀ and A_q'q' = S_p^-ᵀ A_qq S_p^-1.
-        s_p = mat2([[1.0, 0.0], [0.0, 1.0]])
-        if ti.static(plastic):
-            s_p = plastic_state[c]
-        a_pq_p = a_pq @ s_p.transpose()
-        r = optimal_rotation(a_pq_p)
-        goal = r
-        quad_goal = ti.Matrix.zero(float, 2, 3)
-        if ti.static(plastic):
-            s_inv = s_p.inverse()
-            a = a_pq_p @ s_inv.transpose() @ a_qq[c] @ s_inv
-            if cluster_mode[c] == LINEAR:
-                goal = linear_goal_matrix(a, r, beta, preserve_area)
-            if ti.static(flow):
-                plastic_state[c] = plastic_flow(a, s_p, dt, c_yield, c_creep, c_max)
-        else:
-            if cluster_mode[c] == LINEAR:
-                goal = linear_goal_matrix(a_pq @ a_qq[c], r, beta, preserve_area)
-        if ti.static(quadratic):
-            if cluster_mode[c] == QUADRATIC:
-                lin, quad_fit = quadratic_fit(a_pq, a_p2, at_qq, c)
-                goal = beta * lin + (1.0 - beta) * r
-                quad_goal = beta * quad_fit
-            for row in ti.static(range(2)):
-                for k in ti.static(range(3)):
-                    quad[c, row, k] = quad_goal[row, k]
-        cm[c] = x_cm
-        linear[c] = goal @ s_p  # g = T q' + x_cm = T S_p q + x_cm
-        rot[c] = r
-        vcm[c] = v_cm
-        omega[c] = spin / inertia if inertia > 0.0 else 0.0
+        match_cluster(c, x, v, x0, m, shares, members, member_first, member_count, cluster_mode, rest_cm,
+                      a_qq, q2_mean, at_qq, plastic_state, cm, linear, quad, rot, vcm, omega, quadratic,
+                      plastic, flow, preserve_area, beta, dt, c_yield, c_creep, c_max)
 
 
 @ti.kernel
@@ -343,19 +381,47 @@ def pull_to_goals(x: ti.types.ndarray(), v: ti.types.ndarray(), x_out: ti.types.
                   walls: ti.template(), alpha: float, dt: float, gravity: float, damping: float,
                   radius: float, half_width: float, plate_y: float, plate_vy: float, friction: float,
                   drag_index: int, drag_x: float, drag_y: float):
-    """Per point: damping, the goal pull and gravity, the mouse, the step x += dt v and the
-    boundaries. Reads only its own point and the clusters, so x_out may be x itself."""
+    """Every point pulled to its goal (see pull_point); x_out may be x itself."""
     for i in x:
-        xi, vi = x[i], v[i]
-        g, v_rigid = averaged_goal(i, xi, x0, point_first, shares, point_clusters, rest_cm, cm, linear,
-                                   quad, q2_mean, vcm, omega, quadratic)
-        vi = damp_to_rigid(vi, v_rigid, damping, dt)
-        vi = goal_pull_velocity(vi, xi, g, alpha, dt, gravity)
-        if i == drag_index:
-            vi = (vec2(drag_x, drag_y) - xi) / dt
-        xi, vi = collide_boundaries(xi + dt * vi, vi, radius, half_width, plate_y, plate_vy, friction,
-                                    ground, walls)
-        x_out[i], v_out[i] = xi, vi
+        x_out[i], v_out[i] = pull_point(i, x, v, x0, point_first, shares, point_clusters, rest_cm, cm,
+                                        linear, quad, q2_mean, vcm, omega, quadratic, ground, walls, alpha,
+                                        dt, gravity, damping, radius, half_width, plate_y, plate_vy,
+                                        friction, drag_index, drag_x, drag_y)
+
+
+@ti.kernel
+def advance_bodies(x: ti.types.ndarray(), v: ti.types.ndarray(), x0: ti.types.ndarray(),
+                   m: ti.types.ndarray(), shares: ti.types.ndarray(), members: ti.types.ndarray(),
+                   member_first: ti.types.ndarray(), member_count: ti.types.ndarray(),
+                   cluster_mode: ti.types.ndarray(), rest_cm: ti.types.ndarray(), a_qq: ti.types.ndarray(),
+                   q2_mean: ti.types.ndarray(), at_qq: ti.types.ndarray(),
+                   plastic_state: ti.types.ndarray(), cm: ti.types.ndarray(), linear: ti.types.ndarray(),
+                   quad: ti.types.ndarray(), rot: ti.types.ndarray(), vcm: ti.types.ndarray(),
+                   omega: ti.types.ndarray(), point_first: ti.types.ndarray(),
+                   point_clusters: ti.types.ndarray(), body_point_first: ti.types.ndarray(),
+                   body_point_count: ti.types.ndarray(), body_cluster_first: ti.types.ndarray(),
+                   body_cluster_count: ti.types.ndarray(), plate_track: ti.types.ndarray(),
+                   quadratic: ti.template(), plastic: ti.template(), flow: ti.template(),
+                   preserve_area: ti.template(), ground: ti.template(), walls: ti.template(), beta: float,
+                   dt: float, c_yield: float, c_creep: float, c_max: float, alpha: float, gravity: float,
+                   damping: float, radius: float, half_width: float, friction: float, substeps: int,
+                   drag_index: int, drag_x: float, drag_y: float):
+    """A whole frame for bodies that do not touch each other: each body, in parallel with the
+    others, runs all substeps on its own clusters and points, one launch per frame.
+    plate_track[s] = (plate_y, plate_vy) at substep s."""
+    for b in body_point_first:
+        for s in range(substeps):
+            plate_y, plate_vy = plate_track[s, 0], plate_track[s, 1]
+            for c in range(body_cluster_first[b], body_cluster_first[b] + body_cluster_count[b]):
+                match_cluster(c, x, v, x0, m, shares, members, member_first, member_count, cluster_mode,
+                              rest_cm, a_qq, q2_mean, at_qq, plastic_state, cm, linear, quad, rot, vcm,
+                              omega, quadratic, plastic, flow, preserve_area, beta, dt, c_yield, c_creep,
+                              c_max)
+            for i in range(body_point_first[b], body_point_first[b] + body_point_count[b]):
+                x[i], v[i] = pull_point(i, x, v, x0, point_first, shares, point_clusters, rest_cm, cm,
+                                        linear, quad, q2_mean, vcm, omega, quadratic, ground, walls, alpha,
+                                        dt, gravity, damping, radius, half_width, plate_y, plate_vy,
+                                        friction, drag_index, drag_x, drag_y)
 
 
 @ti.kernel
@@ -618,20 +684,27 @@ class ShapeMatching(sandbox.Scene):
         # Measurements.
         self.goal_x = self.array("goals", n, "vec2")
         self.depth = self.array("depth", n)
-        # Body-body contacts: a predicted state and the grid.
+        # Body-body contacts need a predicted state and the grid; without them a frame is one launch.
         self.cell = 2 * p.radius
         self.nx = max(1, math.ceil(p.box_width / self.cell))
         self.ny = max(1, math.ceil(p.box_height / self.cell))
         self.body = upload("body", body, "int") if p.collisions else absent()
-        if p.collisions:
+        if not p.collisions:
+            # Bodies that never touch run a whole frame per launch: each needs its ranges.
+            self.body_point_first = upload("body_point_first", self.body_first, "int")
+            self.body_point_count = upload("body_point_count", counts, "int")
+            body_clusters = np.bincount([body[c[0]] for c in clusters], minlength=len(placed))
+            self.body_cluster_first = upload("body_cluster_first",
+                                             np.concatenate([[0], np.cumsum(body_clusters)[:-1]]), "int")
+            self.body_cluster_count = upload("body_cluster_count", body_clusters, "int")
+            self.plate_track = self.array("plate_track", (p.substeps, 2))
+            self.cell_first = self.cell_count = self.sorted_points = absent()
+        else:
             self.x_pred = self.array("x_pred", n, "vec2")
             self.v_pred = self.array("v_pred", n, "vec2")
             self.cell_first = self.array("cell_first", self.nx * self.ny, "int")
             self.cell_count = self.array("cell_count", self.nx * self.ny, "int")
             self.sorted_points = self.array("sorted_points", n, "int")
-        else:
-            self.x_pred, self.v_pred = self.x, self.v
-            self.cell_first = self.cell_count = self.sorted_points = absent()
         # For the rest-shape error, in NumPy: each body's rest offsets and squared RMS radius.
         self.rest_offsets = rest - np.repeat(np.add.reduceat(rest, self.body_first) / counts[:, None], counts, axis=0)
         self.body_size2 = np.repeat(np.add.reduceat((self.rest_offsets ** 2).sum(axis=1), self.body_first) / counts,
@@ -692,9 +765,23 @@ class ShapeMatching(sandbox.Scene):
                            plate_y, plate_vy, p.friction, -p.box_width / 2, self.cell, self.nx, self.ny)
 
     def advance(self):
-        for s in range(self.p.substeps):
-            self.substep_at(self.time + s * self.p.dt)
-        return self.p.substeps * self.p.dt
+        p = self.p
+        times = self.time + p.dt * np.arange(p.substeps)
+        if p.collisions:
+            for t in times:
+                self.substep_at(t)
+        else:
+            self.plate_track.from_numpy(np.array([self.plate(t) for t in times], dtype=sandbox.runtime.np_float()))
+            advance_bodies(self.x, self.v, self.x0, self.m, self.shares, self.members, self.member_first,
+                           self.member_count, self.cluster_mode, self.rest_cm, self.a_qq, self.q2_mean, self.at_qq,
+                           self.plastic_state, self.cm, self.linear, self.quad, self.rot, self.vcm, self.omega,
+                           self.point_first, self.point_clusters, self.body_point_first, self.body_point_count,
+                           self.body_cluster_first, self.body_cluster_count, self.plate_track, self.quadratic,
+                           p.plasticity, p.plasticity, p.preserve_area, p.ground, p.walls, p.beta, p.dt,
+                           p.c_yield, p.c_creep, p.c_max, p.alpha, p.gravity, p.damping, p.radius,
+                           p.box_width / 2, p.friction, p.substeps, self.drag_index,
+                           float(self.drag_target[0]), float(self.drag_target[1]))
+        return p.substeps * p.dt
 
     # -- measuring ----------------------------------------------------------------------------
     def goals(self):
