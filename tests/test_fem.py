@@ -219,6 +219,20 @@ def test_the_stability_limit_is_where_theory_puts_it():
     assert "dt·ω_max = 2.1 > 2" in err.value.limit
 
 
+def test_cantilever_converges_to_euler_bernoulli_under_refinement():
+    from lessons.fem.study import cantilever, deflection_error
+    errors = []
+    for cells_across in (1, 2, 4, 8):
+        scene = sandbox.load("fem", "beam", **cantilever(cells_across, "corotated"))
+        scene.run(2)
+        errors.append(deflection_error(scene))
+    # Linear triangles lock in bending: 75 % too stiff with one cell across; once the mesh
+    # resolves the bending the error falls about 4× per halving of the cell size.
+    assert all(fine < coarse for coarse, fine in zip(errors, errors[1:])), errors
+    assert errors[-1] < errors[-2] / 3 < errors[-3] / 6
+    assert errors[-1] < 0.05
+
+
 def test_crushed_triangles_invert_and_all_recover():
     rec = sandbox.load("fem", "crush").run(60)
     inverted = rec["elements.inverted"]

@@ -43,13 +43,17 @@ def ddot(A, B):
 
 @ti.func
 def polar_rotation(F):
-    """R of F = R S in 2D: the rotation by θ = atan2(F₁₀ − F₀₁, F₀₀ + F₁₁); returns R and θ's
-    gradient dθ/dF, so that dR = [[−sin θ, −cos θ], [cos θ, −sin θ]] (dθ/dF : dF)."""
+    """R of F = R S in 2D: the rotation by θ = atan2(F₁₀ − F₀₁, F₀₀ + F₁₁), so cos θ = b/r and
+    sin θ = a/r with a = F₁₀ − F₀₁, b = F₀₀ + F₁₁, r = √(a² + b²) (no trigonometry; R = I where
+    r = 0). Returns R, dR/dθ = [[−sin θ, −cos θ], [cos θ, −sin θ]] and dθ/dF = [[−a, −b], [b, −a]]/r²,
+    so that dR = dR/dθ (dθ/dF : dF)."""
     a, b = F[1, 0] - F[0, 1], F[0, 0] + F[1, 1]
-    theta = ti.atan2(a, b)
-    c, s = ti.cos(theta), ti.sin(theta)
-    r2 = ti.max(a * a + b * b, 1e-30)
-    dtheta = mat2([[-a, -b], [b, -a]]) / r2
+    r2 = a * a + b * b
+    c, s = 1.0, 0.0
+    if r2 > 0.0:
+        inv_r = 1.0 / ti.sqrt(r2)
+        c, s = b * inv_r, a * inv_r
+    dtheta = mat2([[-a, -b], [b, -a]]) / ti.max(r2, 1e-30)
     return mat2([[c, -s], [s, c]]), mat2([[-s, -c], [c, -s]]), dtheta
 
 

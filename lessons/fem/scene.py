@@ -44,24 +44,63 @@ def shape_matrix(x: ti.template(), tri):
 
 
 @ti.func
-def corner_forces(P, Dm_inv, W: float):
-    """H = −W P D_m⁻ᵀ: its columns are the forces f₁, f₂ on corners 1 and 2; f₀ = −f₁ − f₂ (the
-    forces of one triangle sum to zero). With P replaced by dP the same map gives the change of
-    the forces, df = K dx."""
-    H = -W * P @ Dm_inv.transpose()
-    f1, f2 = vec2(H[0, 0], H[1, 0]), vec2(H[0, 1], H[1, 1])
-    return -f1 - f2, f1, f2
+def shape_gradient(Dm_inv, corner):
+    """∇N_c of the linear shape functions (F = Σ_c x_c ⊗ ∇N_c): the rows of D_m⁻¹ for corners 1
+    and 2, minus their sum for corner 0."""
+    g = -vec2(Dm_inv[0, 0] + Dm_inv[1, 0], Dm_inv[0, 1] + Dm_inv[1, 1])
+    if corner == 1:
+        g = vec2(Dm_inv[0, 0], Dm_inv[0, 1])
+    elif corner == 2:
+        g = vec2(Dm_inv[1, 0], Dm_inv[1, 1])
+    return g
 
 
 @ti.func
-def gathered(corner_values: ti.template(), adjacency_start: ti.template(), adjacency: ti.template(), i):
-    """Σ over the triangles e at vertex i of their value at the corner c where i sits; ``adjacency``
-    holds e·3 + c, sorted, so the sum has the same order on any number of threads."""
-    total = vec2(0.0)
+def corner_force(P, Dm_inv, W: float, corner):
+    """f_c = −W P ∇N_c: corner c's column of H = −W P D_m⁻ᵀ (f₀ = −f₁ − f₂, so the forces of a
+    triangle sum to zero). With P replaced by dP the same map gives df = K dx."""
+    return -W * (P @ shape_gradient(Dm_inv, corner))
+
+
+@ti.func
+def stiffness_times(stiffness: ti.template(), e, dF):
+    """dP = (∂P/∂F) : dF, with triangle e's ∂P/∂F stored as a 4×4 matrix over (F₀₀, F₀₁, F₁₀, F₁₁)."""
+    dP = mat2(0.0)
+    for r in ti.static(range(4)):
+        acc = 0.0
+        for k in ti.static(range(4)):
+            acc += stiffness[e, r, k] * dF[k // 2, k % 2]
+        dP[r // 2, r % 2] = acc
+    return dP
+
+
+@ti.func
+def vertex_force(x: ti.template(), triangles: ti.template(), rest_inverse: ti.template(),
+                 rest_area: ti.template(), adjacency_start: ti.template(), adjacency: ti.template(), i,
+                 material: ti.template(), mu: float, lam: float):
+    """f_i = Σ over the triangles e at vertex i (corner c) of f_c(e). ``adjacency`` holds e·3 + c,
+    sorted, so the sum has the same order on any number of threads; each vertex evaluates P of
+    its own triangles (3 evaluations per triangle, and one parallel loop instead of two)."""
+    f = vec2(0.0)
     for k in range(adjacency_start[i], adjacency_start[i + 1]):
-        code = adjacency[k]
-        total += corner_values[code // 3, code % 3]
-    return total
+        e, c = adjacency[k] // 3, adjacency[k] % 3
+        F = shape_matrix(x, triangles[e]) @ rest_inverse[e]
+        f += corner_force(piola_stress(F, material, mu, lam), rest_inverse[e], rest_area[e], c)
+    return f
+
+
+@ti.func
+def vertex_stiffness_product(p: ti.template(), triangles: ti.template(), rest_inverse: ti.template(),
+                             rest_area: ti.template(), stiffness: ti.template(), adjacency_start: ti.template(),
+                             adjacency: ti.template(), i):
+    """(K p)_i = Σ over the triangles e at vertex i (corner c) of −W dP ∇N_c, where
+    dP = (∂P/∂F) : (D_s(p) D_m⁻¹): the change of the force on i when the vertices move by p."""
+    kp = vec2(0.0)
+    for k in range(adjacency_start[i], adjacency_start[i + 1]):
+        e, c = adjacency[k] // 3, adjacency[k] % 3
+        dF = shape_matrix(p, triangles[e]) @ rest_inverse[e]
+        kp += corner_force(stiffness_times(stiffness, e, dF), rest_inverse[e], rest_area[e], c)
+    return kp
 
 
 @ti.func
@@ -122,83 +161,76 @@ def potential_energy(m: float, x, gravity: float):
     return m * gravity * x.y
 
 
-# -- kernels: one element loop and one vertex loop per substep or product -----------------------
+# -- kernels: one parallel loop per substep and per CG product (a loop costs ~50 µs to launch) ----
 @ti.kernel
-def symplectic_substep(x: ti.types.ndarray(), v: ti.types.ndarray(), triangles: ti.types.ndarray(),
+def symplectic_substep(x: ti.types.ndarray(), v: ti.types.ndarray(), x_next: ti.types.ndarray(),
+                       v_next: ti.types.ndarray(), triangles: ti.types.ndarray(),
                        rest_inverse: ti.types.ndarray(), rest_area: ti.types.ndarray(),
-                       corner_force: ti.types.ndarray(), adjacency_start: ti.types.ndarray(),
-                       adjacency: ti.types.ndarray(), mass: ti.types.ndarray(), pinned: ti.types.ndarray(),
+                       adjacency_start: ti.types.ndarray(), adjacency: ti.types.ndarray(),
+                       mass: ti.types.ndarray(), pinned: ti.types.ndarray(),
                        material: ti.template(), ground: ti.template(), obstacle: ti.template(),
                        plate: ti.template(), mu: float, lam: float, dt: float, gravity: float,
                        damping: float, friction: float, obstacle_x: float, obstacle_y: float,
                        obstacle_radius: float, plate_y: float, plate_vy: float,
                        drag_index: int, drag_x: float, drag_y: float):
-    for e in triangles:
-        F = shape_matrix(x, triangles[e]) @ rest_inverse[e]
-        f0, f1, f2 = corner_forces(piola_stress(F, material, mu, lam), rest_inverse[e], rest_area[e])
-        corner_force[e, 0], corner_force[e, 1], corner_force[e, 2] = f0, f1, f2
+    """(x, v) → (x_next, v_next): the forces read the old positions only (Jacobi style)."""
     for i in x:
         xi, vi = x[i], v[i]
         if i == drag_index:
             target = vec2(drag_x, drag_y)
             xi, vi = target, (target - xi) / dt
         elif pinned[i] == 0:
-            f = gathered(corner_force, adjacency_start, adjacency, i)
+            f = vertex_force(x, triangles, rest_inverse, rest_area, adjacency_start, adjacency, i, material, mu, lam)
             xi, vi = symplectic_euler_step(xi, vi, f, mass[i], dt, gravity, damping)
             xi, vi = contacts(xi, vi, ground, obstacle, plate, friction, obstacle_x, obstacle_y,
                               obstacle_radius, plate_y, plate_vy)
-        x[i], v[i] = xi, vi
+        x_next[i], v_next[i] = xi, vi
 
 
 @ti.kernel
 def implicit_system(x: ti.types.ndarray(), v: ti.types.ndarray(), triangles: ti.types.ndarray(),
                     rest_inverse: ti.types.ndarray(), rest_area: ti.types.ndarray(),
-                    corner_force: ti.types.ndarray(), corner_dforce: ti.types.ndarray(),
-                    adjacency_start: ti.types.ndarray(), adjacency: ti.types.ndarray(),
-                    mass: ti.types.ndarray(), pinned: ti.types.ndarray(), stiffness_diagonal: ti.types.ndarray(),
-                    rhs: ti.types.ndarray(), diagonal: ti.types.ndarray(), dv: ti.types.ndarray(),
-                    material: ti.template(),
+                    stiffness: ti.types.ndarray(), adjacency_start: ti.types.ndarray(),
+                    adjacency: ti.types.ndarray(), mass: ti.types.ndarray(), pinned: ti.types.ndarray(),
+                    stiffness_diagonal: ti.types.ndarray(), rhs: ti.types.ndarray(),
+                    diagonal: ti.types.ndarray(), dv: ti.types.ndarray(), material: ti.template(),
                     mu: float, lam: float, dt: float, gravity: float, damping: float, drag_index: int):
     """The Newton step of implicit Euler, linearised at (x, v) (Baraff & Witkin 1998):
-    (M (1 + c dt) − dt² K) Δv = dt (f + M a_ext(v) + dt K v), K = ∂f/∂x (definite part);
-    rhs and the Jacobi diagonal; pinned and dragged vertices keep Δv = 0."""
+    (M (1 + c dt) − dt² K) Δv = dt (f + M a_ext(v) + dt K v),  K = ∂f/∂x from the definite ∂P/∂F
+    of every triangle (stored here for the CG products); rhs and the Jacobi diagonal. Pinned and
+    dragged vertices keep Δv = 0."""
     for e in triangles:
         F = shape_matrix(x, triangles[e]) @ rest_inverse[e]
-        dF = shape_matrix(v, triangles[e]) @ rest_inverse[e]
-        f0, f1, f2 = corner_forces(piola_stress(F, material, mu, lam), rest_inverse[e], rest_area[e])
-        corner_force[e, 0], corner_force[e, 1], corner_force[e, 2] = f0, f1, f2
-        k0, k1, k2 = corner_forces(definite_stress_differential(F, dF, material, mu, lam),
-                                   rest_inverse[e], rest_area[e])
-        corner_dforce[e, 0], corner_dforce[e, 1], corner_dforce[e, 2] = k0, k1, k2
+        for k in ti.static(range(4)):
+            unit = mat2(0.0)
+            unit[k // 2, k % 2] = 1.0
+            column = definite_stress_differential(F, unit, material, mu, lam)
+            for r in ti.static(range(4)):
+                stiffness[e, r, k] = column[r // 2, r % 2]
     for i in x:
         if pinned[i] != 0 or i == drag_index:
             rhs[i], diagonal[i], dv[i] = vec2(0.0), vec2(1.0), vec2(0.0)
         else:
-            f = gathered(corner_force, adjacency_start, adjacency, i)
-            kv = gathered(corner_dforce, adjacency_start, adjacency, i)
+            f = vertex_force(x, triangles, rest_inverse, rest_area, adjacency_start, adjacency, i, material, mu, lam)
+            kv = vertex_stiffness_product(v, triangles, rest_inverse, rest_area, stiffness, adjacency_start,
+                                          adjacency, i)
             rhs[i] = dt * (f + mass[i] * external_acceleration(v[i], gravity, damping) + dt * kv)
             diagonal[i] = mass[i] * (1.0 + damping * dt) + dt * dt * stiffness_diagonal[i]
 
 
 @ti.kernel
-def implicit_product(x: ti.types.ndarray(), p: ti.types.ndarray(), out: ti.types.ndarray(),
-                     triangles: ti.types.ndarray(), rest_inverse: ti.types.ndarray(),
-                     rest_area: ti.types.ndarray(), corner_dforce: ti.types.ndarray(),
-                     adjacency_start: ti.types.ndarray(), adjacency: ti.types.ndarray(),
-                     mass: ti.types.ndarray(), pinned: ti.types.ndarray(), material: ti.template(),
-                     mu: float, lam: float, dt: float, damping: float, drag_index: int):
-    """out = (M (1 + c dt) − dt² K) p, matrix-free: K p gathered from the triangles' dH(p)."""
-    for e in triangles:
-        F = shape_matrix(x, triangles[e]) @ rest_inverse[e]
-        dF = shape_matrix(p, triangles[e]) @ rest_inverse[e]
-        k0, k1, k2 = corner_forces(definite_stress_differential(F, dF, material, mu, lam),
-                                   rest_inverse[e], rest_area[e])
-        corner_dforce[e, 0], corner_dforce[e, 1], corner_dforce[e, 2] = k0, k1, k2
-    for i in x:
+def implicit_product(p: ti.types.ndarray(), out: ti.types.ndarray(), triangles: ti.types.ndarray(),
+                     rest_inverse: ti.types.ndarray(), rest_area: ti.types.ndarray(),
+                     stiffness: ti.types.ndarray(), adjacency_start: ti.types.ndarray(),
+                     adjacency: ti.types.ndarray(), mass: ti.types.ndarray(), pinned: ti.types.ndarray(),
+                     dt: float, damping: float, drag_index: int):
+    """out = (M (1 + c dt) − dt² K) p, matrix-free."""
+    for i in p:
         if pinned[i] != 0 or i == drag_index:
             out[i] = p[i]
         else:
-            kp = gathered(corner_dforce, adjacency_start, adjacency, i)
+            kp = vertex_stiffness_product(p, triangles, rest_inverse, rest_area, stiffness, adjacency_start,
+                                          adjacency, i)
             out[i] = mass[i] * (1.0 + damping * dt) * p[i] - dt * dt * kp
 
 
@@ -220,16 +252,12 @@ def implicit_finish(x: ti.types.ndarray(), v: ti.types.ndarray(), dv: ti.types.n
 
 @ti.kernel
 def elastic_forces(x: ti.types.ndarray(), triangles: ti.types.ndarray(), rest_inverse: ti.types.ndarray(),
-                   rest_area: ti.types.ndarray(), corner_force: ti.types.ndarray(),
-                   adjacency_start: ti.types.ndarray(), adjacency: ti.types.ndarray(), out: ti.types.ndarray(),
-                   material: ti.template(), mu: float, lam: float):
-    """The elastic force on every vertex, f_i = Σ over its triangles of their corner force."""
-    for e in triangles:
-        F = shape_matrix(x, triangles[e]) @ rest_inverse[e]
-        f0, f1, f2 = corner_forces(piola_stress(F, material, mu, lam), rest_inverse[e], rest_area[e])
-        corner_force[e, 0], corner_force[e, 1], corner_force[e, 2] = f0, f1, f2
+                   rest_area: ti.types.ndarray(), adjacency_start: ti.types.ndarray(),
+                   adjacency: ti.types.ndarray(), out: ti.types.ndarray(), material: ti.template(),
+                   mu: float, lam: float):
+    """The elastic force on every vertex (what the integrators use), for tests and plots."""
     for i in x:
-        out[i] = gathered(corner_force, adjacency_start, adjacency, i)
+        out[i] = vertex_force(x, triangles, rest_inverse, rest_area, adjacency_start, adjacency, i, material, mu, lam)
 
 
 @ti.kernel
@@ -435,7 +463,6 @@ class Fem(sandbox.Scene):
         self.rest_inverse, self.rest_area = self.array("rest_inverse", t, "mat2"), self.array("rest_area", t)
         self.mass, self.pinned = self.array("mass", n), self.array("pinned", n, "int")
         self.adjacency_start, self.adjacency = self.array("adjacency_start", n + 1, "int"), self.array("adjacency", 3 * t, "int")
-        self.corner_force = self.array("corner_force", (t, 3), "vec2")
         self.element_terms, self.vertex_terms = self.array("element_terms", (t, 2)), self.array("vertex_terms", (n, 2))
         self.tri.from_numpy(triangles.astype(np.int32))
         self.rest_inverse.from_numpy(Dm_inv.astype(f))
@@ -444,8 +471,10 @@ class Fem(sandbox.Scene):
         self.pinned.from_numpy(self.pinned_np.astype(np.int32))
         self.adjacency_start.from_numpy(start)
         self.adjacency.from_numpy(codes)
-        if p.integrator == "implicit_euler":
-            self.corner_dforce = self.array("corner_dforce", (t, 3), "vec2")
+        if p.integrator == "symplectic_euler":  # the substep writes new buffers, then they swap
+            self.x_next, self.v_next = self.array("x_next", n, "vec2"), self.array("v_next", n, "vec2")
+        else:
+            self.stiffness = self.array("stiffness", (t, 4, 4))
             self.rhs, self.diagonal, self.dv = (self.array(name, n, "vec2") for name in ("rhs", "diagonal", "dv"))
             self.stiffness_diagonal = self.array("stiffness_diagonal", n, "vec2")
             self.solver = ConjugateGradient(n, self.array)
@@ -512,11 +541,12 @@ class Fem(sandbox.Scene):
     def symplectic_step(self, t):
         p = self.p
         mu, lam = lame(p.youngs, p.poisson)
-        symplectic_substep(self.x, self.v, self.tri, self.rest_inverse, self.rest_area, self.corner_force,
+        symplectic_substep(self.x, self.v, self.x_next, self.v_next, self.tri, self.rest_inverse, self.rest_area,
                            self.adjacency_start, self.adjacency, self.mass, self.pinned,
                            MATERIALS.index(p.material), p.ground, p.obstacle, p.plate, mu, lam, p.dt,
                            p.gravity, p.damping, *self.contact_args(t), self.drag_index,
                            float(self.drag_target[0]), float(self.drag_target[1]))
+        self.x, self.x_next, self.v, self.v_next = self.x_next, self.x, self.v_next, self.v
 
     def implicit_step(self, t):
         p = self.p
@@ -528,15 +558,15 @@ class Fem(sandbox.Scene):
             v = self.v.to_numpy()
             v[self.drag_index] = (self.drag_target - self.x.to_numpy()[self.drag_index]) / p.dt
             self.v.from_numpy(v)
-        implicit_system(self.x, self.v, self.tri, self.rest_inverse, self.rest_area, self.corner_force,
-                        self.corner_dforce, self.adjacency_start, self.adjacency, self.mass, self.pinned,
+        implicit_system(self.x, self.v, self.tri, self.rest_inverse, self.rest_area, self.stiffness,
+                        self.adjacency_start, self.adjacency, self.mass, self.pinned,
                         self.stiffness_diagonal, self.rhs, self.diagonal, self.dv, material, mu, lam, p.dt,
                         p.gravity, p.damping, self.drag_index)
 
         def product(u, out):
-            implicit_product(self.x, u, out, self.tri, self.rest_inverse, self.rest_area, self.corner_dforce,
-                             self.adjacency_start, self.adjacency, self.mass, self.pinned, material, mu, lam,
-                             p.dt, p.damping, self.drag_index)
+            implicit_product(u, out, self.tri, self.rest_inverse, self.rest_area, self.stiffness,
+                             self.adjacency_start, self.adjacency, self.mass, self.pinned, p.dt, p.damping,
+                             self.drag_index)
 
         # Warm start from the last step's Δv: in a steady motion it changes little.
         self.iterations, self.residual = self.solver.solve(product, self.diagonal, self.rhs, self.dv,
@@ -573,7 +603,7 @@ class Fem(sandbox.Scene):
         mu, lam = lame(self.p.youngs, self.p.poisson)
         if not hasattr(self, "forces"):  # allocated on first use: the integrators do not need it
             self.forces = self.array("forces", len(self.X), "vec2")
-        elastic_forces(self.x, self.tri, self.rest_inverse, self.rest_area, self.corner_force, self.adjacency_start,
+        elastic_forces(self.x, self.tri, self.rest_inverse, self.rest_area, self.adjacency_start,
                        self.adjacency, self.forces, MATERIALS.index(self.p.material), mu, lam)
         return self.forces.to_numpy().astype(np.float64)
 
