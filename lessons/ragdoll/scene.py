@@ -123,7 +123,9 @@ def step_contact(p, r: float, edge: float, top: float):
     cover its left side). Returns the outward normal and the depth of the disc inside: through the
     nearer face when the centre is inside, else r - distance to the nearest point of the solid."""
     normal, depth = vec2(0.0, 1.0), NO_CONTACT
-    if p.x <= edge and p.y <= top:
+    if p.x - r >= edge or p.y - r >= top:
+        pass  # clear of its bounding box: the common case, decided without a square root
+    elif p.x <= edge and p.y <= top:
         if edge - p.x < top - p.y:
             normal, depth = vec2(1.0, 0.0), edge - p.x + r
         else:
