@@ -664,10 +664,10 @@ class Ragdoll(sandbox.Scene):
         if p.stairs:
             left = -p.box_width / 2
             k = np.arange(p.stairs)
-            corners = np.stack([left + np.repeat(k, 2) + np.tile([0, 1], p.stairs),
-                                np.repeat(p.stairs - k, 2)], axis=1) * [1, p.step_height]
-            corners[:, 0] = left + (corners[:, 0] - left) * p.step_depth
-            canvas.polygon(np.vstack([[left, 0.0], corners, [left + p.stairs * p.step_depth, 0.0]]), solid)
+            edges = left + np.stack([k, k + 1], axis=1).reshape(-1) * p.step_depth   # each step's two x
+            tops = np.repeat((p.stairs - k) * p.step_height, 2)
+            canvas.polygon(np.vstack([[left, 0.0], np.stack([edges, tops], axis=1),
+                                      [edges[-1], 0.0]]), solid)
         if hasattr(self, "circles"):
             c = model.parse_obstacles(p.obstacles)
             canvas.discs(c[:, :2], c[:, 2], solid)
