@@ -290,9 +290,11 @@ def test_deterministic_across_runs_and_thread_counts(preset, overrides):
 def test_whole_frames_in_one_serial_launch_are_bit_identical_to_parallel_substeps(integrator):
     states = []
     for serial_points in (10**6, 0):
-        scene = sandbox.load("springs", "jelly", integrator=integrator, serial_points=serial_points)
+        # 7 substeps a frame: launches of 4 + 3 (Euler), 2 + 2 + 2 + 1 (Verlet) in the parallel path
+        scene = sandbox.load("springs", "jelly", integrator=integrator, serial_points=serial_points, substeps=7,
+                             dt=1 / 2400)
         assert scene.serial == (serial_points > 0)
-        scene.run(8)
+        scene.run(40)
         states.append(scene.state())
     for key in ("x", "v"):
         assert np.array_equal(states[0][key], states[1][key])

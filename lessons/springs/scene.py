@@ -29,6 +29,8 @@ mat2 = sandbox.mat2
 INTEGRATORS = ("explicit_euler", "symplectic_euler", "verlet", "rk4", "implicit_euler")
 #: dt·ω below which each integrator is stable on an undamped spring (REFERENCES.md); explicit
 #: Euler is stable for no dt.
+#: Substeps per kernel launch in the parallel path: four parallel loops per launch.
+UNROLL = {"explicit_euler": 4, "symplectic_euler": 4, "verlet": 2, "rk4": 1}
 STABILITY_LIMITS = {"explicit_euler": 0.0, "symplectic_euler": 2.0, "verlet": 2.0, "rk4": 2.0 * math.sqrt(2.0)}
 
 
@@ -248,17 +250,20 @@ def rk4_last_stage(i, x: ti.template(), v: ti.template(), xs: ti.template(), vs:
 
 
 # -- kernels ---------------------------------------------------------------------------------------
-# serial=False: one substep, each loop parallel over the points (every loop costs ~50 µs of launch
-# on the CPU backend, so a substep is one loop for Euler, two for Verlet, four for RK4).
-# serial=True: all `substeps` of a frame in one launch on one thread — faster for small networks,
-# and bit-identical, since each point's update reads only the previous state.
+# Each parallel loop is one task for the thread pool; what costs most on the CPU backend is the
+# first of a launch (~50 µs and more on a loaded machine: waking the threads and the Python call),
+# while the loops after it are cheap. So a launch does `unroll` substeps, unrolled at compile time,
+# the Euler state alternating between (x, v) and (x_next, v_next).
+# serial=True instead runs all `substeps` of a frame on one thread in one launch — faster for small
+# networks, and bit-identical, since each point's update reads only the previous state.
 @ti.kernel
 def euler_frame(x: ti.types.ndarray(), v: ti.types.ndarray(), x_next: ti.types.ndarray(),
                 v_next: ti.types.ndarray(), kinematic: ti.types.ndarray(), adj_start: ti.types.ndarray(),
                 adj_other: ti.types.ndarray(), adj_rest: ti.types.ndarray(), c: ti.types.ndarray(),
                 drag_index: int, substeps: int, symplectic: ti.template(), ground: ti.template(),
-                obstacle: ti.template(), serial: ti.template()):
-    """(x, v) → (x_next, v_next) once (parallel) or `substeps` times ending in (x, v) (serial)."""
+                obstacle: ti.template(), unroll: ti.template(), serial: ti.template()):
+    """`unroll` substeps in parallel, (x, v) → (x_next, v_next) → (x, v) ..., or `substeps` serially
+    ending in (x, v)."""
     if ti.static(serial):
         ti.loop_config(serialize=True)
         for s in range(substeps):
@@ -269,17 +274,24 @@ def euler_frame(x: ti.types.ndarray(), v: ti.types.ndarray(), x_next: ti.types.n
             for i in range(x.shape[0]):
                 x[i], v[i] = x_next[i], v_next[i]
     else:
-        for i in x:
-            x_next[i], v_next[i] = euler_point(i, x, v, kinematic, adj_start, adj_other, adj_rest, c, drag_index,
-                                               c[T0], symplectic, ground, obstacle)
+        for k in ti.static(range(unroll)):
+            if ti.static(k % 2 == 0):
+                for i in x:
+                    x_next[i], v_next[i] = euler_point(i, x, v, kinematic, adj_start, adj_other, adj_rest, c,
+                                                       drag_index, c[T0] + k * c[DT], symplectic, ground, obstacle)
+            else:
+                for i in x:
+                    x[i], v[i] = euler_point(i, x_next, v_next, kinematic, adj_start, adj_other, adj_rest, c,
+                                             drag_index, c[T0] + k * c[DT], symplectic, ground, obstacle)
 
 
 @ti.kernel
 def verlet_frame(x: ti.types.ndarray(), v: ti.types.ndarray(), v_next: ti.types.ndarray(), a: ti.types.ndarray(),
                  kinematic: ti.types.ndarray(), adj_start: ti.types.ndarray(), adj_other: ti.types.ndarray(),
                  adj_rest: ti.types.ndarray(), c: ti.types.ndarray(), drag_index: int, substeps: int,
-                 ground: ti.template(), obstacle: ti.template(), serial: ti.template()):
-    """Drift (in place), then kick into v_next: once (parallel) or `substeps` times ending in v (serial)."""
+                 ground: ti.template(), obstacle: ti.template(), unroll: ti.template(), serial: ti.template()):
+    """Drift (in place), then kick into the other velocity buffer: `unroll` substeps in parallel,
+    the velocity alternating v → v_next → v ..., or `substeps` serially ending in v."""
     if ti.static(serial):
         ti.loop_config(serialize=True)
         for s in range(substeps):
@@ -291,10 +303,19 @@ def verlet_frame(x: ti.types.ndarray(), v: ti.types.ndarray(), v_next: ti.types.
             for i in range(x.shape[0]):
                 v[i] = v_next[i]
     else:
-        for i in x:
-            x[i], v[i] = verlet_drift(i, x, v, a, kinematic, c, drag_index, c[T0], ground, obstacle)
-        for i in x:
-            a[i], v_next[i] = verlet_kick(i, x, v, kinematic, adj_start, adj_other, adj_rest, c, drag_index)
+        for k in ti.static(range(unroll)):
+            if ti.static(k % 2 == 0):
+                for i in x:
+                    x[i], v[i] = verlet_drift(i, x, v, a, kinematic, c, drag_index, c[T0] + k * c[DT], ground,
+                                              obstacle)
+                for i in x:
+                    a[i], v_next[i] = verlet_kick(i, x, v, kinematic, adj_start, adj_other, adj_rest, c, drag_index)
+            else:
+                for i in x:
+                    x[i], v_next[i] = verlet_drift(i, x, v_next, a, kinematic, c, drag_index, c[T0] + k * c[DT],
+                                                   ground, obstacle)
+                for i in x:
+                    a[i], v[i] = verlet_kick(i, x, v_next, kinematic, adj_start, adj_other, adj_rest, c, drag_index)
 
 
 @ti.kernel
@@ -302,7 +323,7 @@ def rk4_frame(x: ti.types.ndarray(), v: ti.types.ndarray(), xa: ti.types.ndarray
               xb: ti.types.ndarray(), vb: ti.types.ndarray(), kx: ti.types.ndarray(), kv: ti.types.ndarray(),
               kinematic: ti.types.ndarray(), adj_start: ti.types.ndarray(), adj_other: ti.types.ndarray(),
               adj_rest: ti.types.ndarray(), c: ti.types.ndarray(), drag_index: int, substeps: int,
-              ground: ti.template(), obstacle: ti.template(), serial: ti.template()):
+              ground: ti.template(), obstacle: ti.template(), unroll: ti.template(), serial: ti.template()):
     """Classical RK4 on (x, v): k1 at the state, k2 and k3 at the half steps, k4 at the full step;
     the stage states alternate between (xa, va) and (xb, vb). In place in (x, v)."""
     if ti.static(serial):
@@ -321,15 +342,19 @@ def rk4_frame(x: ti.types.ndarray(), v: ti.types.ndarray(), xa: ti.types.ndarray
                 x[i], v[i] = rk4_last_stage(i, x, v, xa, va, kx, kv, kinematic, adj_start, adj_other, adj_rest, c,
                                             drag_index, c[T0] + s * c[DT], ground, obstacle)
     else:
-        for i in x:
-            rk4_stage(i, x, v, x, v, xa, va, kx, kv, kinematic, adj_start, adj_other, adj_rest, c, drag_index, 1, 0.5)
-        for i in x:
-            rk4_stage(i, x, v, xa, va, xb, vb, kx, kv, kinematic, adj_start, adj_other, adj_rest, c, drag_index, 2, 0.5)
-        for i in x:
-            rk4_stage(i, x, v, xb, vb, xa, va, kx, kv, kinematic, adj_start, adj_other, adj_rest, c, drag_index, 2, 1.0)
-        for i in x:
-            x[i], v[i] = rk4_last_stage(i, x, v, xa, va, kx, kv, kinematic, adj_start, adj_other, adj_rest, c,
-                                        drag_index, c[T0], ground, obstacle)
+        for k in ti.static(range(unroll)):
+            for i in x:
+                rk4_stage(i, x, v, x, v, xa, va, kx, kv, kinematic, adj_start, adj_other, adj_rest, c, drag_index,
+                          1, 0.5)
+            for i in x:
+                rk4_stage(i, x, v, xa, va, xb, vb, kx, kv, kinematic, adj_start, adj_other, adj_rest, c, drag_index,
+                          2, 0.5)
+            for i in x:
+                rk4_stage(i, x, v, xb, vb, xa, va, kx, kv, kinematic, adj_start, adj_other, adj_rest, c, drag_index,
+                          2, 1.0)
+            for i in x:
+                x[i], v[i] = rk4_last_stage(i, x, v, xa, va, kx, kv, kinematic, adj_start, adj_other, adj_rest, c,
+                                            drag_index, c[T0] + k * c[DT], ground, obstacle)
 
 
 # Implicit Euler (Baraff & Witkin): with K = ∂f/∂x and D = ∂f/∂v, one Newton step of backward Euler,
@@ -674,26 +699,34 @@ class Springs(sandbox.Scene):
         if self.serial:
             if p.integrator in ("explicit_euler", "symplectic_euler"):
                 euler_frame(self.x, self.v, self.x_next, self.v_next, *model, p.substeps,
-                            p.integrator == "symplectic_euler", p.ground, p.obstacle, True)
+                            p.integrator == "symplectic_euler", p.ground, p.obstacle, 1, True)
             elif p.integrator == "verlet":
-                verlet_frame(self.x, self.v, self.v_next, self.a, *model, p.substeps, p.ground, p.obstacle, True)
+                verlet_frame(self.x, self.v, self.v_next, self.a, *model, p.substeps, p.ground, p.obstacle, 1, True)
             else:
-                rk4_frame(self.x, self.v, *self.rk4_buffers, *model, p.substeps, p.ground, p.obstacle, True)
+                rk4_frame(self.x, self.v, *self.rk4_buffers, *model, p.substeps, p.ground, p.obstacle, 1, True)
             return frame_time
-        self._cg_iterations, self._cg_residuals = [], []
-        for s in range(p.substeps):
-            c[T0] = self.time + s * p.dt
+        if p.integrator == "implicit_euler":
+            self._cg_iterations, self._cg_residuals = [], []
+            for s in range(p.substeps):
+                c[T0] = self.time + s * p.dt
+                self.implicit_substep(c)
+            return frame_time
+        done = 0
+        while done < p.substeps:  # UNROLL substeps per launch, then the rest in one launch
+            unroll = min(UNROLL[p.integrator], p.substeps - done)
+            c[T0] = self.time + done * p.dt
             if p.integrator in ("explicit_euler", "symplectic_euler"):
                 euler_frame(self.x, self.v, self.x_next, self.v_next, *model, 1, p.integrator == "symplectic_euler",
-                            p.ground, p.obstacle, False)
-                self.x, self.x_next, self.v, self.v_next = self.x_next, self.x, self.v_next, self.v
+                            p.ground, p.obstacle, unroll, False)
+                if unroll % 2:
+                    self.x, self.x_next, self.v, self.v_next = self.x_next, self.x, self.v_next, self.v
             elif p.integrator == "verlet":
-                verlet_frame(self.x, self.v, self.v_next, self.a, *model, 1, p.ground, p.obstacle, False)
-                self.v, self.v_next = self.v_next, self.v
-            elif p.integrator == "rk4":
-                rk4_frame(self.x, self.v, *self.rk4_buffers, *model, 1, p.ground, p.obstacle, False)
+                verlet_frame(self.x, self.v, self.v_next, self.a, *model, 1, p.ground, p.obstacle, unroll, False)
+                if unroll % 2:
+                    self.v, self.v_next = self.v_next, self.v
             else:
-                self.implicit_substep(c)
+                rk4_frame(self.x, self.v, *self.rk4_buffers, *model, 1, p.ground, p.obstacle, unroll, False)
+            done += unroll
         return frame_time
 
     def implicit_substep(self, c):
