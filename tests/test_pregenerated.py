@@ -216,3 +216,27 @@ def test_the_grader_gives_the_lessons_functions_full_marks_and_the_stubs_zero(tm
     assert stubs["score"] == 0
     assert all(t["output"].startswith("not implemented yet") for t in stubs["tests"])
     assert math.isclose(stubs["max_score"], report["max_score"])
+
+
+def test_a_cone_mask_and_a_loop_that_never_wraps_lose_exactly_their_checks(tmp_path):
+    broken = tmp_path / "broken.py"
+    broken.write_text('''import taichi as ti
+from lessons.pregenerated.scene import add_target, nearest_dent  # noqa: F401
+
+
+@ti.func
+def mask_falloff(r: float, radius: float):
+    return ti.max(1.0 - r / radius, 0.0) ** 2
+
+
+@ti.func
+def wobble_keyframes(t: float, period: float, frames: int):
+    phase = frames * (t / period - ti.floor(t / period))
+    a = ti.min(int(ti.floor(phase)), frames - 1)
+    return a, ti.min(a + 1, frames - 1), phase - a
+''')
+    report = grade(LESSON, str(broken), stream=None)
+    failed = {t["name"] for t in report["tests"] if t["score"] < t["max_score"]}
+    assert failed == {"mask_falloff: m = (1 - (r/R)²)²", "wobble_keyframes: (a, b, f)",
+                      "scene: a dent stays local", "scene: the wobble is a keyframed loop"}
+    assert "(1 - (r/R)²)² says" in next(t["output"] for t in report["tests"] if t["name"] == "scene: a dent stays local")
