@@ -86,15 +86,23 @@ def test_a_hit_dents_the_side_nearest_its_contact_point(wall, dent):
     assert scene.metrics()["impacts"] == 1
 
 
+def test_the_crash_key_dents_the_front():
+    scene = still()
+    assert scene.key("c") and not scene.key("x")
+    assert dict(zip(scene.names, scene.weight.to_numpy()[0]))["dent_front"] == scene.p.damage_per_hit
+
+
 def test_damage_accumulates_and_is_clamped_at_the_authored_target():
     scene = still(damage_per_hit=0.3, w_dent_front=0.1)
     k = scene.names.index("dent_front")
-    seen = []
+    seen, damage = [], []
     for _ in range(6):
         scene.slam(0)
         seen.append(scene.weight.to_numpy()[0, k])
+        damage.append(scene.state()["damage"][0, k])
     assert np.allclose(seen[:3], [0.4, 0.7, 1.0], rtol=0, atol=1e-12)
     assert seen[3:] == [1.0] * 3 and scene.metrics()["weight.max"] == 1.0
+    assert np.allclose(damage[:3], [0.3, 0.6, 0.9], rtol=0, atol=1e-12) and damage[3:] == [1.0] * 3
     rest, offsets, _, x = arrays(scene)
     assert np.array_equal(x[0], rest + offsets[k])  # the most damage there is: the target itself
 

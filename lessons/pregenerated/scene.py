@@ -421,12 +421,22 @@ class Pregenerated(sandbox.Scene):
         return self.p.dt
 
     def slam(self, wall=0):
-        """Slam every body into a wall now (0 +x, 1 +y, 2 -x, 3 -y): the key a game binds to
-        'crash'. The window has no hook for lesson keys yet; scripts and tests call this."""
+        """Slam every body into a wall now (0 +x, 1 +y, 2 -x, 3 -y), as a game's crash trigger."""
         hits = np.zeros((self.p.cars, 4), dtype=np.int32)
         hits[:, wall] = 1
         self.blend(self.time, hits)
         self._metrics = None
+
+    #: The keys :meth:`key` answers: c crashes the car(s) nose first into the wall ahead.
+    KEYS = "c: crash into the wall ahead"
+
+    def key(self, key):
+        """React to a key pressed in the window; True if it was this lesson's. (sandbox/window.py
+        does not pass keys to lessons yet: this is the hook it would call.)"""
+        if key == "c":
+            self.slam(0)
+            return True
+        return False
 
     # -- what is seen and measured ------------------------------------------------------------
     def measure(self):
