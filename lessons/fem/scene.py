@@ -372,7 +372,7 @@ class Fem(sandbox.Scene):
         "drop": dict(mesh="disc", pin="none", elevation=1.0, ground=True, youngs=2e5, dt=1 / 1200, substeps=20),
         "crush": dict(mesh="beam", nx=8, ny=4, length=1.0, height=0.5, pin="none", elevation=0.0,
                       ground=True, plate=True, material="neo_hookean", youngs=1e5, dt=1 / 2400,
-                      substeps=40, plate_bottom=0.02, plate_speed=10.0, plate_hold=0.3, damping=2.0),
+                      substeps=40, plate_bottom=0.02, plate_speed=10.0, plate_hold=0.3, damping=10.0),
         "stiff": dict(youngs=1e9),
         "incompressible": dict(mesh="disc", pin="none", elevation=1.0, ground=True, youngs=2e5, poisson=0.49,
                                dt=1 / 3000, substeps=50),
@@ -388,7 +388,7 @@ class Fem(sandbox.Scene):
     }
     METRICS = {
         "time": "simulated seconds",
-        "energy.kinetic": "Σ m |v|²/2 (J per m of depth)",
+        "energy.kinetic": "Σ m |v|²/2 (J; energies are per metre of depth)",
         "energy.potential": "Σ m g y (J)",
         "energy.elastic": "Σ W Ψ(F) (J)",
         "energy.total": "kinetic + potential + elastic (J)",
@@ -433,7 +433,7 @@ class Fem(sandbox.Scene):
         span = float((hi - lo).max())
         x0, x1 = lo[0] - 0.25 * span, hi[0] + 0.25 * span
         y0 = -0.05 * span if self.p.ground else lo[1] - (0.75 * span if self.p.pin == "left" else 0.25 * span)
-        return (x0, y0, x1, max(hi[1] + 0.25 * span, y0 + 0.5 * (x1 - x0)))
+        return (x0, y0, x1, max(hi[1] + 0.25 * span, y0 + 0.75 * (x1 - x0)))
 
     @property
     def energy_growth(self):

@@ -67,7 +67,9 @@ def study(quick=False):
                        f"for knob dt: |E(T) − E(0)| / (M g L) of the default cantilever after T = {DRIFT_SECONDS} s."),
         cases=cases,
         error=error,
-        notes=["Linear triangles lock in bending: 1 cell across the height gives 75 % error, 16 cells 0.4 %; "
+        notes=["The cantilever cases take two quasi-static steps of dt = 10 s: their run time per simulated second "
+               "is that of a static solve spread over 20 s, comparable between meshes only.",
+               "Linear triangles lock in bending: 1 cell across the height gives 75 % error, 16 cells 0.4 %; "
                "every material agrees at this small deflection (they all linearise to linear elasticity).",
                "Symplectic Euler's energy error stays bounded and falls with dt; implicit Euler loses energy "
                "(numerical damping), less with smaller dt."])
