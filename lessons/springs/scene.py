@@ -359,45 +359,44 @@ def rk4_frame(x: ti.types.ndarray(), v: ti.types.ndarray(), xa: ti.types.ndarray
 
 # Implicit Euler (Baraff & Witkin): with K = ∂f/∂x and D = ∂f/∂v, one Newton step of backward Euler,
 #     (M - dt D - dt² K) Δv = dt (f0 + dt K v0),   v' = v0 + Δv,   x' = x0 + dt v'.
-# Per spring s = (i, j) the matrix couples i and j through C_s = dt² S_s + dt D_s (S = -∂f/∂p):
+# A spring s = (i, j) couples i and j through the block C_s = dt² S_s + dt D_s (S = -∂f/∂p):
 #     (A p)_i = m (1 + dt c) p_i + Σ_s C_s (p_i - p_j)
 # Kinematic points keep Δv = 0: their rows are the identity and the free rows drop their p_j, so
-# A stays symmetric positive definite on the free points.
+# A stays symmetric positive definite on the free points. C_s is stored per adjacency entry (each
+# spring twice), so the product reads it in order.
 @ti.kernel
 def implicit_assemble(x: ti.types.ndarray(), v: ti.types.ndarray(), kinematic: ti.types.ndarray(),
-                      springs: ti.types.ndarray(), rest: ti.types.ndarray(), adj_start: ti.types.ndarray(),
-                      adj_other: ti.types.ndarray(), adj_rest: ti.types.ndarray(), coupling: ti.types.ndarray(),
-                      b: ti.types.ndarray(), diagonal: ti.types.ndarray(), c: ti.types.ndarray(), drag_index: int):
-    """C_s = dt² S_s + dt D_s per spring; b = dt (f0 + dt K v0) and diag(A) per point."""
+                      adj_start: ti.types.ndarray(), adj_other: ti.types.ndarray(), adj_rest: ti.types.ndarray(),
+                      coupling: ti.types.ndarray(), b: ti.types.ndarray(), diagonal: ti.types.ndarray(),
+                      c: ti.types.ndarray(), drag_index: int):
+    """Per point: the blocks C_s of its springs, b = dt (f0 + dt K v0) and diag(A)."""
     dt, k_s, k_d, mass = c[DT], c[K_S], c[K_D], c[MASS]
-    for s in springs:
-        d = x[springs[s][0]] - x[springs[s][1]]
-        coupling[s] = dt * dt * spring_stiffness(d, rest[s], k_s) + dt * spring_damping(d, k_d)
     for i in x:
+        xi, vi = x[i], v[i]
+        f = mass * external_acceleration(vi, c[GRAVITY], c[DRAG])
+        k_v = vec2(0.0, 0.0)
+        diag = vec2(1.0, 1.0) * mass * (1.0 + dt * c[DRAG])
+        for e in range(adj_start[i], adj_start[i + 1]):
+            j = adj_other[e]
+            d = xi - x[j]
+            f += spring_force(d, vi - v[j], adj_rest[e], k_s, k_d)
+            stiffness = spring_stiffness(d, adj_rest[e], k_s)
+            k_v -= stiffness @ (vi - v[j])
+            block = dt * dt * stiffness + dt * spring_damping(d, k_d)
+            coupling[e] = block
+            diag += vec2(block[0, 0], block[1, 1])
         if is_kinematic(i, kinematic, drag_index):
             b[i] = vec2(0.0, 0.0)
             diagonal[i] = vec2(1.0, 1.0)
         else:
-            xi, vi = x[i], v[i]
-            f = mass * external_acceleration(vi, c[GRAVITY], c[DRAG])
-            k_v = vec2(0.0, 0.0)
-            diag = vec2(1.0, 1.0) * mass * (1.0 + dt * c[DRAG])
-            for e in range(adj_start[i], adj_start[i + 1]):
-                j = adj_other[e]
-                d = xi - x[j]
-                f += spring_force(d, vi - v[j], adj_rest[e], k_s, k_d)
-                stiffness = spring_stiffness(d, adj_rest[e], k_s)
-                k_v -= stiffness @ (vi - v[j])
-                block = dt * dt * stiffness + dt * spring_damping(d, k_d)
-                diag += vec2(block[0, 0], block[1, 1])
             b[i] = dt * (f + dt * k_v)
             diagonal[i] = diag
 
 
 @ti.kernel
 def implicit_product(p: ti.types.ndarray(), out: ti.types.ndarray(), kinematic: ti.types.ndarray(),
-                     adj_start: ti.types.ndarray(), adj_other: ti.types.ndarray(), adj_spring: ti.types.ndarray(),
-                     coupling: ti.types.ndarray(), c: ti.types.ndarray(), drag_index: int):
+                     adj_start: ti.types.ndarray(), adj_other: ti.types.ndarray(), coupling: ti.types.ndarray(),
+                     c: ti.types.ndarray(), drag_index: int):
     """out = A p:  (A p)_i = m (1 + dt c) p_i + Σ_s C_s (p_i - p_j), identity rows for kinematic points."""
     for i in p:
         if is_kinematic(i, kinematic, drag_index):
@@ -410,7 +409,7 @@ def implicit_product(p: ti.types.ndarray(), out: ti.types.ndarray(), kinematic: 
                 pj = p[j]
                 if is_kinematic(j, kinematic, drag_index):
                     pj = vec2(0.0, 0.0)
-                y += coupling[adj_spring[e]] @ (pi - pj)
+                y += coupling[e] @ (pi - pj)
             out[i] = y
 
 
@@ -603,13 +602,11 @@ class Springs(sandbox.Scene):
         elif integrator == "rk4":
             self.rk4_buffers = [self.array(name, n, "vec2") for name in ("xa", "va", "xb", "vb", "kx", "kv")]
         else:
-            self.adj_spring = self.array("adj_spring", 2 * m, "int")
-            self.coupling = self.array("coupling", m, "mat2")
+            self.coupling = self.array("coupling", 2 * m, "mat2")
             self.b = self.array("b", n, "vec2")
             self.diagonal = self.array("diagonal", n, "vec2")
             self.dv = self.array("dv", n, "vec2")
             self.cg = ConjugateGradient(n, self.array)
-            self.adj_spring.from_numpy(spring.astype(np.int32))
         self.spring_terms = self.array("spring_terms", (m, 2))
         self.point_terms = self.array("point_terms", (n, 2))
         if len(net.cells):
@@ -732,14 +729,14 @@ class Springs(sandbox.Scene):
     def implicit_substep(self, c):
         """One Baraff–Witkin step: assemble, solve A Δv = b by CG from the last Δv, move."""
         p = self.p
-        implicit_assemble(self.x, self.v, self.kinematic, self.springs, self.rest, *self.adjacency, self.coupling,
-                          self.b, self.diagonal, c, self.drag_index)
+        implicit_assemble(self.x, self.v, self.kinematic, *self.adjacency, self.coupling, self.b, self.diagonal, c,
+                          self.drag_index)
         if not p.cg_warm_start:
             self.dv.fill(0.0)
 
         def product(vector, out):
-            implicit_product(vector, out, self.kinematic, self.adj_start, self.adj_other, self.adj_spring,
-                             self.coupling, c, self.drag_index)
+            implicit_product(vector, out, self.kinematic, self.adj_start, self.adj_other, self.coupling, c,
+                             self.drag_index)
 
         iterations, residual = self.cg.solve(product, self.diagonal, self.b, self.dv, p.cg_tolerance,
                                              p.cg_max_iterations)
