@@ -258,7 +258,7 @@ def angle_violation(xi, xj, xk, theta_min: float, theta_max: float):
     return ti.abs(theta - ti.math.clamp(theta, theta_min, theta_max))
 
 
-# -- kernels -----------------------------------------------------------------------------------------
+# -- the phases of a substep, for the particles, joints and chains of one body ----------------------
 @ti.func
 def inverse_mass(w: ti.template(), i, drag_index):
     """w_i, or 0 for the particle the mouse holds (the constraints may not move it)."""
@@ -266,20 +266,97 @@ def inverse_mass(w: ti.template(), i, drag_index):
 
 
 @ti.func
-def move_to_mean(x: ti.template(), i, inc_start: ti.template(), inc: ti.template(),
+def update_particles(x: ti.template(), x_prev: ti.template(), w: ti.template(), p0, p1, dt, gravity,
+                     damping, drag_index, drag_from, drag_to, progress):
+    """UpdateParticles: Verlet for the free particles; the pinned stay, and the one the mouse holds
+    moves along the straight line to the mouse (``progress`` of the frame done after this substep)."""
+    for i in range(p0, p1):
+        x_new = verlet_step(x[i], x_prev[i], dt, gravity, damping)
+        if i == drag_index:
+            x_new = drag_from + (drag_to - drag_from) * progress
+        if w[i] == 0.0:
+            x_new = x[i]
+        x_prev[i] = x[i]
+        x[i] = x_new
+
+
+@ti.func
+def stick(x: ti.template(), w: ti.template(), sticks: ti.template(), limits: ti.template(), s, drag_index):
+    """Joint s: its two particles and their corrections (stick_correction) from the current x."""
+    i, j = sticks[s, 0], sticks[s, 1]
+    dxi, dxj, active = stick_correction(x[i], x[j], inverse_mass(w, i, drag_index),
+                                        inverse_mass(w, j, drag_index), limits[s, 0], limits[s, 1])
+    return i, j, dxi, dxj, active
+
+
+@ti.func
+def chain(x: ti.template(), w: ti.template(), chains: ti.template(), limits: ti.template(), c, drag_index):
+    """Chain c: its three particles and their corrections (angle_correction) from the current x."""
+    i, j, k = chains[c, 0], chains[c, 1], chains[c, 2]
+    dxi, dxj, dxk, active = angle_correction(
+        x[i], x[j], x[k], inverse_mass(w, i, drag_index), inverse_mass(w, j, drag_index),
+        inverse_mass(w, k, drag_index), limits[c, 0], limits[c, 1], vec3(limits[c, 2], limits[c, 3], limits[c, 4]))
+    return i, j, k, dxi, dxj, dxk, active
+
+
+@ti.func
+def sticks_in_sequence(x: ti.template(), w: ti.template(), sticks: ti.template(), limits: ti.template(),
+                       s0, s1, drag_index):
+    """Gauss–Seidel: project the joints one after the other, each seeing the ones before."""
+    for s in range(s0, s1):
+        i, j, dxi, dxj, _ = stick(x, w, sticks, limits, s, drag_index)
+        x[i], x[j] = x[i] + dxi, x[j] + dxj
+
+
+@ti.func
+def chains_in_sequence(x: ti.template(), w: ti.template(), chains: ti.template(), limits: ti.template(),
+                       c0, c1, drag_index):
+    """Gauss–Seidel for the angle constraints."""
+    for c in range(c0, c1):
+        i, j, k, dxi, dxj, dxk, _ = chain(x, w, chains, limits, c, drag_index)
+        x[i], x[j], x[k] = x[i] + dxi, x[j] + dxj, x[k] + dxk
+
+
+@ti.func
+def move_to_mean(x: ti.template(), p0, p1, inc_start: ti.template(), inc: ti.template(),
                  delta: ti.template(), active: ti.template()):
-    """The lecture's parallel update: x_i ← mean of its candidates x_i + Δx_c over the active
-    constraints c that name it (gathered through the incidence list, in a fixed order)."""
-    total, count = vec2(0.0, 0.0), 0
-    for e in range(inc_start[i], inc_start[i + 1]):
-        c = inc[e, 0]
-        if active[c] == 1:
-            total += delta[c, inc[e, 1]]
-            count += 1
-    if count > 0:
-        x[i] = x[i] + total / count
+    """The lecture's parallel update: each x_i ← mean of its candidates x_i + Δx_c over the active
+    constraints c that name it (gathered through its incidence list, in a fixed order)."""
+    for i in range(p0, p1):
+        total, count = vec2(0.0, 0.0), 0
+        for e in range(inc_start[i], inc_start[i + 1]):
+            c = inc[e, 0]
+            if active[c] == 1:
+                total += delta[c, inc[e, 1]]
+                count += 1
+        if count > 0:
+            x[i] = x[i] + total / count
 
 
+@ti.func
+def sticks_in_parallel(x: ti.template(), w: ti.template(), sticks: ti.template(), limits: ti.template(),
+                       s0, s1, p0, p1, inc_start: ti.template(), inc: ti.template(), delta: ti.template(),
+                       active: ti.template(), drag_index):
+    """Jacobi: every joint proposes its candidates from the same positions, then each point moves
+    to their mean."""
+    for s in range(s0, s1):
+        _i, _j, dxi, dxj, on = stick(x, w, sticks, limits, s, drag_index)
+        delta[s, 0], delta[s, 1], active[s] = dxi, dxj, on
+    move_to_mean(x, p0, p1, inc_start, inc, delta, active)
+
+
+@ti.func
+def chains_in_parallel(x: ti.template(), w: ti.template(), chains: ti.template(), limits: ti.template(),
+                       c0, c1, p0, p1, inc_start: ti.template(), inc: ti.template(), delta: ti.template(),
+                       active: ti.template(), drag_index):
+    """Jacobi for the angle constraints."""
+    for c in range(c0, c1):
+        _i, _j, _k, dxi, dxj, dxk, on = chain(x, w, chains, limits, c, drag_index)
+        delta[c, 0], delta[c, 1], delta[c, 2], active[c] = dxi, dxj, dxk, on
+    move_to_mean(x, p0, p1, inc_start, inc, delta, active)
+
+
+# -- kernels -----------------------------------------------------------------------------------------
 @ti.kernel
 def advance_bodies(x: ti.types.ndarray(), x_prev: ti.types.ndarray(), w: ti.types.ndarray(),
                    radius: ti.types.ndarray(), body_start: ti.types.ndarray(),
@@ -296,6 +373,8 @@ def advance_bodies(x: ti.types.ndarray(), x_prev: ti.types.ndarray(), w: ti.type
                    substeps: int, iterations: int, dt: float, gravity: float, damping: float,
                    friction: float, half_width: float, n_steps: int, step_depth: float,
                    step_height: float, drag_index: int, drag_x: float, drag_y: float):
+    """One frame: for every body in parallel, ``substeps`` times UpdateParticles and then
+    ``iterations`` times UpdateSticks (distance, then angle constraints) and the collisions."""
     for b in range(body_start.shape[0] - 1):
         p0, p1 = body_start[b], body_start[b + 1]
         s0, s1 = stick_start[b], stick_start[b + 1]
@@ -303,52 +382,20 @@ def advance_bodies(x: ti.types.ndarray(), x_prev: ti.types.ndarray(), w: ti.type
         if p0 <= drag_index < p1:
             drag_from = x[drag_index]
         for step in range(substeps):
-            for i in range(p0, p1):
-                x_new = verlet_step(x[i], x_prev[i], dt, gravity, damping)
-                if i == drag_index:  # the mouse moves it to the target at constant speed over the frame
-                    x_new = drag_from + (vec2(drag_x, drag_y) - drag_from) * (step + 1) / substeps
-                if w[i] == 0.0:  # pinned
-                    x_new = x[i]
-                x_prev[i] = x[i]
-                x[i] = x_new
-            for _it in range(iterations):
+            update_particles(x, x_prev, w, p0, p1, dt, gravity, damping, drag_index, drag_from,
+                             vec2(drag_x, drag_y), (step + 1) / substeps)
+            for _ in range(iterations):
                 if ti.static(gauss_seidel):
-                    for s in range(s0, s1):
-                        i, j = sticks[s, 0], sticks[s, 1]
-                        dxi, dxj, _a = stick_correction(
-                            x[i], x[j], inverse_mass(w, i, drag_index), inverse_mass(w, j, drag_index),
-                            stick_limits[s, 0], stick_limits[s, 1])
-                        x[i], x[j] = x[i] + dxi, x[j] + dxj
+                    sticks_in_sequence(x, w, sticks, stick_limits, s0, s1, drag_index)
                     if ti.static(angles):
-                        for c in range(chain_start[b], chain_start[b + 1]):
-                            i, j, k = chains[c, 0], chains[c, 1], chains[c, 2]
-                            dxi, dxj, dxk, _a = angle_correction(
-                                x[i], x[j], x[k], inverse_mass(w, i, drag_index),
-                                inverse_mass(w, j, drag_index), inverse_mass(w, k, drag_index),
-                                chain_limits[c, 0], chain_limits[c, 1],
-                                vec3(chain_limits[c, 2], chain_limits[c, 3], chain_limits[c, 4]))
-                            x[i], x[j], x[k] = x[i] + dxi, x[j] + dxj, x[k] + dxk
+                        chains_in_sequence(x, w, chains, chain_limits, chain_start[b], chain_start[b + 1],
+                                           drag_index)
                 else:
-                    for s in range(s0, s1):
-                        i, j = sticks[s, 0], sticks[s, 1]
-                        dxi, dxj, active = stick_correction(
-                            x[i], x[j], inverse_mass(w, i, drag_index), inverse_mass(w, j, drag_index),
-                            stick_limits[s, 0], stick_limits[s, 1])
-                        stick_delta[s, 0], stick_delta[s, 1], stick_active[s] = dxi, dxj, active
-                    for i in range(p0, p1):
-                        move_to_mean(x, i, stick_inc_start, stick_inc, stick_delta, stick_active)
+                    sticks_in_parallel(x, w, sticks, stick_limits, s0, s1, p0, p1, stick_inc_start, stick_inc,
+                                       stick_delta, stick_active, drag_index)
                     if ti.static(angles):
-                        for c in range(chain_start[b], chain_start[b + 1]):
-                            i, j, k = chains[c, 0], chains[c, 1], chains[c, 2]
-                            dxi, dxj, dxk, active = angle_correction(
-                                x[i], x[j], x[k], inverse_mass(w, i, drag_index),
-                                inverse_mass(w, j, drag_index), inverse_mass(w, k, drag_index),
-                                chain_limits[c, 0], chain_limits[c, 1],
-                                vec3(chain_limits[c, 2], chain_limits[c, 3], chain_limits[c, 4]))
-                            chain_delta[c, 0], chain_delta[c, 1], chain_delta[c, 2] = dxi, dxj, dxk
-                            chain_active[c] = active
-                        for i in range(p0, p1):
-                            move_to_mean(x, i, chain_inc_start, chain_inc, chain_delta, chain_active)
+                        chains_in_parallel(x, w, chains, chain_limits, chain_start[b], chain_start[b + 1], p0, p1,
+                                           chain_inc_start, chain_inc, chain_delta, chain_active, drag_index)
                 for i in range(p0, p1):
                     if inverse_mass(w, i, drag_index) > 0.0:
                         x[i] = collide(x[i], x_prev[i], radius[i], friction, ground, walls, obstacles,
