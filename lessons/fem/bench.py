@@ -52,31 +52,40 @@ def reference(name, substeps):
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
-def bench(quick=False):
-    repeats = 3 if quick else 5
-    beam = dict(nx=128, ny=32, dt=1 / 20000, substeps=50)
-    scene = sandbox.load("fem", "beam", **beam)
-    triangles = len(scene.triangles)
-    symplectic = substeps_per_second(scene, substeps=200 if quick else 500, repeats=repeats)
-    implicit_scene = sandbox.load("fem", "beam", nx=128, ny=32, integrator="implicit_euler", dt=1 / 60, substeps=1)
-    implicit_scene.run_unchecked(3)  # compile, and let the warm start settle
+def implicit_figures(tolerance, repeats):
+    """Steps per second of implicit Euler on the 128×32 beam at dt = 1/60 s, and the time per CG
+    iteration, at CG tolerance ``tolerance``."""
+    scene = sandbox.load("fem", "beam", nx=128, ny=32, integrator="implicit_euler", dt=1 / 60, substeps=1,
+                         tolerance=tolerance, iterations=2000)
+    scene.run_unchecked(3)  # compile, and let the warm start settle
     iterations = []
 
-    def implicit_frames():
+    def four_steps():
         for _ in range(4):
-            implicit_scene.time += implicit_scene.advance()
-            iterations.append(implicit_scene.iterations)
+            scene.time += scene.advance()
+            iterations.append(scene.iterations)
 
-    implicit = 4 / median_seconds(implicit_frames, repeats=repeats)
+    seconds = median_seconds(four_steps, repeats=repeats) / 4
+    median_iterations = sorted(iterations)[len(iterations) // 2]
+    return [figure(f"implicit Euler, 128×32 beam, dt = 1/60 s, CG tolerance {tolerance:g}", 1 / seconds, "steps/s",
+                   f"median {median_iterations} CG iterations per step; target ≥ 30"),
+            figure(f"  time per CG iteration at tolerance {tolerance:g}", seconds / max(median_iterations, 1) * 1e6,
+                   "µs", "one product launch + sandbox/cg.py's dot and update launches")]
+
+
+def bench(quick=False):
+    repeats = 3 if quick else 5
+    scene = sandbox.load("fem", "beam", nx=128, ny=32, dt=1 / 20000, substeps=50)
+    triangles = len(scene.triangles)
+    symplectic = substeps_per_second(scene, substeps=200 if quick else 500, repeats=repeats)
     ours = 1.0 / (symplectic * triangles)
     figures = [
         figure("symplectic Euler, 128×32 beam", symplectic, "substeps/s",
                f"{triangles} triangles, corotated; target ≥ 2000"),
-        figure("implicit Euler, 128×32 beam, dt = 1/60 s", implicit, "steps/s",
-               f"tolerance {implicit_scene.p.tolerance:g}, median {sorted(iterations)[len(iterations) // 2]} CG "
-               f"iterations per step; target ≥ 30"),
         figure("symplectic Euler per element-substep", ours * 1e9, "ns", "corotated, gather through adjacency"),
     ]
+    for tolerance in (1e-2, 1e-3):
+        figures += implicit_figures(tolerance, repeats)
     for name in ("fem99.py", "fem128.py"):
         result = reference(name, 200 if quick else 1000)
         if result is None:
