@@ -187,9 +187,10 @@ def wall_contacts(xi, vi, k_c: float, c_n: float, mu: float, m: float, dt: float
 
 # -- kernels ------------------------------------------------------------------------------------
 # A kernel launch costs tens of microseconds (more with every argument), so one substep is one
-# launch of three passes, each needing the whole previous one done: the balloons' shapes, the
-# contacts between balloons, the forces and the step. The coefficients travel in one table with a
-# row per substep of the frame (written once per frame), not as two dozen scalar arguments.
+# launch of up to four passes, each needing the whole previous one done: the balloons' shapes, their
+# neighbour lists, the contacts between balloons, the forces and the step. The coefficients travel
+# in one table with a row per substep of the frame (written once per frame), not as two dozen
+# scalar arguments.
 COEFFICIENTS = ("dt", "mass", "gravity", "nRT", "area_floor", "rest_area", "rest", "rest_bend",
                 "k_s", "k_d", "k_bend", "k_contact", "contact_damping", "friction", "half_width",
                 "plate_low", "plate_high", "plate_speed", "drag_x", "drag_y")
@@ -515,9 +516,13 @@ class Pressure(sandbox.Scene):
             w = p.box_width / 2
             top = self.centres()[:, 1].max() + 1.5 * r
             return (-w - 0.1, -0.1, w + 0.1, max(top, p.box_width))
-        top = max(p.drop_height + 1.5 * r, 2.5 * r)
-        bottom = 0.0 - 0.1 if p.ground else p.drop_height - 1.5 * r
-        half = max(1.5 * r, 0.5 * (top - bottom))
+        if p.ground:
+            bottom, top = -0.1, max(p.drop_height + 1.5 * r, 2.5 * r)
+        else:
+            bottom, top = p.drop_height - 1.6 * r, p.drop_height + 1.6 * r
+        half = 0.5 * (top - bottom)
+        if p.plates:  # a balloon pressed flat is up to π R long
+            half = max(half, 1.8 * r)
         return (-half, bottom, half, bottom + 2 * half)
 
     @property
