@@ -1,0 +1,76 @@
+"""Neighbour search on a uniform grid of cells of the support radius h, rebuilt every substep by a
+counting sort (Ihmsen et al. 2011): every neighbour of a particle lies in its own cell or one of the
+eight around it.
+
+The sort is deterministic: integer atomics count the particles per cell (a count is the same
+whatever the order), a serial prefix sum gives each cell its slice, and each slice is sorted by
+particle index after the scatter, so the kernels that gather over neighbours always add them up in
+the same order — bit-identical results on any number of threads.
+"""
+import taichi as ti
+
+
+@ti.func
+def cell_of(x, x0: float, y0: float, h: float, nx: int, ny: int):
+    """Cell (i, j) = floor((x - origin)/h), clamped to the grid: clamping is monotone, so two
+    particles closer than h still land in the same or adjacent cells."""
+    i = ti.math.clamp(ti.cast(ti.floor((x[0] - x0) / h), ti.i32), 0, nx - 1)
+    j = ti.math.clamp(ti.cast(ti.floor((x[1] - y0) / h), ti.i32), 0, ny - 1)
+    return i, j
+
+
+@ti.kernel
+def build_grid(x: ti.types.ndarray(), birth: ti.types.ndarray(), pouring: ti.template(), t: float,
+               cell_count: ti.types.ndarray(), cell_start: ti.types.ndarray(),
+               order: ti.types.ndarray(), x0: float, y0: float, h: float, nx: int, ny: int):
+    """Counting sort of the active particles into cells: cell c holds order[cell_start[c] :
+    cell_start[c + 1]], ascending particle indices."""
+    for c in cell_count:
+        cell_count[c] = 0
+    for i in x:
+        if not ti.static(pouring) or birth[i] <= t:
+            ci, cj = cell_of(x[i], x0, y0, h, nx, ny)
+            ti.atomic_add(cell_count[ci * ny + cj], 1)
+    ti.loop_config(serialize=True)
+    for c in range(nx * ny):
+        cell_start[c + 1] = cell_start[c] + cell_count[c]
+        cell_count[c] = 0  # becomes the fill cursor of the scatter
+    for i in x:
+        if not ti.static(pouring) or birth[i] <= t:
+            ci, cj = cell_of(x[i], x0, y0, h, nx, ny)
+            c = ci * ny + cj
+            order[cell_start[c] + ti.atomic_add(cell_count[c], 1)] = i
+    for c in cell_count:
+        # Insertion sort of the cell's slice: the scatter's order depends on thread timing.
+        first, last = cell_start[c], cell_start[c + 1]
+        for k in range(first + 1, last):
+            item = order[k]
+            m = k - 1
+            while m >= first and order[m] > item:
+                order[m + 1] = order[m]
+                m -= 1
+            order[m + 1] = item
+
+
+@ti.kernel
+def list_neighbours(x: ti.types.ndarray(), birth: ti.types.ndarray(), pouring: ti.template(), t: float,
+                    cell_start: ti.types.ndarray(), order: ti.types.ndarray(),
+                    x0: float, y0: float, h: float, nx: int, ny: int,
+                    out: ti.types.ndarray(), count: ti.types.ndarray()):
+    """For each active particle i, the particles j != i with |x_i - x_j| < h, in gather order
+    (out[i, :count[i]], at most out.shape[1]; count may exceed it): what every solver loops over."""
+    for i in x:
+        n = 0
+        if not ti.static(pouring) or birth[i] <= t:
+            ci, cj = cell_of(x[i], x0, y0, h, nx, ny)
+            for a in range(ti.max(ci - 1, 0), ti.min(ci + 2, nx)):
+                for b in range(ti.max(cj - 1, 0), ti.min(cj + 2, ny)):
+                    c = a * ny + b
+                    for k in range(cell_start[c], cell_start[c + 1]):
+                        j = order[k]
+                        r = x[i] - x[j]
+                        if j != i and r.dot(r) < h * h:
+                            if n < out.shape[1]:
+                                out[i, n] = j
+                            n += 1
+        count[i] = n

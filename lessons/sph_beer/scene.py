@@ -1,0 +1,511 @@
+"""SPH — the iPhone beer glass: a glass of beer with a foam head and rising bubbles that sloshes as
+the phone tilts (the lecture's "Implicit modelling, point-based animation" and "Smoothed Particle
+Hydrodynamics").
+
+Each particle is a volume of beer smeared over a disc of radius h (kernels.py); their sum is the
+density field, whose pressure, gravity and viscosity move the particles (solvers.py). Neighbours
+come from a uniform grid rebuilt each substep by a counting sort (neighbours.py). The picture is
+the same smoothing turned into an implicit surface: the level set c(x) = 1/2 of the volume fraction.
+"""
+import math
+
+import numpy as np
+
+import sandbox
+from sandbox import Param
+
+from . import neighbours, solvers
+from .solvers import BEER, FOAM
+
+SOLVERS = ("wcsph", "pbf", "ddr")
+LAYOUTS = ("glass", "column", "pour")
+
+#: Density error measured as compression, as SPlisHSPlasH does: the free surface is short of
+#: neighbours (ρ < ρ0) by the kernel's truncation, which no pressure solver can or should fix.
+DENSITY_ERROR = "max(ρ/ρ0 - 1, 0), ρ by poly6 summation including the glass's share"
+
+#: Courant number above which WCSPH is unstable (Becker & Teschner: dt <= 0.4 h / c_s).
+CFL_LIMIT = 0.4
+
+#: Colours of the picture.
+AMBER = ((1.00, 0.80, 0.28), (0.96, 0.62, 0.12), (0.82, 0.42, 0.05), (0.55, 0.22, 0.02))
+FOAM_WHITE = ((0.93, 0.90, 0.82), (1.0, 0.99, 0.96))
+BACKGROUND = (0.10, 0.11, 0.14)
+
+
+@sandbox.register("sph_beer")
+class BeerGlass(sandbox.Scene):
+    """A glass of beer in 2D SPH: WCSPH, position based fluids or double density relaxation."""
+
+    PARAMS = (
+        Param("solver", "pbf", "pressure solver: wcsph (Tait, CFL-adaptive dt), pbf (position based "
+              "fluids), ddr (Clavet's double density relaxation)", choices=SOLVERS),
+        Param("n_particles", 6000, "SPH particles (beer and foam), all poured in for layout=pour",
+              low=1, high=2_000_000),
+        Param("h", 2.5, "kernel support radius h in particle spacings Δx (h/Δx)", "Δx", low=0.0,
+              high=6.0, low_open=True),
+        Param("rest_density", 1000.0, "rest density ρ0 of the beer", "kg/m²", low=0.0, high=1e5,
+              low_open=True),
+        Param("sound_speed", 25.0, "WCSPH speed of sound c_s (stiffness B = ρ0 c_s²/7)", "m/s",
+              low=0.0, high=1e4, low_open=True),
+        Param("viscosity", 2.0, "WCSPH dynamic viscosity μ (Müller's viscosity force)", "Pa·s",
+              low=0.0, high=1e4),
+        Param("xsph", 0.05, "XSPH velocity smoothing c of the position-based solvers", low=0.0, high=1.0,
+              interactive=True),
+        Param("frame_time", 1 / 30, "simulated seconds per frame", "s", low=0.0, high=1.0, low_open=True),
+        Param("adaptive", True, "WCSPH: adapt dt to the CFL and force limits each substep"),
+        Param("cfl", 0.4, "WCSPH Courant number λ: dt = λ h/(c_s + v_max)", low=0.0, high=100.0,
+              low_open=True),
+        Param("dt", 1 / 30, "WCSPH substep when not adaptive, its upper bound when adaptive", "s",
+              low=0.0, high=1.0, low_open=True),
+        Param("substeps", 4, "position-based solvers: substeps per frame (dt = frame_time/substeps)",
+              low=1, high=10_000),
+        Param("iterations", 3, "position-based solvers: constraint iterations per substep", low=1,
+              high=1000),
+        Param("omega", 0.5, "position-based solvers: Jacobi under-relaxation ω of the corrections",
+              low=0.0, high=2.0, low_open=True),
+        Param("relaxation", 1.0, "PBF constraint relaxation ε (in units of 1/h²)", low=0.0, high=1e6,
+              low_open=True),
+        Param("stiffness", 0.5, "DDR pressure stiffness k (displacement in h per unit density)", low=0.0,
+              high=100.0, low_open=True),
+        Param("near_stiffness", 2.0, "DDR near-pressure stiffness k_near", low=0.0, high=100.0),
+        Param("gravity", 9.81, "gravitational acceleration", "m/s²", low=0.0, high=1000.0, interactive=True),
+        Param("tilt", 0.0, "tilt of the phone: gravity turns by this angle", "rad", low=-1.6, high=1.6,
+              interactive=True),
+        Param("slosh", 0.0, "amplitude of an animated tilt θ(t) = tilt + slosh sin(2π t/T)", "rad",
+              low=0.0, high=1.6, interactive=True),
+        Param("slosh_period", 2.0, "period T of the animated tilt", "s", low=0.0, high=100.0,
+              low_open=True, interactive=True),
+        Param("walls", True, "the glass is there (off: free space, for conservation tests)"),
+        Param("glass_height", 0.3, "height of the glass (closed at its rim, like a phone's screen)", "m",
+              low=0.0, high=100.0, low_open=True),
+        Param("glass_bottom", 0.15, "inner width of the glass at its bottom", "m", low=0.0, high=100.0,
+              low_open=True),
+        Param("glass_top", 0.21, "inner width of the glass at its rim", "m", low=0.0, high=100.0,
+              low_open=True),
+        Param("layout", "glass", "initial beer: glass (filled to `fill`), column (a block `column` of "
+              "the width, for dam breaks), pour (poured in from a tap)", choices=LAYOUTS),
+        Param("fill", 0.7, "height of the beer (all of it poured, for pour) as a fraction of the glass",
+              low=0.0, high=1.0, low_open=True),
+        Param("column", 1.0, "layout=column: width of the block as a fraction of the bottom", low=0.0,
+              high=1.0, low_open=True),
+        Param("compression", 1.0, "initial density as a multiple of ρ0 (particles placed closer)",
+              low=1.0, high=10.0),
+        Param("foam", 0.0, "fraction of the beer column that starts as foam (the head)", low=0.0, high=1.0),
+        Param("foam_weight", 0.3, "gravity on foam as a fraction of g (foam is mostly air)", low=0.0,
+              high=1.0),
+        Param("foam_life", 20.0, "mean life of a foam particle before it collapses into beer", "s",
+              low=0.0, high=1e6, low_open=True),
+        Param("pour_foam", 0.3, "layout=pour: fraction of the poured particles that foam", low=0.0, high=1.0),
+        Param("pour_speed", 1.0, "layout=pour: speed of the beer leaving the tap", "m/s", low=0.0,
+              high=100.0, low_open=True),
+        Param("tap_width", 5, "layout=pour: particles side by side in the stream", low=1, high=100),
+        Param("bubbles", 0, "rising bubbles (tracers that ride the beer)", low=0, high=100_000),
+        Param("bubble_radius", 0.002, "radius of a new bubble", "m", low=0.0, high=1.0, low_open=True),
+        Param("bubble_rise", 0.05, "rise speed of a bubble through the beer", "m/s", low=0.0, high=10.0),
+        Param("bubble_growth", 0.001, "growth of a bubble's radius", "m/s", low=0.0, high=1.0),
+    )
+    PRESETS = {
+        "default": dict(foam=0.14, slosh=0.3, slosh_period=1.6, bubbles=60),
+        "pour": dict(layout="pour", fill=0.65, n_particles=5000, bubbles=40),
+        "dam_break": dict(solver="wcsph", layout="column", column=0.4, fill=0.6, n_particles=1800,
+                          glass_bottom=0.5, glass_top=0.5, glass_height=0.5, sound_speed=30.0),
+        "still": dict(solver="wcsph", layout="column", column=1.0, fill=0.5, n_particles=1200,
+                      glass_bottom=0.3, glass_top=0.3, glass_height=0.4, sound_speed=25.0),
+        "compressed": dict(solver="wcsph", compression=3.0, fill=0.5, n_particles=1500),
+        "shake": dict(foam=0.14, slosh=0.9, slosh_period=0.5, bubbles=30),
+        "large": dict(n_particles=80_000, foam=0.14, slosh=0.3, slosh_period=1.6, bubbles=200,
+                      bubble_radius=0.001),
+    }
+    PRESET_DOCS = {
+        "default": "a glass of beer with a foam head and bubbles, sloshed back and forth (PBF)",
+        "pour": "beer poured from a tap into the empty glass, foaming up (PBF)",
+        "dam_break": "a column of water collapsing in a box: the standard SPH test (WCSPH)",
+        "still": "a column at rest in a box: hydrostatic pressure p = ρ0 g d (WCSPH)",
+        "compressed": "particles placed at 3× the rest density: must relax without leaking (WCSPH)",
+        "shake": "violent tilting, ±0.9 rad twice a second: no particle may leave (PBF)",
+        "large": "the default glass with 80,000 particles (PBF)",
+    }
+    METRICS = {
+        "time": "simulated seconds",
+        "energy.kinetic": "Σ m |v|²/2 (J/m)",
+        "energy.potential": "Σ -m g·x, g tilted, from the glass's bottom centre (J/m)",
+        "energy.pressure": "Σ m e(ρ), the Tait internal energy (J/m; WCSPH's elastic store)",
+        "energy.total": "kinetic + potential + pressure (J/m)",
+        "density.max_rel_error": "max over particles of " + DENSITY_ERROR,
+        "density.mean_rel_error": "mean over particles of " + DENSITY_ERROR,
+        "particles.escaped": "particles outside the glass (must stay 0)",
+        "dt": "the last substep (s)",
+        "neighbours.mean": "mean number of neighbours within h",
+    }
+    energy_growth = 3.0
+
+    # -- parameters ---------------------------------------------------------------------------
+    def validate(self, p):
+        if p.glass_top < p.glass_bottom * 0.2:
+            raise sandbox.ParamError(f"glass_top={p.glass_top:g} is not allowed for glass_bottom="
+                                     f"{p.glass_bottom:g}: the rim must be at least 0.2 of the bottom")
+        spacing = self.spacing_for(p)
+        need = 2.0 * spacing * max(p.h, 1.0)
+        if p.walls and min(p.glass_bottom, p.glass_height * p.fill) < need:
+            raise sandbox.ParamError(
+                f"glass_bottom={p.glass_bottom:g} m with fill={p.fill:g} of glass_height="
+                f"{p.glass_height:g} m is too small for the liquid: {p.n_particles} particles need a "
+                f"beer region at least {need:.3g} m across (2 h); allowed: a larger glass or fewer particles")
+        if p.layout == "pour" and p.tap_width * spacing > 0.45 * p.glass_bottom:
+            raise sandbox.ParamError(f"tap_width={p.tap_width} is not allowed: the stream "
+                                     f"({p.tap_width * spacing:.3g} m) must be narrower than 0.45 glass_bottom")
+
+    @staticmethod
+    def half_width(p, y):
+        """Inner half-width of the glass at height y: w_b/2 + s y, s = (w_t - w_b)/(2H)."""
+        return 0.5 * p.glass_bottom + (p.glass_top - p.glass_bottom) / (2.0 * p.glass_height) * y
+
+    @classmethod
+    def beer_area(cls, p):
+        """Area (m², per metre of depth) of the beer at rest: the region the layout fills."""
+        top = p.fill * p.glass_height
+        if p.layout == "column":
+            return p.column * p.glass_bottom * top
+        return top * (cls.half_width(p, 0.0) + cls.half_width(p, top))
+
+    @classmethod
+    def spacing_for(cls, p):
+        """Rest spacing Δx: n particles of area Δx² fill the beer's region; mass m = ρ0 Δx²."""
+        return math.sqrt(cls.beer_area(p) / p.n_particles)
+
+    # -- allocation and initial state -----------------------------------------------------------
+    def build(self):
+        p = self.p
+        self.spacing = self.spacing_for(p)
+        self.support = p.h * self.spacing
+        self.mass = p.rest_density * self.spacing ** 2
+        self.margin = 0.5 * self.spacing
+        self.pouring = p.layout == "pour"
+        self.has_foam = p.foam > 0 or (self.pouring and p.pour_foam > 0)
+        n = p.n_particles
+        self.x = self.array("x", n, "vec2")
+        self.v = self.array("v", n, "vec2")
+        self.x_next = self.array("x_next", n, "vec2")
+        self.v_next = self.array("v_next", n, "vec2")
+        self.kind = self.array("kind", n, "int")
+        self.rho = self.array("rho", n)
+        self.birth = self.array("birth", n if self.pouring else 1)
+        self.decay_at = self.array("decay_at", n if self.has_foam else 1)
+        if p.solver == "wcsph":
+            self.pressure = self.array("pressure", n)
+        elif p.solver == "pbf":
+            self.lam = self.array("lambda", n)
+        else:
+            self.pressure = self.array("pressure", n)
+            self.near_pressure = self.array("near_pressure", n)
+        self.stats = self.array("stats", 3)  # max |v|, max |a|, max ρ of the last substep
+        # The grid covers the glass and one cell around it; cells of size h.
+        reach = max(p.glass_bottom, p.glass_top)
+        self.grid_origin = (-0.5 * reach - self.support, -self.support)
+        self.nx = int(math.ceil(reach / self.support)) + 3
+        self.ny = int(math.ceil(p.glass_height / self.support)) + 3
+        self.cell_count = self.array("cell_count", self.nx * self.ny, "int")
+        self.cell_start = self.array("cell_start", self.nx * self.ny + 1, "int")
+        self.order = self.array("order", n, "int")
+        self.terms = self.array("terms", (n, 7))
+        if p.bubbles:
+            self.bubble_x = self.array("bubble_x", p.bubbles, "vec2")
+            self.bubble_size = self.array("bubble_size", p.bubbles)
+            self.bubble_spawn = self.array("bubble_spawn", p.bubbles, "int")
+        # DDR's rest density is the number density Σ (1 - q)² of the square lattice at Δx.
+        offsets = np.arange(-math.ceil(p.h), math.ceil(p.h) + 1)
+        q = np.hypot(*np.meshgrid(offsets, offsets)).ravel() / p.h
+        q = q[(q > 0) & (q < 1)]
+        self.ddr_rest = float(((1 - q) ** 2).sum())
+
+    def initial_conditions(self):
+        """Positions, velocities, kinds, pour times and foam decay times, as NumPy arrays."""
+        p = self.p
+        rng = np.random.default_rng(sandbox.settings()["seed"])
+        n = p.n_particles
+        v = np.zeros((n, 2))
+        birth = np.zeros(n)
+        kind = np.full(n, BEER, dtype=np.int32)
+        if self.pouring:
+            x, v, birth = self.tap(n)
+            kind[rng.random(n) < p.pour_foam] = FOAM
+        else:
+            x = self.lattice(n, self.spacing / math.sqrt(p.compression))
+            if p.foam > 0:
+                kind[x[:, 1] > (1.0 - p.foam) * x[:, 1].max()] = FOAM
+        decay_at = birth + rng.exponential(p.foam_life, n)
+        return x, v, kind, birth, decay_at
+
+    def lattice(self, n, s):
+        """n points on a square lattice of spacing s filling the layout's region from the bottom
+        up, row by row (the top row may be part-filled)."""
+        p = self.p
+        points = []
+        row = 0
+        while len(points) < n:
+            y = (row + 0.5) * s
+            if p.layout == "column":
+                left = -0.5 * p.glass_bottom
+                xs = left + (np.arange(max(int(p.column * p.glass_bottom / s), 1)) + 0.5) * s
+            else:
+                half = self.half_width(p, y) - 0.5 * s
+                k = int(half / s + 0.5)
+                xs = (np.arange(-k, k) + 0.5) * s if k > 0 else np.zeros(1)
+            points.extend((xi, y) for xi in xs)
+            row += 1
+            if row * s > 10 * p.glass_height:
+                raise sandbox.ParamError(f"n_particles={n} does not fit into the glass")
+        return np.array(points[:n], dtype=np.float64)
+
+    def tap(self, n):
+        """The stream from a tap near the rim, left of the centre: rows of tap_width particles
+        leaving at pour_speed, one row every Δx/pour_speed seconds."""
+        p = self.p
+        s = self.spacing
+        rows = np.arange(n) // p.tap_width
+        cols = np.arange(n) % p.tap_width
+        x = np.stack([-0.22 * p.glass_bottom + (cols - 0.5 * (p.tap_width - 1)) * s,
+                      np.full(n, p.glass_height - 2.0 * s)], axis=1)
+        v = np.tile([0.0, -p.pour_speed], (n, 1))
+        return x, v, rows * s / p.pour_speed
+
+    def initialize(self):
+        x, v, kind, birth, decay_at = self.initial_conditions()
+        f = sandbox.runtime.np_float()
+        self.x.from_numpy(x.astype(f))
+        self.v.from_numpy(v.astype(f))
+        self.kind.from_numpy(kind)
+        if self.pouring:
+            self.birth.from_numpy(birth.astype(f))
+        if self.has_foam:
+            self.decay_at.from_numpy(decay_at.astype(f))
+        self.last_dt = 0.0
+        if self.p.bubbles:
+            rng = np.random.default_rng(sandbox.settings()["seed"] + 1)
+            m = self.p.bubbles
+            top = 0.6 * self.p.fill * self.p.glass_height * (0.0 if self.pouring else 1.0)
+            bx = np.stack([rng.uniform(-0.8, 0.8, m) * 0.5 * self.p.glass_bottom,
+                           rng.uniform(0.0, 1.0, m) * top + 2 * self.p.bubble_radius], axis=1)
+            self.bubble_x.from_numpy(bx.astype(f))
+            self.bubble_size.from_numpy((self.p.bubble_radius * rng.uniform(1.0, 2.0, m)).astype(f))
+            self.bubble_spawn.from_numpy(np.arange(m, dtype=np.int32) * 0)
+        # The first substep's limits: the initial speeds and densities (a compressed start is stiff).
+        self.measure()
+        speed = np.linalg.norm(v, axis=1).max() if len(v) else 0.0
+        self.stats.from_numpy(np.array([speed, 0.0, self.rho.to_numpy().max()], f))
+
+    # -- the pieces of a substep ---------------------------------------------------------------------
+    def gravity_vector(self, t):
+        """g(t) = g (sin θ, -cos θ), θ = tilt + slosh sin(2π t/T): the phone's tilt turns gravity."""
+        p = self.p
+        theta = p.tilt + p.slosh * math.sin(2.0 * math.pi * t / p.slosh_period)
+        return p.gravity * math.sin(theta), -p.gravity * math.cos(theta)
+
+    def glass(self):
+        p = self.p
+        return (p.walls, 0.5 * p.glass_bottom, (p.glass_top - p.glass_bottom) / (2.0 * p.glass_height),
+                p.glass_height)
+
+    def grid(self):
+        """The arguments that locate the grid: cell starts, order, origin and size."""
+        return (self.cell_start, self.order, self.grid_origin[0], self.grid_origin[1], self.nx, self.ny)
+
+    def active(self):
+        return (self.birth, self.pouring, self.time)
+
+    def rebuild_grid(self, x):
+        neighbours.build_grid(x, *self.active(), self.cell_count, self.cell_start, self.order,
+                              self.grid_origin[0], self.grid_origin[1], self.support, self.nx, self.ny)
+
+    def drag(self):
+        return (self.drag_index, float(self.drag_target[0]), float(self.drag_target[1]))
+
+    def wcsph_limit(self):
+        """The largest stable substep, from the last substep's maxima:
+        dt = min(λ h/(c + v_max), 0.25 sqrt(h/a_max), 0.125 h² ρ0/μ), where c = c_s (ρ_max/ρ0)³ is
+        the Tait sound speed at the densest particle (c² = dp/dρ), c_s at rest."""
+        p = self.p
+        v_max, a_max, rho_max = (float(s) for s in self.stats.to_numpy())
+        h = self.support
+        limit = p.cfl * h / (self.sound_speed_at(rho_max) + v_max)
+        if a_max > 0:
+            limit = min(limit, 0.25 * math.sqrt(h / a_max))
+        if p.viscosity > 0:
+            limit = min(limit, 0.125 * h * h * p.rest_density / p.viscosity)
+        return limit
+
+    def sound_speed_at(self, rho):
+        """c = c_s (ρ/ρ0)^((γ-1)/2), γ = 7, never below c_s."""
+        return self.p.sound_speed * max(rho / self.p.rest_density, 1.0) ** 3
+
+    def wcsph_substep(self, dt):
+        p = self.p
+        gx, gy = self.gravity_vector(self.time)
+        walls = self.glass()
+        self.rebuild_grid(self.x)
+        solvers.wcsph_density(self.x, *self.active(), *self.grid(), self.rho, self.pressure, self.stats,
+                              self.mass, self.support, p.rest_density, p.sound_speed, *walls)
+        solvers.wcsph_forces(self.x, self.v, self.kind, *self.active(), *self.grid(), self.rho, self.pressure,
+                             self.x_next, self.v_next, self.stats, self.decay_at, self.has_foam,
+                             dt, gx, gy, p.foam_weight, self.mass, self.support, p.rest_density,
+                             p.viscosity, self.margin, *walls, *self.drag())
+        self.x, self.x_next = self.x_next, self.x
+        self.v, self.v_next = self.v_next, self.v
+
+    def position_based_substep(self, dt):
+        p = self.p
+        gx, gy = self.gravity_vector(self.time)
+        walls = self.glass()
+        solvers.predict(self.x, self.v, self.kind, *self.active(), self.x_next, dt, gx, gy, p.foam_weight,
+                        self.margin, *walls, *self.drag())
+        self.rebuild_grid(self.x_next)
+        # x_next holds x*; each iteration reads it and writes the corrected x* into the spare buffer.
+        pred, spare = self.x_next, self.v_next
+        for _ in range(p.iterations):
+            if p.solver == "pbf":
+                solvers.pbf_lambda(pred, *self.active(), *self.grid(), self.rho, self.lam, self.mass,
+                                   self.support, p.rest_density, p.relaxation, *walls)
+                solvers.pbf_project(pred, *self.active(), *self.grid(), self.lam, spare, self.mass,
+                                    self.support, p.rest_density, p.omega, self.margin, *walls)
+            else:
+                solvers.ddr_density(pred, *self.active(), *self.grid(), self.pressure, self.near_pressure,
+                                    self.support, self.ddr_rest, p.stiffness, p.near_stiffness)
+                solvers.ddr_project(pred, *self.active(), *self.grid(), self.pressure, self.near_pressure,
+                                    spare, self.support, self.margin, *walls)
+            pred, spare = spare, pred
+        solvers.finish_step(self.x, self.v, self.kind, *self.active(), *self.grid(), pred, spare, self.stats,
+                            self.decay_at, self.has_foam, dt, self.mass, self.support, p.rest_density, p.xsph)
+        self.x_next, self.v_next = pred, spare
+
+    def advance(self):
+        p = self.p
+        start = self.time
+        remaining = p.frame_time
+        while remaining > 1e-9 * p.frame_time:
+            if p.solver == "wcsph":
+                dt = min(self.wcsph_limit(), p.dt) if p.adaptive else p.dt
+                # Split what is left of the frame evenly rather than leave a sliver of a step.
+                dt = remaining if dt >= remaining else remaining / 2 if 2 * dt >= remaining else dt
+                self.wcsph_substep(dt)
+            else:
+                dt = p.frame_time / p.substeps
+                self.position_based_substep(dt)
+            self.last_dt = dt
+            self.time += dt
+            remaining -= dt
+        if p.bubbles:
+            gx, gy = self.gravity_vector(self.time)
+            _, hb, slope, height = self.glass()
+            solvers.advance_bubbles(self.bubble_x, self.bubble_size, self.bubble_spawn, self.x, self.v,
+                                    self.kind, *self.active(), *self.grid(), p.frame_time, gx, gy,
+                                    self.mass, self.support, p.rest_density, p.bubble_rise,
+                                    p.bubble_growth, p.bubble_radius, hb, slope, height)
+        self.time = start  # the base class adds the frame's time
+        return p.frame_time
+
+    # -- what is measured and shown ------------------------------------------------------------------
+    def measure(self):
+        p = self.p
+        self.rebuild_grid(self.x)
+        gx, gy = self.gravity_vector(self.time)
+        solvers.measure_terms(self.x, self.v, *self.active(), *self.grid(), self.rho, self.terms, gx, gy,
+                              self.mass, self.support, p.rest_density, p.sound_speed, *self.glass())
+        terms = self.terms.to_numpy().astype(np.float64)
+        active = terms[:, 6] > 0
+        kinetic, potential, internal = terms[:, :3].sum(axis=0)
+        if p.solver != "wcsph":
+            internal = 0.0  # the position-based solvers have no equation of state
+        count = max(int(active.sum()), 1)
+        return {
+            "energy.kinetic": kinetic, "energy.potential": potential, "energy.pressure": internal,
+            "energy.total": kinetic + potential + internal,
+            "density.max_rel_error": float(terms[active, 3].max()) if active.any() else 0.0,
+            "density.mean_rel_error": float(terms[active, 3].sum() / count),
+            "particles.escaped": float(terms[:, 5].sum()),
+            "dt": self.last_dt,
+            "neighbours.mean": float(terms[active, 4].sum() / count),
+        }
+
+    def stability_limit(self):
+        if self.p.solver != "wcsph":
+            return None
+        v_max, _, rho_max = (float(s) for s in self.stats.to_numpy())
+        courant = self.last_dt * (self.sound_speed_at(rho_max) + v_max) / self.support
+        sign = ">" if courant > CFL_LIMIT else "<="
+        return f"CFL number dt·(c + v_max)/h = {courant:.3g} {sign} {CFL_LIMIT} (Becker & Teschner)"
+
+    def energy_scale(self):
+        """M g H: the energy of lifting all the beer by the glass's height."""
+        return self.mass * self.p.n_particles * max(self.p.gravity, 1e-3) * self.p.glass_height
+
+    def state(self):
+        s = {"x": self.x.to_numpy(), "v": self.v.to_numpy(), "kind": self.kind.to_numpy(),
+             "rho": self.rho.to_numpy()}
+        if self.p.bubbles:
+            s["bubble_x"] = self.bubble_x.to_numpy()
+            s["bubble_size"] = self.bubble_size.to_numpy()
+        return s
+
+    @property
+    def view(self):
+        p = self.p
+        w = 0.5 * max(p.glass_top, p.glass_bottom)
+        pad = 0.12 * max(p.glass_height, 2 * w)
+        return (-w - pad, -pad, w + pad, p.glass_height + pad)
+
+    def glass_outline(self):
+        """Corners of the glass, counter-clockwise from the bottom left."""
+        p = self.p
+        return np.array([[-0.5 * p.glass_bottom, 0.0], [0.5 * p.glass_bottom, 0.0],
+                         [0.5 * p.glass_top, p.glass_height], [-0.5 * p.glass_top, p.glass_height]])
+
+    def draw(self, canvas):
+        p = self.p
+        canvas.clear(BACKGROUND)
+        x0, y0, x1, _ = self.view
+        wall = 0.04 * p.glass_bottom
+        corners = self.glass_outline()
+        # The table, the glass's thick bottom and the inside of the glass.
+        canvas.polygon(np.array([[x0, y0], [x1, y0], [x1, -wall], [x0, -wall]]), (0.30, 0.20, 0.13))
+        canvas.polygon(np.array([[-0.5 * p.glass_bottom - wall, -wall], [0.5 * p.glass_bottom + wall, -wall],
+                                 [0.5 * p.glass_bottom, 0.0], [-0.5 * p.glass_bottom, 0.0]]), (0.55, 0.6, 0.65))
+        canvas.polygon(corners, (0.15, 0.17, 0.21))
+        self.draw_liquid(canvas)
+        if p.bubbles:
+            canvas.rings(self.bubble_x, self.bubble_size, 0.35 * p.bubble_radius, (1.0, 0.93, 0.7))
+        # The glass walls, with a highlight inside the left one.
+        canvas.lines(corners[[0, 1]], corners[[3, 2]], wall, (0.72, 0.78, 0.84))
+        shine = corners[[0, 3]] * [0.8, 1.0] + [[0, 0.1 * p.glass_height], [0, -0.1 * p.glass_height]]
+        canvas.lines(shine[:1], shine[1:], 0.4 * wall, (0.85, 0.9, 0.95))
+
+    def draw_liquid(self, canvas):
+        """The beer and the foam as level sets c(x) = 1/2 of their volume fractions on a grid of
+        nodes Δx/1.5 apart. Depth shading without moving the surface: the beer's values are remapped
+        to v = 1/2 + (c - 1/2)(1 + 3 D), D in [0, 1] the depth below the surface along g, so v = 1/2
+        exactly where c = 1/2 and the deep beer shows darker."""
+        p = self.p
+        self.rebuild_grid(self.x)
+        cell = self.spacing / 1.5
+        x0, y0, x1, y1 = self.view
+        shape = (int((x1 - x0) / cell) + 2, int((y1 - y0) / cell) + 2)
+        beer = np.zeros(shape, sandbox.runtime.np_float())
+        foam = np.zeros_like(beer)
+        solvers.liquid_field(self.x, self.kind, *self.active(), *self.grid(), beer, foam, x0, y0, cell,
+                             self.mass, self.support, p.rest_density)
+        gx, gy = self.gravity_vector(self.time)
+        down = np.array([gx, gy]) / max(math.hypot(gx, gy), 1e-12)
+        x = self.x.to_numpy()
+        kind = self.kind.to_numpy()
+        active = slice(None) if not self.pouring else self.birth.to_numpy() <= self.time
+        depth_of = x[active] @ down
+        if depth_of.size:
+            top, bottom = depth_of.min(), depth_of.max()
+            u, w = np.meshgrid(x0 + np.arange(shape[0]) * cell, y0 + np.arange(shape[1]) * cell, indexing="ij")
+            depth = np.clip(((u * down[0] + w * down[1]) - top) / max(bottom - top, 1e-12), 0.0, 1.0)
+            shaded = 0.5 + (beer - 0.5) * (1.0 + 3.0 * depth)
+            canvas.scalar_field(shaded, (x0, y0), cell, np.array(AMBER), vmin=0.5, vmax=2.5, iso=0.5,
+                                iso_color=(1.0, 0.85, 0.45))
+        if (kind == FOAM).any():
+            canvas.scalar_field(foam, (x0, y0), cell, np.array(FOAM_WHITE), vmin=0.5, vmax=1.0, iso=0.5,
+                                iso_color=(0.97, 0.95, 0.9))

@@ -1,0 +1,512 @@
+"""The kernels of the three pressure solvers, the bubbles, the metrics and the rendered field.
+
+Every kernel loops over particles and gathers over neighbours (the 3 x 3 cells of the grid in
+neighbours.py); nothing is scattered with float atomics, and every update that reads neighbours
+writes into a second buffer (Jacobi), so results do not depend on thread timing.
+
+    wcsph   (Becker & Teschner 2007)  density -> Tait pressure -> forces -> symplectic Euler
+    pbf     (Macklin & Müller 2013)   predict -> iterate [λ_i, Δx_i] -> v = (x* - x)/dt -> XSPH
+    ddr     (Clavet et al. 2005)      predict -> iterate [ρ, ρ_near, P, P_near; ±D/2] -> v -> XSPH
+"""
+import taichi as ti
+
+import sandbox
+from .kernels import (glass_distance, keep_in_glass, poly6, poly6_gradient, spiky, spiky_gradient,
+                      tait_energy, tait_pressure, viscosity_gradient, viscosity_kernel,
+                      viscosity_laplacian, wall_fraction, wall_fraction_slope, wall_plane)
+from .neighbours import cell_of
+
+vec2 = sandbox.vec2
+
+BEER, FOAM = 0, 1
+
+
+@ti.func
+def is_active(birth: ti.template(), pouring: ti.template(), i, t: float):
+    """A particle takes part once it is poured in (always, when nothing is poured)."""
+    active = True
+    if ti.static(pouring):
+        active = birth[i] <= t
+    return active
+
+
+@ti.func
+def cell_window(x, x0: float, y0: float, h: float, nx: int, ny: int):
+    """The 3 x 3 block of cells around x, clipped to the grid: [a0, a1) x [b0, b1)."""
+    ci, cj = cell_of(x, x0, y0, h, nx, ny)
+    return ti.max(ci - 1, 0), ti.min(ci + 2, nx), ti.max(cj - 1, 0), ti.min(cj + 2, ny)
+
+
+@ti.func
+def wall_density(x, h: float, rho0: float, walls: ti.template(), hb: float, slope: float, height: float):
+    """ρ_wall = ρ0 (Σ_k Φ(d_k) - Σ_corners Φ(d_a) Φ(d_b)): the kernel mass the glass adds at
+    distances d_k from its walls, less the corner quadrants beyond two walls that the sum counts
+    twice (Φ(d_a) Φ(d_b) is exact at the corner, 1/4, and vanishes with either factor)."""
+    rho = 0.0
+    if ti.static(walls):
+        phi = ti.Vector([0.0, 0.0, 0.0, 0.0], dt=float)
+        for k in ti.static(range(4)):
+            n, c = wall_plane(k, hb, slope, height)
+            phi[k] = wall_fraction(n.dot(x) - c, h)
+        rho = rho0 * (phi.sum() - (phi[0] + phi[1]) * (phi[2] + phi[3]))
+    return rho
+
+
+@ti.func
+def wall_density_gradient(x, h: float, rho0: float, walls: ti.template(), hb: float, slope: float,
+                          height: float):
+    """∇ρ_wall = ρ0 (Σ_k Φ'(d_k) n_k - Σ_corners (Φ'(d_a) Φ(d_b) n_a + Φ(d_a) Φ'(d_b) n_b)), pointing
+    out of the fluid, towards the glass."""
+    g = vec2(0.0, 0.0)
+    if ti.static(walls):
+        phi = ti.Vector([0.0, 0.0, 0.0, 0.0], dt=float)
+        dphi = ti.Matrix.zero(float, 4, 2)
+        for k in ti.static(range(4)):
+            n, c = wall_plane(k, hb, slope, height)
+            d = n.dot(x) - c
+            phi[k] = wall_fraction(d, h)
+            slope_k = wall_fraction_slope(d, h) * n
+            dphi[k, 0], dphi[k, 1] = slope_k[0], slope_k[1]
+        for k in ti.static(range(4)):
+            # the corners are the pairs (bottom or rim) x (a side): d(Φa Φb) = Φa' Φb + Φa Φb'
+            other = (phi[2] + phi[3]) if ti.static(k < 2) else (phi[0] + phi[1])
+            g += rho0 * (1.0 - other) * vec2(dphi[k, 0], dphi[k, 1])
+    return g
+
+
+@ti.func
+def gravity_on(kind, gx: float, gy: float, foam_weight: float):
+    """g_i: gravity, reduced to foam_weight·g for the foam, which the beer's pressure then lifts."""
+    g = vec2(gx, gy)
+    if kind == FOAM:
+        g *= foam_weight
+    return g
+
+
+@ti.func
+def pressure_acceleration(m: float, p_i: float, rho_i: float, p_j: float, rho_j: float, r, h: float):
+    """a_ij = -m (p_i/ρ_i² + p_j/ρ_j²) ∇W_poly6(x_i - x_j): symmetric in i, j, so a_ij = -a_ji and
+    the pressure forces conserve momentum exactly. With the density's own kernel it is exactly
+    -∇ Σ_k m e(ρ_k) / m, so the pressure forces conserve energy too; Müller's spiky gradient here
+    would pump energy into the beer (the two kernels disagree) and, at h = 2.2 Δx, makes the
+    discrete gradient 11% too weak."""
+    return -m * (p_i / rho_i ** 2 + p_j / rho_j ** 2) * poly6_gradient(r, h)
+
+
+@ti.func
+def viscous_acceleration(m: float, mu: float, v_i, rho_i: float, v_j, rho_j: float, r2: float, h: float):
+    """a_ij = μ m (v_j - v_i)/(ρ_i ρ_j) ∇²W_visc (Müller's f = μ Σ m_j (v_j - v_i)/ρ_j ∇²W, per unit
+    mass and symmetrised, so it too conserves momentum)."""
+    return mu * m * (v_j - v_i) / (rho_i * rho_j) * viscosity_laplacian(r2, h)
+
+
+@ti.func
+def wall_pressure_acceleration(p_i: float, rho_i: float, grad_wall):
+    """a_wall = -p_i/ρ_i² ∇ρ_wall: the glass's share of the density pushes back, the force of the
+    internal energy m e(ρ_i) through the wall term of ρ_i (de/dρ = p/ρ²)."""
+    return -p_i / rho_i ** 2 * grad_wall
+
+
+@ti.func
+def xsph_velocity(c: float, m: float, rho0: float, v_i, v_j, r2: float, h: float):
+    """XSPH: Δv_i = c Σ_j (m/ρ0) (v_j - v_i) W_poly6 — a viscosity that stays stable at any step."""
+    return c * m / rho0 * (v_j - v_i) * poly6(r2, h)
+
+
+@ti.func
+def pbf_constraint(rho: float, rho0: float):
+    """C_i = max(ρ_i/ρ0 - 1, 0): only compression is corrected (a free surface is short of
+    neighbours, and pulling it together would clump it)."""
+    return ti.max(rho / rho0 - 1.0, 0.0)
+
+
+@ti.func
+def ddr_pressures(rho: float, rho_near: float, rest: float, k: float, k_near: float):
+    """Clavet's double density: P = k (ρ - ρ0), P_near = k_near ρ_near (dimensionless here: the
+    displacement below is measured in h, so no dt² and no units)."""
+    return k * (rho - rest), k_near * rho_near
+
+
+@ti.func
+def ddr_displacement(pressure: float, near_pressure: float, q: float, h: float):
+    """D = h (P (1 - q) + P_near (1 - q)²), applied ±D/2 along r̂_ij: the equal-mass centroid of
+    a pair never moves."""
+    return h * (pressure * (1.0 - q) + near_pressure * (1.0 - q) ** 2)
+
+
+# -- WCSPH ------------------------------------------------------------------------------------------
+@ti.kernel
+def wcsph_density(x: ti.types.ndarray(), birth: ti.types.ndarray(), pouring: ti.template(), t: float,
+                  cell_start: ti.types.ndarray(), order: ti.types.ndarray(),
+                  x0: float, y0: float, nx: int, ny: int,
+                  rho: ti.types.ndarray(), pressure: ti.types.ndarray(), stats: ti.types.ndarray(),
+                  m: float, h: float, rho0: float, sound_speed: float,
+                  walls: ti.template(), hb: float, slope: float, height: float):
+    for i in x:
+        if i == 0:  # the force kernel after this one takes the maxima of |v|, |a| and ρ anew
+            stats[0], stats[1], stats[2] = 0.0, 0.0, 0.0
+        if is_active(birth, pouring, i, t):
+            rho_i = wall_density(x[i], h, rho0, walls, hb, slope, height)
+            a0, a1, b0, b1 = cell_window(x[i], x0, y0, h, nx, ny)
+            for a in range(a0, a1):
+                for b in range(b0, b1):
+                    c = a * ny + b
+                    for k in range(cell_start[c], cell_start[c + 1]):
+                        r = x[i] - x[order[k]]
+                        rho_i += m * poly6(r.dot(r), h)
+            rho[i] = rho_i
+            pressure[i] = tait_pressure(rho_i, rho0, sound_speed)
+
+
+@ti.kernel
+def wcsph_forces(x: ti.types.ndarray(), v: ti.types.ndarray(), kind: ti.types.ndarray(),
+                 birth: ti.types.ndarray(), pouring: ti.template(), t: float,
+                 cell_start: ti.types.ndarray(), order: ti.types.ndarray(),
+                 x0: float, y0: float, nx: int, ny: int,
+                 rho: ti.types.ndarray(), pressure: ti.types.ndarray(),
+                 x_out: ti.types.ndarray(), v_out: ti.types.ndarray(), stats: ti.types.ndarray(),
+                 decay_at: ti.types.ndarray(), foam: ti.template(),
+                 dt: float, gx: float, gy: float, foam_weight: float, m: float, h: float, rho0: float,
+                 mu: float, margin: float, walls: ti.template(), hb: float, slope: float, height: float,
+                 drag_index: int, drag_x: float, drag_y: float):
+    for i in x:
+        xi, vi = x[i], v[i]
+        if is_active(birth, pouring, i, t):
+            p_i, rho_i = pressure[i], rho[i]
+            acc = gravity_on(kind[i], gx, gy, foam_weight)
+            acc += wall_pressure_acceleration(p_i, rho_i,
+                                              wall_density_gradient(xi, h, rho0, walls, hb, slope, height))
+            a0, a1, b0, b1 = cell_window(xi, x0, y0, h, nx, ny)
+            for a in range(a0, a1):
+                for b in range(b0, b1):
+                    c = a * ny + b
+                    for k in range(cell_start[c], cell_start[c + 1]):
+                        j = order[k]
+                        r = xi - x[j]
+                        r2 = r.dot(r)
+                        if j != i and r2 < h * h:
+                            acc += pressure_acceleration(m, p_i, rho_i, pressure[j], rho[j], r, h)
+                            acc += viscous_acceleration(m, mu, vi, rho_i, v[j], rho[j], r2, h)
+            vi = vi + dt * acc
+            xi = xi + dt * vi
+            if i == drag_index:
+                target = vec2(drag_x, drag_y)
+                xi, vi = target, (target - x[i]) / dt
+            if ti.static(walls):
+                xi, vi = keep_in_glass(xi, vi, margin, hb, slope, height)
+            ti.atomic_max(stats[0], vi.norm())
+            ti.atomic_max(stats[1], acc.norm())
+            ti.atomic_max(stats[2], rho_i)
+            if ti.static(foam):
+                if kind[i] == FOAM and t + dt >= decay_at[i]:
+                    kind[i] = BEER  # the foam collapses back into beer
+        x_out[i], v_out[i] = xi, vi
+
+
+# -- position-based solvers (shared steps) ------------------------------------------------------------
+@ti.kernel
+def predict(x: ti.types.ndarray(), v: ti.types.ndarray(), kind: ti.types.ndarray(),
+            birth: ti.types.ndarray(), pouring: ti.template(), t: float, x_pred: ti.types.ndarray(),
+            dt: float, gx: float, gy: float, foam_weight: float, margin: float,
+            walls: ti.template(), hb: float, slope: float, height: float,
+            drag_index: int, drag_x: float, drag_y: float):
+    """x* = x + dt (v + dt g_i), kept in the glass."""
+    for i in x:
+        xp = x[i]
+        if is_active(birth, pouring, i, t):
+            vp = v[i] + dt * gravity_on(kind[i], gx, gy, foam_weight)
+            xp = x[i] + dt * vp
+            if i == drag_index:
+                xp = vec2(drag_x, drag_y)
+            if ti.static(walls):
+                xp, vp = keep_in_glass(xp, vp, margin, hb, slope, height)
+        x_pred[i] = xp
+
+
+@ti.kernel
+def finish_step(x: ti.types.ndarray(), v: ti.types.ndarray(), kind: ti.types.ndarray(),
+                birth: ti.types.ndarray(), pouring: ti.template(), t: float,
+                cell_start: ti.types.ndarray(), order: ti.types.ndarray(),
+                x0: float, y0: float, nx: int, ny: int,
+                x_pred: ti.types.ndarray(), v_tmp: ti.types.ndarray(), stats: ti.types.ndarray(),
+                decay_at: ti.types.ndarray(), foam: ti.template(),
+                dt: float, m: float, h: float, rho0: float, xsph: float):
+    """v = (x* - x)/dt, smoothed by XSPH; x = x*."""
+    for i in x:
+        if i == 0:
+            stats[0], stats[1] = 0.0, 0.0
+        v_tmp[i] = v[i]
+        if is_active(birth, pouring, i, t):
+            v_tmp[i] = (x_pred[i] - x[i]) / dt
+    for i in x:
+        if is_active(birth, pouring, i, t):
+            vi = v_tmp[i]
+            dv = vec2(0.0, 0.0)
+            a0, a1, b0, b1 = cell_window(x_pred[i], x0, y0, h, nx, ny)
+            for a in range(a0, a1):
+                for b in range(b0, b1):
+                    c = a * ny + b
+                    for k in range(cell_start[c], cell_start[c + 1]):
+                        j = order[k]
+                        r = x_pred[i] - x_pred[j]
+                        dv += xsph_velocity(xsph, m, rho0, vi, v_tmp[j], r.dot(r), h)
+            v[i] = vi + dv
+            x[i] = x_pred[i]
+            ti.atomic_max(stats[0], v[i].norm())
+            if ti.static(foam):
+                if kind[i] == FOAM and t + dt >= decay_at[i]:
+                    kind[i] = BEER
+
+
+# -- PBF ---------------------------------------------------------------------------------------------
+@ti.kernel
+def pbf_lambda(x_pred: ti.types.ndarray(), birth: ti.types.ndarray(), pouring: ti.template(), t: float,
+               cell_start: ti.types.ndarray(), order: ti.types.ndarray(),
+               x0: float, y0: float, nx: int, ny: int,
+               rho: ti.types.ndarray(), lam: ti.types.ndarray(),
+               m: float, h: float, rho0: float, relaxation: float,
+               walls: ti.template(), hb: float, slope: float, height: float):
+    """λ_i = -C_i / (Σ_k |∇_k C_i|² + ε/h²), C_i = max(ρ_i/ρ0 - 1, 0) (Macklin & Müller, eq. 11)."""
+    for i in x_pred:
+        if is_active(birth, pouring, i, t):
+            xi = x_pred[i]
+            rho_i = wall_density(xi, h, rho0, walls, hb, slope, height)
+            grad_i = wall_density_gradient(xi, h, rho0, walls, hb, slope, height) / rho0
+            sum_grad2 = 0.0
+            a0, a1, b0, b1 = cell_window(xi, x0, y0, h, nx, ny)
+            for a in range(a0, a1):
+                for b in range(b0, b1):
+                    c = a * ny + b
+                    for k in range(cell_start[c], cell_start[c + 1]):
+                        r = xi - x_pred[order[k]]
+                        rho_i += m * poly6(r.dot(r), h)
+                        grad_j = m / rho0 * spiky_gradient(r, h)
+                        grad_i += grad_j
+                        sum_grad2 += grad_j.dot(grad_j)
+            rho[i] = rho_i
+            lam[i] = -pbf_constraint(rho_i, rho0) / (sum_grad2 + grad_i.dot(grad_i) + relaxation / (h * h))
+
+
+@ti.kernel
+def pbf_project(x_pred: ti.types.ndarray(), birth: ti.types.ndarray(), pouring: ti.template(), t: float,
+                cell_start: ti.types.ndarray(), order: ti.types.ndarray(),
+                x0: float, y0: float, nx: int, ny: int,
+                lam: ti.types.ndarray(), x_out: ti.types.ndarray(),
+                m: float, h: float, rho0: float, omega: float, margin: float,
+                walls: ti.template(), hb: float, slope: float, height: float):
+    """Δx_i = ω ((m/ρ0) Σ_j (λ_i + λ_j) ∇W_spiky(x_i - x_j) + λ_i ∇ρ_wall/ρ0), kept in the glass;
+    ω < 1 under-relaxes the Jacobi sweep, which with ~15 neighbours per particle overshoots."""
+    for i in x_pred:
+        xi = x_pred[i]
+        if is_active(birth, pouring, i, t):
+            lam_i = lam[i]
+            dx = lam_i * wall_density_gradient(xi, h, rho0, walls, hb, slope, height) / rho0
+            a0, a1, b0, b1 = cell_window(xi, x0, y0, h, nx, ny)
+            for a in range(a0, a1):
+                for b in range(b0, b1):
+                    c = a * ny + b
+                    for k in range(cell_start[c], cell_start[c + 1]):
+                        j = order[k]
+                        dx += m / rho0 * (lam_i + lam[j]) * spiky_gradient(xi - x_pred[j], h)
+            xi += omega * dx
+            if ti.static(walls):
+                xi, _ = keep_in_glass(xi, vec2(0.0, 0.0), margin, hb, slope, height)
+        x_out[i] = xi
+
+
+# -- double density relaxation -------------------------------------------------------------------------
+@ti.kernel
+def ddr_density(x_pred: ti.types.ndarray(), birth: ti.types.ndarray(), pouring: ti.template(), t: float,
+                cell_start: ti.types.ndarray(), order: ti.types.ndarray(),
+                x0: float, y0: float, nx: int, ny: int,
+                pressure: ti.types.ndarray(), near_pressure: ti.types.ndarray(),
+                h: float, rest: float, k: float, k_near: float):
+    """ρ_i = Σ_j (1 - q)², ρ_near = Σ_j (1 - q)³ over j != i, q = r/h, and their pressures."""
+    for i in x_pred:
+        if is_active(birth, pouring, i, t):
+            xi = x_pred[i]
+            rho, rho_near = 0.0, 0.0
+            a0, a1, b0, b1 = cell_window(xi, x0, y0, h, nx, ny)
+            for a in range(a0, a1):
+                for b in range(b0, b1):
+                    c = a * ny + b
+                    for s in range(cell_start[c], cell_start[c + 1]):
+                        j = order[s]
+                        r = xi - x_pred[j]
+                        r2 = r.dot(r)
+                        if j != i and r2 < h * h:
+                            q = ti.sqrt(r2) / h
+                            rho += (1.0 - q) ** 2
+                            rho_near += (1.0 - q) ** 3
+            pressure[i], near_pressure[i] = ddr_pressures(rho, rho_near, rest, k, k_near)
+
+
+@ti.kernel
+def ddr_project(x_pred: ti.types.ndarray(), birth: ti.types.ndarray(), pouring: ti.template(), t: float,
+                cell_start: ti.types.ndarray(), order: ti.types.ndarray(),
+                x0: float, y0: float, nx: int, ny: int,
+                pressure: ti.types.ndarray(), near_pressure: ti.types.ndarray(), x_out: ti.types.ndarray(),
+                h: float, margin: float, walls: ti.template(), hb: float, slope: float, height: float):
+    """x_i += Σ_j D_ij/2 r̂_ij with the pair's mean pressures: Clavet's relaxation as a Jacobi sweep."""
+    for i in x_pred:
+        xi = x_pred[i]
+        if is_active(birth, pouring, i, t):
+            dx = vec2(0.0, 0.0)
+            a0, a1, b0, b1 = cell_window(xi, x0, y0, h, nx, ny)
+            for a in range(a0, a1):
+                for b in range(b0, b1):
+                    c = a * ny + b
+                    for s in range(cell_start[c], cell_start[c + 1]):
+                        j = order[s]
+                        r = xi - x_pred[j]
+                        r2 = r.dot(r)
+                        if j != i and 1e-24 < r2 < h * h:
+                            length = ti.sqrt(r2)
+                            d = ddr_displacement(0.5 * (pressure[i] + pressure[j]),
+                                                 0.5 * (near_pressure[i] + near_pressure[j]), length / h, h)
+                            dx += 0.5 * d * r / length
+            xi += dx
+            if ti.static(walls):
+                xi, _ = keep_in_glass(xi, vec2(0.0, 0.0), margin, hb, slope, height)
+        x_out[i] = xi
+
+
+# -- bubbles -----------------------------------------------------------------------------------------
+@ti.func
+def hash01(i, n):
+    """A deterministic pseudo-random number in [0, 1) from two integers (a 32-bit integer hash)."""
+    u = ti.cast(i * 73856093 + n * 19349663 + 83492791, ti.u32)
+    u = (u ^ (u >> 16)) * ti.u32(0x45D9F3B)
+    u = (u ^ (u >> 16)) * ti.u32(0x45D9F3B)
+    u = u ^ (u >> 16)
+    return ti.cast(u & ti.u32(0xFFFFFF), float) / 16777216.0
+
+
+@ti.kernel
+def advance_bubbles(bx: ti.types.ndarray(), size: ti.types.ndarray(), spawn: ti.types.ndarray(),
+                    x: ti.types.ndarray(), v: ti.types.ndarray(), kind: ti.types.ndarray(),
+                    birth: ti.types.ndarray(), pouring: ti.template(), t: float,
+                    cell_start: ti.types.ndarray(), order: ti.types.ndarray(),
+                    x0: float, y0: float, nx: int, ny: int,
+                    dt: float, gx: float, gy: float, m: float, h: float, rho0: float,
+                    rise: float, growth: float, r0: float, hb: float, slope: float, height: float):
+    """Bubbles ride the beer's velocity u = Σ (m/ρ0) v_j W / Σ (m/ρ0) W, rise against gravity at
+    ``rise`` and grow at ``growth``; where the beer fraction falls below 1/2 (the surface, the foam)
+    they pop and start again at the bottom of the glass."""
+    up = -vec2(gx, gy) / ti.max(vec2(gx, gy).norm(), 1e-12)
+    for b in bx:
+        p = bx[b]
+        share, flow = 0.0, vec2(0.0, 0.0)
+        a0, a1, b0, b1 = cell_window(p, x0, y0, h, nx, ny)
+        for a in range(a0, a1):
+            for c2 in range(b0, b1):
+                c = a * ny + c2
+                for k in range(cell_start[c], cell_start[c + 1]):
+                    j = order[k]
+                    if kind[j] == 0:
+                        r = p - x[j]
+                        w = m / rho0 * poly6(r.dot(r), h)
+                        share += w
+                        flow += w * v[j]
+        if share < 0.5:
+            spawn[b] += 1
+            half = hb - 2.0 * r0
+            p = vec2((2.0 * hash01(b, spawn[b]) - 1.0) * half, 2.0 * r0 * (1.0 + hash01(spawn[b], b)))
+            size[b] = r0
+        else:
+            p += dt * (flow / share + rise * up)
+            size[b] += growth * dt
+        p, _ = keep_in_glass(p, vec2(0.0, 0.0), size[b], hb, slope, height)
+        bx[b] = p
+
+
+# -- measurements and the rendered field ---------------------------------------------------------------
+@ti.kernel
+def measure_terms(x: ti.types.ndarray(), v: ti.types.ndarray(),
+                  birth: ti.types.ndarray(), pouring: ti.template(), t: float,
+                  cell_start: ti.types.ndarray(), order: ti.types.ndarray(),
+                  x0: float, y0: float, nx: int, ny: int,
+                  rho: ti.types.ndarray(), out: ti.types.ndarray(),
+                  gx: float, gy: float, m: float, h: float, rho0: float, sound_speed: float,
+                  walls: ti.template(), hb: float, slope: float, height: float):
+    """Per particle: kinetic ½ m v², potential -m g·x, internal m e(ρ), compression
+    max(ρ/ρ0 - 1, 0), neighbour count, outside the glass (1/0), active (1/0)."""
+    for i in x:
+        for q in ti.static(range(7)):
+            out[i, q] = 0.0
+        if is_active(birth, pouring, i, t):
+            xi = x[i]
+            rho_i = wall_density(xi, h, rho0, walls, hb, slope, height)
+            count = 0
+            a0, a1, b0, b1 = cell_window(xi, x0, y0, h, nx, ny)
+            for a in range(a0, a1):
+                for b in range(b0, b1):
+                    c = a * ny + b
+                    for k in range(cell_start[c], cell_start[c + 1]):
+                        j = order[k]
+                        r = xi - x[j]
+                        r2 = r.dot(r)
+                        rho_i += m * poly6(r2, h)
+                        if j != i and r2 < h * h:
+                            count += 1
+            rho[i] = rho_i
+            out[i, 0] = 0.5 * m * v[i].dot(v[i])
+            out[i, 1] = -m * vec2(gx, gy).dot(xi)
+            out[i, 2] = m * tait_energy(rho_i, rho0, sound_speed)
+            out[i, 3] = ti.max(rho_i / rho0 - 1.0, 0.0)
+            out[i, 4] = count
+            if ti.static(walls):
+                # A particle on the glass is inside: allow round-off of the projection.
+                out[i, 5] = 1.0 if glass_distance(xi, hb, slope, height) < -1e-9 * height else 0.0
+            out[i, 6] = 1.0
+
+
+@ti.kernel
+def liquid_field(x: ti.types.ndarray(), kind: ti.types.ndarray(),
+                 birth: ti.types.ndarray(), pouring: ti.template(), t: float,
+                 cell_start: ti.types.ndarray(), order: ti.types.ndarray(),
+                 x0: float, y0: float, nx: int, ny: int,
+                 beer: ti.types.ndarray(), foam: ti.types.ndarray(),
+                 ox: float, oy: float, spacing: float, m: float, h: float, rho0: float):
+    """At each node of the picture's grid, the volume fractions c(x) = Σ_j (m/ρ0) W_poly6(x - x_j)
+    of beer and of foam: ~1 inside, 0 outside, their level set c = 1/2 is the liquid's surface
+    (the lecture's implicit modelling)."""
+    for u, w in beer:
+        p = vec2(ox + u * spacing, oy + w * spacing)
+        c_beer, c_foam = 0.0, 0.0
+        a0, a1, b0, b1 = cell_window(p, x0, y0, h, nx, ny)
+        for a in range(a0, a1):
+            for b in range(b0, b1):
+                c = a * ny + b
+                for k in range(cell_start[c], cell_start[c + 1]):
+                    j = order[k]
+                    r = p - x[j]
+                    share = m / rho0 * poly6(r.dot(r), h)
+                    if kind[j] == FOAM:
+                        c_foam += share
+                    else:
+                        c_beer += share
+        beer[u, w] = c_beer
+        foam[u, w] = c_foam
+
+
+@ti.kernel
+def evaluate_kernels(r: ti.types.ndarray(), h: float, values: ti.types.ndarray(),
+                     gradients: ti.types.ndarray()):
+    """W and ∇W of poly6, spiky and viscosity, and Φ, Φ' of the wall (for r[i, 0] as d), at
+    points r (N, 2): for the tests and the README's plots."""
+    for i in range(r.shape[0]):
+        ri = vec2(r[i, 0], r[i, 1])
+        r2 = ri.dot(ri)
+        values[i, 0] = poly6(r2, h)
+        values[i, 1] = spiky(r2, h)
+        values[i, 2] = viscosity_kernel(r2, h)
+        values[i, 3] = wall_fraction(r[i, 0], h)
+        values[i, 4] = viscosity_laplacian(r2, h)
+        g0, g1, g2 = poly6_gradient(ri, h), spiky_gradient(ri, h), viscosity_gradient(ri, h)
+        for d in ti.static(range(2)):
+            gradients[i, 0, d] = g0[d]
+            gradients[i, 1, d] = g1[d]
+            gradients[i, 2, d] = g2[d]
+        gradients[i, 3, 0] = wall_fraction_slope(r[i, 0], h)
+        gradients[i, 3, 1] = 0.0

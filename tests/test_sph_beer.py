@@ -1,0 +1,231 @@
+"""sph_beer: kernels, neighbour search, density, hydrostatics, conservation, containment, the guard
+at the CFL limit, parameter checks and determinism (f64, from conftest)."""
+import math
+
+import numpy as np
+import pytest
+from scipy.spatial import cKDTree
+
+import sandbox
+from helpers import numerical_gradient, run_cli, state_digest
+
+from lessons.sph_beer import neighbours, solvers
+
+H = 0.1  # support radius of the kernel tests (m)
+
+
+def kernel_table(points, h=H):
+    points = np.ascontiguousarray(points, dtype=np.float64)
+    values = np.zeros((len(points), 5))
+    gradients = np.zeros((len(points), 4, 2))
+    solvers.evaluate_kernels(points, h, values, gradients)
+    return values, gradients
+
+
+# -- kernels -------------------------------------------------------------------------------------
+def test_each_kernel_integrates_to_one_over_its_disc():
+    # Polar Gauss-Legendre quadrature with r = h s² (dr = 2 h s ds) to tame the viscosity kernel's
+    # ln r; the kernels are radial, so one ray suffices: ∫W dA = 2π ∫ W(r) r dr.
+    s, w = np.polynomial.legendre.leggauss(400)
+    s, w = 0.5 * (s + 1), 0.5 * w
+    r = H * s ** 2
+    values, _ = kernel_table(np.stack([r, np.zeros_like(r)], axis=1))
+    for k, name in enumerate(("poly6", "spiky", "viscosity")):
+        integral = 2 * math.pi * np.sum(w * values[:, k] * r * 2 * H * s)
+        assert integral == pytest.approx(1.0, abs=1e-6), name
+
+
+def test_kernel_gradients_match_central_differences():
+    rng = np.random.default_rng(1)
+    angle = rng.uniform(0, 2 * math.pi, 40)
+    radius = rng.uniform(0.05, 0.95, 40) * H
+    points = np.stack([radius * np.cos(angle), radius * np.sin(angle)], axis=1)
+    _, gradients = kernel_table(points)
+    for k in range(3):
+        for p, g in zip(points, gradients[:, k]):
+            numeric = numerical_gradient(lambda q: kernel_table(q[None])[0][0, k], p, eps=1e-7)
+            assert np.allclose(g, numeric, rtol=1e-5, atol=1e-6 * np.abs(g).max()), k
+
+
+def test_wall_fraction_is_the_half_plane_integral_and_its_slope():
+    # Φ(d) against a brute-force 2D quadrature of poly6 beyond the wall, Φ' against differences.
+    d = np.array([0.0, 0.1, 0.3, 0.6, 0.9, 1.0]) * H
+    values, gradients = kernel_table(np.stack([d, np.zeros_like(d)], axis=1))
+    n = 1200
+    y, x = np.meshgrid((np.arange(n) + 0.5) / n * H, (np.arange(2 * n) + 0.5) / n * H - H, indexing="ij")
+    for di, phi in zip(d, values[:, 3]):
+        r2 = x ** 2 + (y + di) ** 2  # points beyond the wall, which lies at distance di
+        w = np.where(r2 < H * H, 4 / (math.pi * H ** 8) * (H * H - r2) ** 3, 0.0)
+        assert phi == pytest.approx(w.sum() * (H / n) ** 2, abs=1e-4)
+    assert values[0, 3] == pytest.approx(0.5, abs=1e-12) and values[-1, 3] == pytest.approx(0.0, abs=1e-12)
+    for di, slope in zip(d[1:-1], gradients[1:-1, 3, 0]):
+        numeric = numerical_gradient(lambda q: kernel_table([[q[0], 0.0]])[0][0, 3], [di], eps=1e-7)[0]
+        assert slope == pytest.approx(numeric, rel=1e-5)
+
+
+# -- neighbour search ------------------------------------------------------------------------------
+def grid_neighbours(scene, x):
+    scene.x.from_numpy(x)
+    scene.rebuild_grid(scene.x)
+    out = np.zeros((len(x), 256), np.int32)
+    count = np.zeros(len(x), np.int32)
+    neighbours.list_neighbours(scene.x, *scene.active(), scene.cell_start, scene.order,
+                               scene.grid_origin[0], scene.grid_origin[1], scene.support, scene.nx, scene.ny,
+                               out, count)
+    assert count.max() <= out.shape[1]
+    return [set(out[i, :count[i]].tolist()) for i in range(len(x))]
+
+
+def test_neighbour_search_equals_brute_force():
+    scene = sandbox.load("sph_beer", "still", n_particles=600)
+    h, n = scene.support, scene.p.n_particles
+    x0, y0 = scene.grid_origin
+    x1, y1 = x0 + scene.nx * h, y0 + scene.ny * h
+    rng = np.random.default_rng(7)
+    x = np.stack([rng.uniform(x0, x1, n), rng.uniform(y0, y1, n)], axis=1)
+    # On cell borders, exactly h apart across a border, at the grid's edges, and crowded in one cell.
+    x[:60, 0] = x0 + rng.integers(0, scene.nx, 60) * h
+    x[60:120, 1] = y0 + rng.integers(0, scene.ny, 60) * h
+    x[120:140] = x[100:120] + [h, 0.0]
+    x[140:160] = np.stack([np.full(20, x0), rng.uniform(y0, y1, 20)], axis=1)
+    x[160:180] = np.stack([rng.uniform(x0, x1, 20), np.full(20, y1)], axis=1)
+    x[180:260] = [x0 + 3.5 * h, y0 + 4.5 * h] + rng.uniform(-0.5, 0.5, (80, 2)) * h
+    found = grid_neighbours(scene, x)
+    d2 = ((x[:, None, :] - x[None, :, :]) ** 2).sum(-1)
+    brute = [set(np.flatnonzero((d2[i] < h * h) & (np.arange(n) != i)).tolist()) for i in range(n)]
+    assert found == brute
+    assert sum(len(s) for s in brute[180:260]) >= 80 * 60  # the crowded cell really is crowded
+    order = scene.order.to_numpy()
+    assert sorted(order.tolist()) == list(range(n))  # the counting sort is a permutation
+
+
+# -- density, hydrostatics ----------------------------------------------------------------------------
+def test_lattice_at_rest_spacing_has_rest_density_inside():
+    scene = sandbox.load("sph_beer", "still", walls=False, gravity=0.0, n_particles=24 * 24)
+    dx = scene.spacing
+    k = (np.arange(24) - 11.5) * dx
+    x = np.stack(np.meshgrid(k, k + 0.2), -1).reshape(-1, 2)
+    scene.x.from_numpy(x)
+    scene.measure()
+    rho = scene.rho.to_numpy() / scene.p.rest_density
+    interior = np.abs(x - [0, 0.2]).max(axis=1) < 12 * dx - scene.support
+    assert interior.sum() > 100
+    assert np.abs(rho[interior] - 1.0).max() < 0.01
+
+
+def hydrostatic_ratio(scene):
+    """∫ p dA / (ρ0 g W D²/2): the Tait pressure integrated over the column, Σ V_i p_i with
+    V_i = m/ρ_i, against that of p = ρ0 g d over a column of depth D = N m/(ρ0 W) (by its mass,
+    so no free-surface position has to be guessed)."""
+    p = scene.p
+    st = scene.state()
+    b = p.rest_density * p.sound_speed ** 2 / 7
+    pressure = np.maximum(b * ((st["rho"] / p.rest_density) ** 7 - 1), 0.0)
+    width = p.glass_bottom
+    depth = len(st["x"]) * scene.mass / (p.rest_density * width)
+    return np.sum(scene.mass / st["rho"] * pressure) / (p.rest_density * p.gravity * width * depth ** 2 / 2)
+
+
+@pytest.fixture(scope="module")
+def settled_column():
+    scene = sandbox.load("sph_beer", "still")
+    rec = scene.run(10)
+    ratios = []
+    for _ in range(10):  # average over the acoustic ringing (period 4 D/c_s ~ one frame)
+        scene.step()
+        ratios.append(hydrostatic_ratio(scene))
+    return scene, rec, np.array(ratios)
+
+
+def test_still_column_is_hydrostatic(settled_column):
+    scene, _, ratios = settled_column
+    assert ratios.mean() == pytest.approx(1.0, abs=0.05)
+
+
+def test_still_column_settles_with_small_density_error(settled_column):
+    scene, rec, _ = settled_column
+    kinetic = rec["energy.kinetic"]
+    assert kinetic[-3:].max() < 0.5 * kinetic[1:4].max()
+    v_max = math.sqrt(2 * scene.p.gravity * scene.p.fill * scene.p.glass_height)
+    assert scene.p.sound_speed == pytest.approx(10 * v_max, rel=0.3)  # c_s ≈ 10 v_max
+    assert rec["density.mean_rel_error"][-5:].max() <= 0.01
+    assert rec["particles.escaped"].max() == 0
+
+
+# -- conservation ---------------------------------------------------------------------------------------
+def test_pressure_forces_conserve_momentum_without_gravity_and_walls():
+    scene = sandbox.load("sph_beer", "still", walls=False, gravity=0.0, compression=2.0)
+    rng = np.random.default_rng(3)
+    v = rng.normal(0.0, 0.1, (scene.p.n_particles, 2))
+    scene.v.from_numpy(v - v.mean(axis=0))
+    for _ in range(3):  # not run(): the guard's energy scale is M g H, and g = 0 here
+        scene.time += scene.advance()
+    scene._metrics = None
+    v = scene.state()["v"]
+    assert scene.metrics()["energy.kinetic"] > 10 * 0.5 * scene.mass * 0.01 * len(v)  # it did push
+    momentum = scene.mass * v.sum(axis=0)
+    assert np.abs(momentum).max() <= 1e-12 * scene.mass * np.linalg.norm(v, axis=1).sum()
+
+
+def test_particle_count_and_mass_are_conserved_and_nothing_leaks_when_shaken():
+    scene = sandbox.load("sph_beer", "shake", n_particles=1500, bubbles=10)
+    n = scene.p.n_particles
+    rec = scene.run(15)
+    assert scene.state()["x"].shape == (n, 2)
+    assert sorted(scene.order.to_numpy().tolist()) == list(range(n))
+    assert rec["particles.escaped"].max() == 0
+    assert np.isfinite(scene.state()["x"]).all()
+
+
+def test_compressed_relaxes_with_the_guard_silent():
+    scene = sandbox.load("sph_beer", "compressed", n_particles=600)
+    first = scene.metrics()["density.max_rel_error"]
+    rec = scene.run(4)  # the guard runs every frame
+    assert first > 1.5  # it does start at about 3 ρ0
+    assert rec["density.mean_rel_error"][-1] < 0.02
+    assert rec["density.max_rel_error"][-1] < 0.25 * first  # a few pairs stay close (README)
+    assert rec["particles.escaped"].max() == 0
+
+
+def test_pour_fills_the_glass_without_leaks():
+    scene = sandbox.load("sph_beer", "pour", n_particles=800, bubbles=0)
+    rec = scene.run(12)
+    assert rec["particles.escaped"].max() == 0
+    born = np.count_nonzero(scene.initial_conditions()[3] <= scene.time)
+    assert born > 200
+
+
+# -- the guard at the CFL limit ---------------------------------------------------------------------------
+def test_wcsph_beyond_the_cfl_limit_is_stopped_by_the_guard():
+    stable_dt = 0.4 * sandbox.load("sph_beer", "dam_break", n_particles=400).support / 30.0
+    scene = sandbox.load("sph_beer", "dam_break", n_particles=400, adaptive=False, dt=8 * stable_dt)
+    with pytest.raises(sandbox.InstabilityError) as err:
+        scene.run(30)
+    assert "CFL" in str(err.value) and ">" in str(err.value)
+
+
+# -- parameters -----------------------------------------------------------------------------------------
+@pytest.mark.parametrize("overrides", [dict(h=0.0), dict(h=-1.0), dict(rest_density=0.0),
+                                       dict(rest_density=-5.0), dict(viscosity=-0.1),
+                                       dict(glass_bottom=0.002, glass_top=0.002, n_particles=50),
+                                       dict(glass_height=0.01, n_particles=40),
+                                       dict(glass_top=0.01)])
+def test_bad_parameters_are_refused(overrides):
+    with pytest.raises(sandbox.ParamError):
+        sandbox.load("sph_beer", "still", **overrides)
+
+
+# -- determinism ------------------------------------------------------------------------------------------
+def test_deterministic_across_runs_and_threads():
+    overrides = dict(n_particles=500, bubbles=8)
+    one = state_digest("sph_beer", "default", overrides, frames=3, threads=1)
+    two = state_digest("sph_beer", "default", overrides, frames=3, threads=2)
+    again = state_digest("sph_beer", "default", overrides, frames=3, threads=2)
+    assert one == two == again
+
+
+def test_render_smoke(tmp_path):
+    out = run_cli("render", "sph_beer", "--scene", "default", "--frames", "2", "--size", "96",
+                  "--set", "n_particles=800", "--out", str(tmp_path / "beer.gif"))
+    assert out.returncode == 0, out.stderr
+    assert (tmp_path / "beer.gif").stat().st_size > 0
