@@ -305,3 +305,10 @@ def test_cli_stops_the_stiff_cloth_with_exit_3(tmp_path):
     assert out.returncode == 3, out.stderr
     assert "dt·ω" in out.stderr + out.stdout
     assert not (tmp_path / "s.gif").exists()
+
+
+def test_study_measures_the_stability_limits_that_theory_predicts():
+    from lessons.springs.study import largest_stable_z
+    assert 1.96 < largest_stable_z("symplectic_euler", iterations=8) <= 2.0
+    assert 2.79 < largest_stable_z("rk4", low=2.0, high=3.5, iterations=7) <= 2.0 * math.sqrt(2.0)
+    assert largest_stable_z("explicit_euler") == 0.0
