@@ -202,6 +202,7 @@ def library(p):
 
 
 def rotation(angle):
+    """The 2 × 2 rotation by ``angle`` (radians, counter-clockwise)."""
     c, s = math.cos(angle), math.sin(angle)
     return np.array([[c, -s], [s, c]])
 
@@ -209,7 +210,8 @@ def rotation(angle):
 class Path:
     """A body's scripted path: x(t) = x0 + v t, reflected by the walls of its lane (or stopped at
     the first wall without ``bounce``), in closed form. Walls are met by the rest outline, turned
-    by the fixed heading; the game's collision shape does not dent."""
+    by the fixed heading; the game's collision shape does not dent. Per axis, u is the centre's
+    coordinate from the low end of its span, unfolded (it runs on through the walls)."""
 
     def __init__(self, outline, heading, speed, angle, lane, start, bounce):
         self.turn = rotation(heading)
@@ -229,10 +231,11 @@ class Path:
         with np.errstate(divide="ignore", invalid="ignore"):
             to_wall = np.where(self.v > 0, (self.span - self.u0) / self.v,
                                np.where(self.v < 0, self.u0 / -self.v, np.inf))
+        self.to_wall = to_wall                           # seconds to each axis's first wall
         self.t_stop = np.inf if bounce else to_wall.min()
-        self.stops_at = to_wall
 
     def fits(self):
+        """Whether the body fits its lane and starts inside it."""
         return bool(np.all(self.span > 0) and np.all(self.u0 >= 0) and np.all(self.u0 <= self.span))
 
     def centre(self, t):
@@ -251,7 +254,7 @@ class Path:
             if v == 0:
                 continue
             if not self.bounce:
-                if t >= self.t_stop and self.stops_at[axis] == self.t_stop:
+                if t >= self.t_stop and self.to_wall[axis] == self.t_stop:
                     out[axis if v > 0 else axis + 2] = 1
                 continue
             a, b = self.u0[axis] / self.span[axis], (self.u0[axis] + v * t) / self.span[axis]
