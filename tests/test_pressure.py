@@ -256,7 +256,9 @@ def test_bad_parameters_are_refused(bad):
 
 
 def test_deterministic_across_runs_and_threads():
-    args = ("pressure", "pile", dict(n_balloons=6, drop_height=0.3), 30)
+    overrides = dict(n_balloons=6, drop_height=0.4)
+    assert load("pile", **overrides).run(30)["contact.max_depth"].max() > 0  # contacts are exercised
+    args = ("pressure", "pile", overrides, 30)
     one = state_digest(*args, threads=1)
     assert state_digest(*args, threads=2) == one
     assert state_digest(*args, threads=2) == one
