@@ -186,3 +186,85 @@ def test_deterministic_across_runs_and_thread_counts():
     one_thread = state_digest(LESSON, "default", overrides, frames=15, threads=1)
     assert one_thread == state_digest(LESSON, "default", overrides, frames=15, threads=2)
     assert one_thread == state_digest(LESSON, "default", overrides, frames=15, threads=2)
+
+
+# -- energy, contacts, friction, the mouse -------------------------------------------------------------
+@pytest.mark.parametrize("overrides", [dict(mode="rigid"), dict(mode="linear", beta=1.0, preserve_area=False),
+                                       dict(mode="quadratic", beta=1.0)])
+def test_pull_is_minus_the_gradient_of_the_elastic_energy(overrides):
+    """E = Σ m α |g - x|² / (2 dt²): g is the least-squares fit of the rest shape in its family
+    (rotations, affine or quadratic maps), so by the envelope theorem ∂E/∂x_i = -m α (g_i - x_i)/dt²,
+    the pull of the update."""
+    scene = load(bodies=1, **dict(FREE, body_size=0.15, **overrides))
+    x = random_deformation(scene, np.random.default_rng(8), amount=0.2)
+
+    def energy(positions):
+        scene.set_state(positions)
+        return scene.metrics()["energy.elastic"]
+
+    scene.set_state(x)
+    p = scene.p
+    pull = p.mass * p.alpha / p.dt ** 2 * (scene.goals() - x)
+    assert np.abs(-numerical_gradient(energy, x) - pull).max() < 1e-6 * np.abs(pull).max()
+
+
+def test_penetration_metric_matches_brute_force_over_all_pairs():
+    scene = load(bodies=6, box_width=2.0)
+    rng = np.random.default_rng(9)
+    x = rng.uniform([-1.1, -0.1], [1.1, 2.0], size=(scene.n_points, 2))  # some outside the box
+    scene.set_state(x)
+    r, w = scene.p.radius, scene.p.box_width / 2
+    d = np.linalg.norm(x[:, None] - x[None], axis=2)
+    other = scene.body_index[:, None] != scene.body_index[None]
+    expected = max((2 * r - d[other]).max(), (r - x[:, 1]).max(), (np.abs(x[:, 0]) + r - w).max())
+    assert scene.metrics()["penetration.max"] == pytest.approx(expected, abs=1e-12)
+
+
+def test_bodies_come_to_rest_in_a_heap_without_sinking_into_each_other():
+    scene = load()
+    rec = scene.run(150)  # 5 s
+    x = scene.state()["x"]
+    r, w = scene.p.radius, scene.p.box_width / 2
+    assert np.all(np.abs(x[:, 0]) <= w - r + 1e-9) and np.all(x[:, 1] >= r - 1e-9)
+    assert rec["penetration.max"][-30:].max() < 0.5 * r
+    assert rec["energy.kinetic"][-1] < 0.01 * rec["energy.potential"][0]
+
+
+def test_friction_stops_a_sliding_body_after_v_squared_over_two_mu_g():
+    scene = load(bodies=1, layout="plate", squash=0.0, mode="rigid", alpha=0.5, walls=False, friction=0.5,
+                 collisions=False)
+    x = scene.state()["x"]
+    scene.set_state(x, np.tile([2.0, 0.0], (len(x), 1)))
+    scene.run(40)
+    slid = scene.state()["x"][:, 0].mean() - x[:, 0].mean()
+    assert slid == pytest.approx(2.0 ** 2 / (2 * 0.5 * scene.p.gravity), rel=0.1)
+    assert np.abs(scene.state()["v"][:, 0]).max() < 0.05  # stopped
+
+
+def test_a_dragged_point_lands_on_the_mouse():
+    scene = load(**FREE)
+    x = scene.state()["x"]
+    index = scene.grab(x[7] + [0.01, 0.0])
+    assert index == 7
+    scene.drag(x[7] + [0.2, 0.1])
+    scene.step()
+    assert np.abs(scene.state()["x"][7] - (x[7] + [0.2, 0.1])).max() < 1e-12
+
+
+# -- extreme cases ----------------------------------------------------------------------------------
+def test_extreme_starts_stay_finite_in_the_box_and_rotations_proper():
+    """Scrambled points, points collapsed onto a line or one spot, mirrored bodies; α = 1 and
+    dt = 0.05 s: the guard passes every frame (finite, energy bounded), R stays a rotation."""
+    scene = load("extreme")
+    rec = scene.run(40)
+    assert rec["rotation.max_error"].max() < 1e-12
+    x = scene.state()["x"]
+    r, w = scene.p.radius, scene.p.box_width / 2
+    assert np.all(np.abs(x[:, 0]) <= w - r + 1e-9) and np.all(x[:, 1] >= r - 1e-9)
+    assert rec["energy.total"][-1] < rec["energy.total"][0]
+
+
+def test_cli_renders_a_few_frames(tmp_path):
+    out = run_cli("render", LESSON, "--scene", "modes", "--frames", "3", "--out", tmp_path / "modes.gif")
+    assert out.returncode == 0, out.stderr
+    assert (tmp_path / "modes.gif").stat().st_size > 0

@@ -79,10 +79,10 @@ def place(p, rng):
         angle = 0.0
         if p.layout == "drop":
             angle = rng.uniform(-0.5, 0.5)
-            cy = 0.6 * p.body_size + 1.4 * p.body_size * row + 0.35 * p.body_size * (b % 2)
+            cy = 1.0 * p.body_size + 1.6 * p.body_size * row + 0.4 * p.body_size * (b % 2)
         elif p.layout == "row":
             angle = 0.35
-            cy = 1.2 * p.body_size
+            cy = 1.6 * p.body_size
         elif p.layout == "plate":
             cx, cy = 0.0, lift
         elif p.layout == "pile":

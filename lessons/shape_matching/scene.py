@@ -197,28 +197,30 @@ def boundary_penetration(x, radius: float, half_width: float, plate_y: float,
 
 
 @ti.func
-def contact_response(xi, vi, xj, vj, mi: float, mj: float, radius: float, friction: float):
+def contact_response(xi, vi, xj, vj, mi: float, mj: float, side: float, radius: float, friction: float,
+                     dt: float):
     """Points i and j of different bodies closer than 2r, d = |x_i - x_j|, n = (x_i - x_j)/d: i
     takes its mass share m_j/(m_i + m_j) of the overlap, Δx_i = share (2r - d) n (j takes the rest
-    when it gathers i: Jacobi, no atomics). An approaching normal velocity v_n = (v_i - v_j)·n < 0 is
-    removed in the same shares, and the tangential relative velocity loses at most μ |v_n| share.
-    Coincident points (d = 0) have no normal and are left alone."""
-    dx = vec2(0.0)
-    dv = vec2(0.0)
+    when it gathers i: Jacobi, no atomics), and its velocity follows, Δv_i = Δx_i/dt, as in
+    position-based dynamics. Friction: the tangential relative velocity loses at most μ |Δv_i|.
+    Coincident points (d = 0, e.g. two points clamped into the same corner) are parted vertically,
+    n = (0, side) with side = ±1 by the order of i and j, so that they never stick together."""
+    dx, dv = vec2(0.0), vec2(0.0)
     offset = xi - xj
-    d = offset.norm()
-    if 0.0 < d < 2.0 * radius:
-        n = offset / d
+    d2 = offset.dot(offset)
+    if d2 < 4.0 * radius * radius:
+        d = ti.sqrt(d2)
+        n = vec2(0.0, side)
+        if d > 0.0:
+            n = offset / d
         share = mj / (mi + mj)
         dx = share * (2.0 * radius - d) * n
+        dv = dx / dt
         rel = vi - vj
-        vn = rel.dot(n)
-        if vn < 0.0:
-            tangential = rel - vn * n
-            vt = tangential.norm()
-            dv = -share * vn * n
-            if vt > 0.0:
-                dv -= share * ti.min(friction * -vn, vt) * tangential / vt
+        tangential = rel - rel.dot(n) * n
+        vt = tangential.norm()
+        if vt > 0.0:
+            dv -= ti.min(friction * dx.norm() / dt, share * vt) * tangential / vt
     return dx, dv
 
 
@@ -452,10 +454,12 @@ def collide_bodies(x_pred: ti.types.ndarray(), v_pred: ti.types.ndarray(), x: ti
                    v: ti.types.ndarray(), m: ti.types.ndarray(), body: ti.types.ndarray(),
                    cell_first: ti.types.ndarray(), cell_count: ti.types.ndarray(),
                    sorted_points: ti.types.ndarray(), ground: ti.template(), walls: ti.template(),
-                   radius: float, half_width: float, plate_y: float, plate_vy: float, friction: float,
-                   origin_x: float, cell: float, nx: int, ny: int):
+                   dt: float, radius: float, half_width: float, plate_y: float, plate_vy: float,
+                   friction: float, origin_x: float, cell: float, nx: int, ny: int):
     """Per point, gathered from the 3 × 3 cells around it: the contact responses with the points of
-    other bodies, added to the predicted state (Jacobi: read x_pred, write x), then the boundaries."""
+    other bodies, added to the predicted state (Jacobi: read x_pred, write x); then the boundaries.
+    The pushes are summed, so stacks hold, but capped at the point's radius per substep, so a
+    point wedged among many (bodies started inside each other) is not thrown out by all at once."""
     for i in x_pred:
         xi, vi = x_pred[i], v_pred[i]
         dx, dv = vec2(0.0), vec2(0.0)
@@ -466,9 +470,14 @@ def collide_bodies(x_pred: ti.types.ndarray(), v_pred: ti.types.ndarray(), x: ti
                 for k in range(cell_first[c], cell_first[c] + cell_count[c]):
                     j = sorted_points[k]
                     if body[j] != body[i]:
-                        ddx, ddv = contact_response(xi, vi, x_pred[j], v_pred[j], m[i], m[j], radius, friction)
+                        ddx, ddv = contact_response(xi, vi, x_pred[j], v_pred[j], m[i], m[j],
+                                                    1.0 if i > j else -1.0, radius, friction, dt)
                         dx += ddx
                         dv += ddv
+        push = dx.norm()
+        if push > radius:
+            dx *= radius / push
+            dv *= radius / push
         x[i], v[i] = collide_boundaries(xi + dx, vi + dv, radius, half_width, plate_y, plate_vy, friction,
                                         ground, walls)
 
@@ -510,11 +519,11 @@ class ShapeMatching(sandbox.Scene):
         Param("layout", "drop", "how the bodies start: drop (a few shapes dropped), row (identical bars "
               "side by side), plate (a box under a plate), pile (boxes stacked over a box), scrambled "
               "(scrambled, collapsed and mirrored points)", choices=LAYOUTS),
-        Param("bodies", 5, "number of bodies", low=1, high=100_000),
+        Param("bodies", 8, "number of bodies", low=1, high=100_000),
         Param("body_size", 0.6, "width of a body", "m", low=0.0, high=100.0, low_open=True),
         Param("mode", "linear", "goals: rigid (R q), linear (β A + (1 - β) R), quadratic (β Ã + (1 - β) R̃, "
               "the 5-term basis), all (bodies take the three in turn)", choices=MODES),
-        Param("alpha", 0.2, "stiffness α: the fraction of the way to its goal a point is pulled per substep",
+        Param("alpha", 0.1, "stiffness α: the fraction of the way to its goal a point is pulled per substep",
               low=0.0, high=1.0, interactive=True),
         Param("beta", 0.5, "β: the share of the linear or quadratic fit in the goals (0: rigid)",
               low=0.0, high=1.0, interactive=True),
@@ -539,7 +548,7 @@ class ShapeMatching(sandbox.Scene):
         Param("ground", True, "collide with the ground y = 0"),
         Param("walls", True, "collide with walls at x = ±box_width/2"),
         Param("collisions", True, "collisions between bodies (points of different bodies, uniform grid)"),
-        Param("box_width", 4.0, "distance between the walls", "m", low=0.0, high=1e4, low_open=True),
+        Param("box_width", 3.0, "distance between the walls", "m", low=0.0, high=1e4, low_open=True),
         Param("box_height", 3.0, "height of the box: the view and the collision grid", "m", low=0.0,
               high=1e4, low_open=True),
         Param("squash", 0.6, "plate layout: the share of the body's height the plate presses out",
@@ -555,7 +564,7 @@ class ShapeMatching(sandbox.Scene):
                        damping=20.0, box_height=1.5),
         "pile": dict(layout="pile", bodies=200, body_size=0.32, radius=0.02, box_width=6.0, box_height=8.0,
                      dt=1 / 600, alpha=0.3, beta=0.3, substeps=10),
-        "extreme": dict(layout="scrambled", bodies=12, mode="all", alpha=1.0, dt=0.5, substeps=1,
+        "extreme": dict(layout="scrambled", bodies=12, mode="all", alpha=1.0, dt=0.05, substeps=1,
                         beta=0.5, preserve_area=False),
         "plastic": dict(layout="plate", bodies=1, body_size=0.8, collisions=False, alpha=0.5, beta=0.3,
                         damping=20.0, box_height=1.5, plasticity=True, clusters=3),
@@ -565,7 +574,7 @@ class ShapeMatching(sandbox.Scene):
         "modes": "the same bar dropped in rigid, linear and quadratic mode side by side",
         "squash": "a box squashed flat by a plate and released: it recovers its rest shape",
         "pile": "200 boxes of 64 points each falling into a box",
-        "extreme": "scrambled, collapsed and mirrored bodies, α = 1, dt = 0.5 s: nothing explodes",
+        "extreme": "scrambled, collapsed and mirrored bodies, α = 1, dt = 0.05 s (15× the default): nothing explodes",
         "plastic": "the squash with plastic clusters: the dent stays",
     }
     METRICS = {
@@ -761,7 +770,7 @@ class ShapeMatching(sandbox.Scene):
         if p.collisions:
             self.sort(self.x_pred)
             collide_bodies(self.x_pred, self.v_pred, self.x, self.v, self.m, self.body, self.cell_first,
-                           self.cell_count, self.sorted_points, p.ground, p.walls, p.radius, p.box_width / 2,
+                           self.cell_count, self.sorted_points, p.ground, p.walls, p.dt, p.radius, p.box_width / 2,
                            plate_y, plate_vy, p.friction, -p.box_width / 2, self.cell, self.nx, self.ny)
 
     def advance(self):
@@ -840,9 +849,10 @@ class ShapeMatching(sandbox.Scene):
         }
 
     def energy_scale(self):
-        # Gravity's scale: lifting every point through the box, or the starting energy if larger.
-        weight = self.p.mass * self.n_points * self.p.gravity * self.p.box_height
-        return max(abs(self._reference_energy or 0.0), weight, 1e-9)
+        # The work of lifting every point through the box (at 9.81 m/s² at least, so that a scene
+        # without gravity can still be dragged about), or the starting energy if that is larger.
+        lift = self.p.mass * self.n_points * max(self.p.gravity, 9.81) * self.p.box_height
+        return max(abs(self._reference_energy or 0.0), lift)
 
     def set_state(self, x, v=None):
         """Start again from positions x (N, 2) and velocities v (default: at rest), e.g. a deformed
