@@ -475,3 +475,9 @@ class Pregenerated(sandbox.Scene):
         rest = self.world(np.repeat(self.rest.to_numpy().astype(np.float64)[None], p.cars, axis=0))
         for b in range(p.cars):  # the rest outline, faint: where the dent is
             canvas.segments(rest[b], ring, 0.015, (0.45, 0.45, 0.45))
+        # Scratches where the dents' masks and weights meet: Σ_dents w_k m_k at each vertex.
+        dents = [k for k, name in enumerate(self.names) if name.startswith("dent_")]
+        scratched = self.weight.to_numpy()[:, dents] @ self.mask.to_numpy()[dents]
+        where = np.flatnonzero(scratched.reshape(-1) > 0.05).astype(np.int32)
+        if len(where):
+            canvas.discs(shapes.reshape(-1, 2), 0.06, (0.3, 0.07, 0.05), indices=where)
