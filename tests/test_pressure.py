@@ -278,16 +278,18 @@ def test_cell_is_squeezed_and_recovers_its_round_shape():
     assert r.max() < 1.05 * r.min()
 
 
-def test_inflate_ramp_keeps_the_balloon_at_the_equilibrium_of_the_current_gas():
-    """nRT ramps up from 2% to 12 J over 3 s, slowly against the breathing period: the free
-    balloon follows A_eq(nRT(t)) the whole way and ends Δ = (R_eq(12 J) / R0)² larger."""
-    s = load("inflate", **FREE)
+@pytest.mark.parametrize("ramp", [dict(), dict(inflate_from=3.0, nRT=4.0)], ids=["inflate", "deflate"])
+def test_gas_ramp_keeps_the_balloon_at_the_equilibrium_of_the_current_gas(ramp):
+    """nRT ramps over 3 s (up from 2% to 12 J, or down from 12 to 4 J), slowly against the
+    breathing period: the free balloon follows A_eq(nRT(t)) the whole way and ends
+    (R_eq(nRT) / R_eq(nRT(0)))² times its starting area."""
+    s = load("inflate", **FREE, **ramp)
     rec = s.run(200)
     p = s.p
     assert s.gas_amount(0.0) == pytest.approx(p.inflate_from * p.nRT)
     assert rec["area.rel_error"].max() < 0.005
     grown = (balanced_radius(p.nRT, p.radius, p.n_points, p.k_s) / s.start_radius(p)) ** 2
-    assert grown > 1.5
+    assert abs(grown - 1) > 0.2
     assert rec["area.min"][-1] / rec["area.min"][0] == pytest.approx(grown, rel=0.005)
 
 
