@@ -835,6 +835,8 @@ class Springs(sandbox.Scene):
         return (centre[0] - size / 2, centre[1] - size / 2, centre[0] + size / 2, centre[1] + size / 2)
 
     def draw(self, canvas):
+        """Cells light blue, springs from blue (at rest) to red (10 % strain), pins black, and cells
+        turned inside out filled red on top."""
         canvas.clear((0.96, 0.96, 0.94))
         x0, y0, x1, y1 = self.view
         if self.p.ground:
@@ -842,19 +844,21 @@ class Springs(sandbox.Scene):
         x = self.x.to_numpy().astype(np.float64)
         cells = self.network.cells
         if len(cells):
-            areas = self.cell_area_values()
-            colors = np.where(areas[:, None] < 0, [0.85, 0.2, 0.15], [0.75, 0.82, 0.95])
-            canvas.polygons(x[cells].reshape(-1, 2), np.arange(len(cells)) * 4, np.full(len(cells), 4), colors)
-        strain = self.spring_strain(x)
-        colors = np.clip(strain[:, None] * 10, 0, 1) * [0.6, -0.3, -0.5] + [0.2, 0.3, 0.6]
-        width = 0.15 * float(self.network.rest.min())
+            starts, counts = np.arange(len(cells)) * 4, np.full(len(cells), 4)
+            canvas.polygons(x[cells].reshape(-1, 2), starts, counts, (0.8, 0.86, 0.96))
+        strain = np.clip(self.spring_strain(x) * 10, 0.0, 1.0)[:, None]
+        colors = (1 - strain) * np.array([0.2, 0.3, 0.65]) + strain * np.array([0.85, 0.15, 0.1])
+        width = 0.08 * float(self.network.rest.min())
         canvas.segments(x, self.network.springs, width, colors)
-        pinned = self.network.pinned
-        if len(pinned):
-            canvas.discs(x, 2 * width, (0.1, 0.1, 0.1), indices=pinned.astype(np.int32))
+        if len(cells):
+            inverted = np.flatnonzero(self.cell_area_values() < 0.0)
+            if len(inverted):
+                canvas.polygons(x[cells[inverted]].reshape(-1, 2), np.arange(len(inverted)) * 4,
+                                np.full(len(inverted), 4), (0.9, 0.1, 0.1))
+        if len(self.network.pinned):
+            canvas.discs(x, 3 * width, (0.1, 0.1, 0.1), indices=self.network.pinned.astype(np.int32))
         if self.p.obstacle:
-            ox, oy = self.obstacle_at(self.time)
-            canvas.discs(np.array([[ox, oy]]), self.p.obstacle_radius, (0.35, 0.35, 0.4))
+            canvas.discs(np.array([self.obstacle_at(self.time)]), self.p.obstacle_radius, (0.35, 0.35, 0.4))
 
     def spring_strain(self, x):
         a, b = self.network.springs.T
