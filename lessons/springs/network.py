@@ -100,8 +100,8 @@ def grid(nx, ny, spacing, origin=(0.0, 0.0), angle=0.0, structural=True, shear=T
     "top_row", "ends" (first and last point of the bottom row: a chain fixed at both ends),
     "left_end" (the first point) or "none".
     """
-    i, j = np.meshgrid(np.arange(nx), np.arange(ny), indexing="xy")
-    local = np.stack([i.ravel(), j.ravel()], axis=1) * spacing
+    I, J = np.meshgrid(np.arange(nx), np.arange(ny), indexing="xy")  # I[j, i] = i, J[j, i] = j
+    local = np.stack([I.ravel(), J.ravel()], axis=1) * spacing
     centre = 0.5 * spacing * np.array([nx - 1, ny - 1])
     c, s = np.cos(angle), np.sin(angle)
     rotation = np.array([[c, -s], [s, c]])
@@ -111,7 +111,6 @@ def grid(nx, ny, spacing, origin=(0.0, 0.0), angle=0.0, structural=True, shear=T
         return (jj * nx + ii).ravel()
 
     families = []
-    I, J = np.meshgrid(np.arange(nx), np.arange(ny), indexing="xy")
     if structural:
         families += [(idx(I[:, :-1], J[:, :-1]), idx(I[:, 1:], J[:, 1:])),
                      (idx(I[:-1, :], J[:-1, :]), idx(I[1:, :], J[1:, :]))]

@@ -7,9 +7,10 @@ The lecture's spring, on p from q, d = p - q, d̂ = d/|d|, rest length r:
     f = -(k_s (|d| - r) + k_d (v_p - v_q)·d̂) d̂   (with the velocity-dependent damping it asks for)
 
 Forces are gathered per point through an adjacency list (one parallel loop, no float atomics: the
-result is bit-identical for any thread count). Each integrator is one kernel per substep:
-explicit and symplectic Euler one loop, velocity Verlet two, RK4 four, and implicit Euler an
-assembly, a conjugate-gradient solve (sandbox/cg.py) and a finishing loop.
+result is bit-identical for any thread count). A substep of explicit or symplectic Euler is one
+parallel loop, of velocity Verlet two, of RK4 four, and several substeps share a kernel launch;
+implicit Euler is an assembly, a conjugate-gradient solve (sandbox/cg.py) and a finishing loop.
+See README.md for the formulas, the stability limits and the presets.
 """
 import math
 
@@ -27,10 +28,10 @@ vec2 = sandbox.vec2
 mat2 = sandbox.mat2
 
 INTEGRATORS = ("explicit_euler", "symplectic_euler", "verlet", "rk4", "implicit_euler")
-#: dt·ω below which each integrator is stable on an undamped spring (REFERENCES.md); explicit
-#: Euler is stable for no dt.
 #: Substeps per kernel launch in the parallel path: four parallel loops per launch.
 UNROLL = {"explicit_euler": 4, "symplectic_euler": 4, "verlet": 2, "rk4": 1}
+#: dt·ω below which each integrator is stable on an undamped spring (REFERENCES.md); explicit
+#: Euler is stable for no dt, implicit Euler for every dt.
 STABILITY_LIMITS = {"explicit_euler": 0.0, "symplectic_euler": 2.0, "verlet": 2.0, "rk4": 2.0 * math.sqrt(2.0)}
 
 
