@@ -1,5 +1,6 @@
 """Lesson pregenerated: the blend is exact and affine, masks keep dents local, weights are clamped,
 hits dent the side they hit, different impacts give the same dent, and nothing physical exists."""
+import csv
 import math
 import os
 
@@ -8,7 +9,10 @@ import pytest
 
 import sandbox
 from helpers import REPO, run_cli, state_digest
+from lessons.pregenerated import stability
 from sandbox.grade import grade
+from sandbox.report import judge
+from sandbox.study import run_study
 
 LESSON = "pregenerated"
 NO_PHYSICS = {"rest", "kind", "phase", "mask", "offsets", "base", "damage", "weight", "hits", "contact",
@@ -173,6 +177,24 @@ def test_the_wobble_is_a_keyframed_loop():
     assert np.allclose(shape_at(0.45), rest + 0.5 * (offsets[first + 1] + offsets[first + 2]), rtol=0, atol=1e-12)
     assert np.allclose(shape_at(0.37 + 1.2 * 5), shape_at(0.37), rtol=0, atol=1e-12)
     assert not np.allclose(shape_at(0.37), shape_at(0.7))
+
+
+def test_the_loops_error_falls_as_the_keyframes_squared(tmp_path):
+    run_study(LESSON, str(tmp_path), quick=True, progress=lambda *a: None)
+    with open(tmp_path / f"{LESSON}-study.csv") as f:
+        table = list(csv.DictReader(f))
+    assert {r["status"] for r in table} == {"ok"}
+    frames = np.array([float(r["value"]) for r in table])
+    errors = np.array([float(r["error"]) for r in table])
+    fine = frames >= 8  # past the first, coarse keyframe counts: linear interpolation, error ∝ F⁻²
+    assert np.polyfit(np.log(frames[fine]), np.log(errors[fine]), 1)[0] == pytest.approx(-2.0, abs=0.05)
+    assert np.all(np.diff(errors) < 0)
+
+
+@pytest.mark.parametrize("case", stability.cases(quick=True), ids=lambda c: c.case)
+def test_the_hard_cases_are_stable_without_any_guard(case):
+    outcome = judge(LESSON, case)
+    assert outcome.verdict == case.expect == "stable", outcome.detail
 
 
 @pytest.mark.parametrize("overrides, words", [
