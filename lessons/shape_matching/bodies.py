@@ -55,9 +55,14 @@ def body_modes(p, n):
     return [MODE_NAMES.index(p.mode)] * n
 
 
+def column_count(width, size, n):
+    """How many bodies of width ``size`` fit side by side, with gaps, in ``width`` (1 to n)."""
+    return max(1, min(n, int(width // (1.3 * size))))
+
+
 def columns(width, size, n):
     """Centres x of n bodies of width ``size`` spread over ``width``, column by column, and their row."""
-    cols = max(1, min(n, int(width // (1.3 * size))))
+    cols = column_count(width, size, n)
     pitch = width / cols
     return [(-width / 2 + (b % cols + 0.5) * pitch, b // cols) for b in range(n)]
 
@@ -66,7 +71,7 @@ def place(p, rng):
     """The bodies of the layout: a list of (rest (K, 2), x (K, 2), v (K, 2)).
 
     drop: shapes in turn, dropped from staggered heights with random tilts. row: identical bars side
-    by side, tilted and dropped. plate: one box resting on the ground under the plate. pile: boxes
+    by side, tilted and dropped. plate: boxes side by side on the ground under the plate. pile: boxes
     stacked in columns above the box, tilted and jittered. scrambled: bodies whose points are
     scrambled at random, collapsed onto a line, mirrored or collapsed onto one point, in turn.
     """
@@ -83,8 +88,8 @@ def place(p, rng):
         elif p.layout == "row":
             angle = 0.35
             cy = 1.6 * p.body_size
-        elif p.layout == "plate":
-            cx, cy = 0.0, lift
+        elif p.layout == "plate":  # one row on the ground
+            cy = lift
         elif p.layout == "pile":
             angle = rng.uniform(-0.3, 0.3)
             cx += rng.uniform(-0.1, 0.1) * p.body_size

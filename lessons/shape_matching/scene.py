@@ -517,7 +517,7 @@ class ShapeMatching(sandbox.Scene):
 
     PARAMS = (
         Param("layout", "drop", "how the bodies start: drop (a few shapes dropped), row (identical bars "
-              "side by side), plate (a box under a plate), pile (boxes stacked over a box), scrambled "
+              "side by side), plate (boxes under a plate), pile (boxes stacked over a box), scrambled "
               "(scrambled, collapsed and mirrored points)", choices=LAYOUTS),
         Param("bodies", 8, "number of bodies", low=1, high=100_000),
         Param("body_size", 0.6, "width of a body", "m", low=0.0, high=100.0, low_open=True),
@@ -606,6 +606,9 @@ class ShapeMatching(sandbox.Scene):
                                      "plasticity works with mode rigid or linear")
         if p.layout == "plate" and not p.ground:
             raise sandbox.ParamError("layout=plate needs ground=True: the plate presses against the ground")
+        if p.layout == "plate" and bodies.column_count(p.box_width, p.body_size, p.bodies) < p.bodies:
+            raise sandbox.ParamError(f"bodies={p.bodies} do not fit side by side under the plate in box_width="
+                                     f"{p.box_width:g}; layout=plate needs box_width >= {1.3 * p.body_size * p.bodies:g}")
 
     @property
     def energy_growth(self):
@@ -758,20 +761,30 @@ class ShapeMatching(sandbox.Scene):
         sort_into_cells(x, self.cell_first, self.cell_count, self.sorted_points, -self.p.box_width / 2,
                         self.cell, self.nx, self.ny)
 
-    def substep_at(self, t):
+    def pull(self, t):
+        """All points pulled to their goals and stepped into the predicted state (x_pred, v_pred)."""
         p = self.p
         plate_y, plate_vy = self.plate(t)
-        self.match(flow=p.plasticity)
         pull_to_goals(self.x, self.v, self.x_pred, self.v_pred, self.x0, self.point_first, self.shares,
                       self.point_clusters, self.rest_cm, self.cm, self.linear, self.quad, self.q2_mean,
                       self.vcm, self.omega, self.quadratic, p.ground, p.walls, p.alpha, p.dt, p.gravity,
                       p.damping, p.radius, p.box_width / 2, plate_y, plate_vy, p.friction, self.drag_index,
                       float(self.drag_target[0]), float(self.drag_target[1]))
-        if p.collisions:
-            self.sort(self.x_pred)
-            collide_bodies(self.x_pred, self.v_pred, self.x, self.v, self.m, self.body, self.cell_first,
-                           self.cell_count, self.sorted_points, p.ground, p.walls, p.dt, p.radius, p.box_width / 2,
-                           plate_y, plate_vy, p.friction, -p.box_width / 2, self.cell, self.nx, self.ny)
+
+    def collide(self, t):
+        """The predicted state's body-body contacts resolved into the state (x, v)."""
+        p = self.p
+        plate_y, plate_vy = self.plate(t)
+        collide_bodies(self.x_pred, self.v_pred, self.x, self.v, self.m, self.body, self.cell_first,
+                       self.cell_count, self.sorted_points, p.ground, p.walls, p.dt, p.radius, p.box_width / 2,
+                       plate_y, plate_vy, p.friction, -p.box_width / 2, self.cell, self.nx, self.ny)
+
+    def substep_at(self, t):
+        """One substep with body-body contacts: four launches."""
+        self.match(flow=self.p.plasticity)
+        self.pull(t)
+        self.sort(self.x_pred)
+        self.collide(t)
 
     def advance(self):
         p = self.p
