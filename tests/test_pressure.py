@@ -171,6 +171,17 @@ def test_doubling_gas_grows_area_as_predicted():
     assert (r2 / r1) ** 2 == pytest.approx(predicted, rel=0.01)
 
 
+def test_changing_the_gas_while_running_moves_the_equilibrium():
+    """nRT is interactive: the scene reads it every frame, and area.rel_error measures against the
+    equilibrium of the gas as it is now."""
+    s = load(k_d=2.0, **FREE)  # starts at the equilibrium of 5 J
+    assert s.metrics()["area.rel_error"] < 1e-12
+    s.set_param("nRT", 10.0)
+    assert s.metrics()["area.rel_error"] > 0.1
+    s.run(120)
+    assert s.metrics()["area.rel_error"] < 0.01
+
+
 def test_energy_conserved_without_damping():
     """A breathing balloon (started at its rest radius) falling freely for 10 s, no damping:
     kinetic + elastic + gas + potential stays within 1% of its start."""
