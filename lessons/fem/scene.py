@@ -63,15 +63,21 @@ def corner_force(P, Dm_inv, W: float, corner):
 
 
 @ti.func
-def stiffness_times(stiffness: ti.template(), e, dF):
-    """dP = (∂P/∂F) : dF, with triangle e's ∂P/∂F stored as a 4×4 matrix over (F₀₀, F₀₁, F₁₀, F₁₁)."""
-    dP = mat2(0.0)
-    for r in ti.static(range(4)):
-        acc = 0.0
-        for k in ti.static(range(4)):
-            acc += stiffness[e, r, k] * dF[k // 2, k % 2]
-        dP[r // 2, r % 2] = acc
-    return dP
+def store_element_stiffness(stiffness: ti.template(), e, F, Dm_inv, W: float, material: ti.template(),
+                            mu: float, lam: float):
+    """K_ab = ∂f_a/∂x_b, the 2×2 blocks of triangle e's 6×6 stiffness matrix: column j of K_ab is
+    −W dP ∇N_a for dF = e_j ⊗ ∇N_b, dP the definite differential (so that K is negative
+    semi-definite). ∂P/∂F is evaluated once along the unit directions e_j ⊗ e_l and combined."""
+    d00 = definite_stress_differential(F, mat2([[1.0, 0.0], [0.0, 0.0]]), material, mu, lam)
+    d01 = definite_stress_differential(F, mat2([[0.0, 1.0], [0.0, 0.0]]), material, mu, lam)
+    d10 = definite_stress_differential(F, mat2([[0.0, 0.0], [1.0, 0.0]]), material, mu, lam)
+    d11 = definite_stress_differential(F, mat2([[0.0, 0.0], [0.0, 1.0]]), material, mu, lam)
+    for b in ti.static(range(3)):
+        gb = shape_gradient(Dm_inv, b)
+        dP0, dP1 = gb.x * d00 + gb.y * d01, gb.x * d10 + gb.y * d11  # dP for dF = e_0 ⊗ ∇N_b, e_1 ⊗ ∇N_b
+        for a in ti.static(range(3)):
+            f0, f1 = corner_force(dP0, Dm_inv, W, a), corner_force(dP1, Dm_inv, W, a)
+            stiffness[e, a, b] = mat2([[f0.x, f1.x], [f0.y, f1.y]])
 
 
 @ti.func
@@ -90,16 +96,15 @@ def vertex_force(x: ti.template(), triangles: ti.template(), rest_inverse: ti.te
 
 
 @ti.func
-def vertex_stiffness_product(p: ti.template(), triangles: ti.template(), rest_inverse: ti.template(),
-                             rest_area: ti.template(), stiffness: ti.template(), adjacency_start: ti.template(),
-                             adjacency: ti.template(), i):
-    """(K p)_i = Σ over the triangles e at vertex i (corner c) of −W dP ∇N_c, where
-    dP = (∂P/∂F) : (D_s(p) D_m⁻¹): the change of the force on i when the vertices move by p."""
+def vertex_stiffness_product(p: ti.template(), triangles: ti.template(), stiffness: ti.template(),
+                             adjacency_start: ti.template(), adjacency: ti.template(), i):
+    """(K p)_i = Σ over the triangles e at vertex i (corner c) of Σ_b K_cb(e) p_b: the change of
+    the force on i when the vertices move by p."""
     kp = vec2(0.0)
     for k in range(adjacency_start[i], adjacency_start[i + 1]):
         e, c = adjacency[k] // 3, adjacency[k] % 3
-        dF = shape_matrix(p, triangles[e]) @ rest_inverse[e]
-        kp += corner_force(stiffness_times(stiffness, e, dF), rest_inverse[e], rest_area[e], c)
+        for b in ti.static(range(3)):
+            kp += stiffness[e, c, b] @ p[triangles[e][b]]
     return kp
 
 
@@ -196,31 +201,24 @@ def implicit_system(x: ti.types.ndarray(), v: ti.types.ndarray(), triangles: ti.
                     diagonal: ti.types.ndarray(), dv: ti.types.ndarray(), material: ti.template(),
                     mu: float, lam: float, dt: float, gravity: float, damping: float, drag_index: int):
     """The Newton step of implicit Euler, linearised at (x, v) (Baraff & Witkin 1998):
-    (M (1 + c dt) − dt² K) Δv = dt (f + M a_ext(v) + dt K v),  K = ∂f/∂x from the definite ∂P/∂F
-    of every triangle (stored here for the CG products); rhs and the Jacobi diagonal. Pinned and
-    dragged vertices keep Δv = 0."""
+    (M (1 + c dt) − dt² K) Δv = dt (f + M a_ext(v) + dt K v),  K = ∂f/∂x assembled from each
+    triangle's 6×6 stiffness (from the definite ∂P/∂F, stored here as 3×3 blocks for the CG
+    products); rhs and the Jacobi diagonal. Pinned and dragged vertices keep Δv = 0."""
     for e in triangles:
         F = shape_matrix(x, triangles[e]) @ rest_inverse[e]
-        for k in ti.static(range(4)):
-            unit = mat2(0.0)
-            unit[k // 2, k % 2] = 1.0
-            column = definite_stress_differential(F, unit, material, mu, lam)
-            for r in ti.static(range(4)):
-                stiffness[e, r, k] = column[r // 2, r % 2]
+        store_element_stiffness(stiffness, e, F, rest_inverse[e], rest_area[e], material, mu, lam)
     for i in x:
         if pinned[i] != 0 or i == drag_index:
             rhs[i], diagonal[i], dv[i] = vec2(0.0), vec2(1.0), vec2(0.0)
         else:
             f = vertex_force(x, triangles, rest_inverse, rest_area, adjacency_start, adjacency, i, material, mu, lam)
-            kv = vertex_stiffness_product(v, triangles, rest_inverse, rest_area, stiffness, adjacency_start,
-                                          adjacency, i)
+            kv = vertex_stiffness_product(v, triangles, stiffness, adjacency_start, adjacency, i)
             rhs[i] = dt * (f + mass[i] * external_acceleration(v[i], gravity, damping) + dt * kv)
             diagonal[i] = mass[i] * (1.0 + damping * dt) + dt * dt * stiffness_diagonal[i]
 
 
 @ti.kernel
 def implicit_product(p: ti.types.ndarray(), out: ti.types.ndarray(), triangles: ti.types.ndarray(),
-                     rest_inverse: ti.types.ndarray(), rest_area: ti.types.ndarray(),
                      stiffness: ti.types.ndarray(), adjacency_start: ti.types.ndarray(),
                      adjacency: ti.types.ndarray(), mass: ti.types.ndarray(), pinned: ti.types.ndarray(),
                      dt: float, damping: float, drag_index: int):
@@ -229,8 +227,7 @@ def implicit_product(p: ti.types.ndarray(), out: ti.types.ndarray(), triangles: 
         if pinned[i] != 0 or i == drag_index:
             out[i] = p[i]
         else:
-            kp = vertex_stiffness_product(p, triangles, rest_inverse, rest_area, stiffness, adjacency_start,
-                                          adjacency, i)
+            kp = vertex_stiffness_product(p, triangles, stiffness, adjacency_start, adjacency, i)
             out[i] = mass[i] * (1.0 + damping * dt) * p[i] - dt * dt * kp
 
 
@@ -474,7 +471,7 @@ class Fem(sandbox.Scene):
         if p.integrator == "symplectic_euler":  # the substep writes new buffers, then they swap
             self.x_next, self.v_next = self.array("x_next", n, "vec2"), self.array("v_next", n, "vec2")
         else:
-            self.stiffness = self.array("stiffness", (t, 4, 4))
+            self.stiffness = self.array("stiffness", (t, 3, 3), "mat2")
             self.rhs, self.diagonal, self.dv = (self.array(name, n, "vec2") for name in ("rhs", "diagonal", "dv"))
             self.stiffness_diagonal = self.array("stiffness_diagonal", n, "vec2")
             self.solver = ConjugateGradient(n, self.array)
@@ -564,7 +561,7 @@ class Fem(sandbox.Scene):
                         p.gravity, p.damping, self.drag_index)
 
         def product(u, out):
-            implicit_product(u, out, self.tri, self.rest_inverse, self.rest_area, self.stiffness,
+            implicit_product(u, out, self.tri, self.stiffness,
                              self.adjacency_start, self.adjacency, self.mass, self.pinned, p.dt, p.damping,
                              self.drag_index)
 
