@@ -198,21 +198,23 @@ def euler_point(i, x: ti.template(), v: ti.template(), kinematic: ti.template(),
 @ti.func
 def verlet_drift(i, x: ti.template(), v: ti.template(), a: ti.template(), kinematic: ti.template(),
                  c: ti.template(), drag_index: int, t, ground: ti.template(), obstacle: ti.template()):
-    """Velocity Verlet, first half: v½ = v + dt/2 a;  x' = x + dt v½ (then the contacts)."""
+    """Velocity Verlet, first half: v½ = v + dt/2 a;  x' = x + dt v½ (then the contacts). Also
+    the predicted end velocity ṽ = v½ + dt/2 a, at which the kick takes the damping forces: that
+    keeps the method second order with k_d > 0 (v½ would make it first order)."""
     dt = c[DT]
     xi, vi = x[i], v[i] + 0.5 * dt * a[i]
     xi += dt * vi
     if not is_kinematic(i, kinematic, drag_index):
         xi, vi = contacts(xi, vi, t + dt, ground, obstacle, c)
-    return xi, vi
+    return xi, vi, vi + 0.5 * dt * a[i]
 
 
 @ti.func
-def verlet_kick(i, x: ti.template(), v: ti.template(), kinematic: ti.template(), adj_start: ti.template(),
-                adj_other: ti.template(), adj_rest: ti.template(), c: ti.template(), drag_index: int):
-    """Velocity Verlet, second half: a' = a(x', v½);  v' = v½ + dt/2 a'. (The damping force is
-    taken at v½, so with k_d > 0 the method is no longer exactly symmetric.)"""
-    a = acceleration(i, x, v, kinematic, adj_start, adj_other, adj_rest, c, drag_index)
+def verlet_kick(i, x: ti.template(), v: ti.template(), v_predicted: ti.template(), kinematic: ti.template(),
+                adj_start: ti.template(), adj_other: ti.template(), adj_rest: ti.template(), c: ti.template(),
+                drag_index: int):
+    """Velocity Verlet, second half: a' = a(x', ṽ);  v' = v½ + dt/2 a'."""
+    a = acceleration(i, x, v_predicted, kinematic, adj_start, adj_other, adj_rest, c, drag_index)
     return a, v[i] + 0.5 * c[DT] * a
 
 
@@ -287,36 +289,30 @@ def euler_frame(x: ti.types.ndarray(), v: ti.types.ndarray(), x_next: ti.types.n
 
 
 @ti.kernel
-def verlet_frame(x: ti.types.ndarray(), v: ti.types.ndarray(), v_next: ti.types.ndarray(), a: ti.types.ndarray(),
-                 kinematic: ti.types.ndarray(), adj_start: ti.types.ndarray(), adj_other: ti.types.ndarray(),
-                 adj_rest: ti.types.ndarray(), c: ti.types.ndarray(), drag_index: int, substeps: int,
-                 ground: ti.template(), obstacle: ti.template(), unroll: ti.template(), serial: ti.template()):
-    """Drift (in place), then kick into the other velocity buffer: `unroll` substeps in parallel,
-    the velocity alternating v → v_next → v ..., or `substeps` serially ending in v."""
+def verlet_frame(x: ti.types.ndarray(), v: ti.types.ndarray(), v_predicted: ti.types.ndarray(),
+                 a: ti.types.ndarray(), kinematic: ti.types.ndarray(), adj_start: ti.types.ndarray(),
+                 adj_other: ti.types.ndarray(), adj_rest: ti.types.ndarray(), c: ti.types.ndarray(),
+                 drag_index: int, substeps: int, ground: ti.template(), obstacle: ti.template(),
+                 unroll: ti.template(), serial: ti.template()):
+    """Drift, then kick, each point writing only its own x, v, ṽ and a: `unroll` substeps in
+    parallel or `substeps` serially."""
     if ti.static(serial):
         ti.loop_config(serialize=True)
         for s in range(substeps):
             t = c[T0] + s * c[DT]
             for i in range(x.shape[0]):
-                x[i], v[i] = verlet_drift(i, x, v, a, kinematic, c, drag_index, t, ground, obstacle)
+                x[i], v[i], v_predicted[i] = verlet_drift(i, x, v, a, kinematic, c, drag_index, t, ground, obstacle)
             for i in range(x.shape[0]):
-                a[i], v_next[i] = verlet_kick(i, x, v, kinematic, adj_start, adj_other, adj_rest, c, drag_index)
-            for i in range(x.shape[0]):
-                v[i] = v_next[i]
+                a[i], v[i] = verlet_kick(i, x, v, v_predicted, kinematic, adj_start, adj_other, adj_rest, c,
+                                         drag_index)
     else:
         for k in ti.static(range(unroll)):
-            if ti.static(k % 2 == 0):
-                for i in x:
-                    x[i], v[i] = verlet_drift(i, x, v, a, kinematic, c, drag_index, c[T0] + k * c[DT], ground,
-                                              obstacle)
-                for i in x:
-                    a[i], v_next[i] = verlet_kick(i, x, v, kinematic, adj_start, adj_other, adj_rest, c, drag_index)
-            else:
-                for i in x:
-                    x[i], v_next[i] = verlet_drift(i, x, v_next, a, kinematic, c, drag_index, c[T0] + k * c[DT],
-                                                   ground, obstacle)
-                for i in x:
-                    a[i], v[i] = verlet_kick(i, x, v_next, kinematic, adj_start, adj_other, adj_rest, c, drag_index)
+            for i in x:
+                x[i], v[i], v_predicted[i] = verlet_drift(i, x, v, a, kinematic, c, drag_index, c[T0] + k * c[DT],
+                                                          ground, obstacle)
+            for i in x:
+                a[i], v[i] = verlet_kick(i, x, v, v_predicted, kinematic, adj_start, adj_other, adj_rest, c,
+                                         drag_index)
 
 
 @ti.kernel
@@ -599,7 +595,7 @@ class Springs(sandbox.Scene):
             self.v_next = self.array("v_next", n, "vec2")
         elif integrator == "verlet":
             self.a = self.array("a", n, "vec2")
-            self.v_next = self.array("v_next", n, "vec2")
+            self.v_predicted = self.array("v_predicted", n, "vec2")
         elif integrator == "rk4":
             self.rk4_buffers = [self.array(name, n, "vec2") for name in ("xa", "va", "xb", "vb", "kx", "kv")]
         else:
@@ -699,7 +695,8 @@ class Springs(sandbox.Scene):
                 euler_frame(self.x, self.v, self.x_next, self.v_next, *model, p.substeps,
                             p.integrator == "symplectic_euler", p.ground, p.obstacle, 1, True)
             elif p.integrator == "verlet":
-                verlet_frame(self.x, self.v, self.v_next, self.a, *model, p.substeps, p.ground, p.obstacle, 1, True)
+                verlet_frame(self.x, self.v, self.v_predicted, self.a, *model, p.substeps, p.ground, p.obstacle, 1,
+                             True)
             else:
                 rk4_frame(self.x, self.v, *self.rk4_buffers, *model, p.substeps, p.ground, p.obstacle, 1, True)
             return frame_time
@@ -719,9 +716,7 @@ class Springs(sandbox.Scene):
                 if unroll % 2:
                     self.x, self.x_next, self.v, self.v_next = self.x_next, self.x, self.v_next, self.v
             elif p.integrator == "verlet":
-                verlet_frame(self.x, self.v, self.v_next, self.a, *model, 1, p.ground, p.obstacle, unroll, False)
-                if unroll % 2:
-                    self.v, self.v_next = self.v_next, self.v
+                verlet_frame(self.x, self.v, self.v_predicted, self.a, *model, 1, p.ground, p.obstacle, unroll, False)
             else:
                 rk4_frame(self.x, self.v, *self.rk4_buffers, *model, 1, p.ground, p.obstacle, unroll, False)
             done += unroll

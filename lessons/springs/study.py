@@ -116,8 +116,7 @@ def study(quick=False):
                        "0.2 s after release), divided by the body's size."),
         cases=cases,
         error=position_error,
-        notes=["Explicit, symplectic and implicit Euler are first order, RK4 fourth order, Verlet second order "
-               "on the undamped chain; on the cloth its spring damping, taken at the half-step velocity, "
-               "costs it that order. The explicit methods stop "
+        notes=["Explicit, symplectic and implicit Euler are first order, Verlet second order (its damping "
+               "forces taken at the predicted end velocity), RK4 fourth order. The explicit methods stop "
                "above their stability limits (status 'unstable'), implicit Euler never does but damps "
                "the motion at large dt.", "", stability_table(quick)])
