@@ -1,0 +1,36 @@
+"""The pressure lesson's hard cases for the report's stability table.
+
+Symplectic Euler is stable for dt·ω <= √(4 - 2γ dt) on the stiffest mode, whose ω the scene bounds
+by ω² <= (4 (k_s + k_bend) + P + k_contact)/m (see Pressure.stability_limit). A bound, not an
+equality: the cases sit clearly on one side of it. The crush presses a balloon flat between plates,
+where only the gas, P = nRT/A, keeps the area from vanishing.
+"""
+import sandbox
+from sandbox.report import HardCase
+
+
+def _energy_growth(scene):
+    """(E(T) - E(0)) / E_scale of the finished run, E(0) from the same scene freshly loaded."""
+    start = sandbox.load("pressure", scene.preset, **scene.p.as_dict())
+    return (scene.metrics()["energy.total"] - start.metrics()["energy.total"]) / start.energy_scale()
+
+
+def _area_shrink(scene):
+    """A0 / area.min: how many times smaller than its rest area the smallest balloon is."""
+    return scene.rest_area / scene.metrics()["area.min"]
+
+
+def cases(quick=False):
+    frames = 30 if quick else 90
+    return [
+        HardCase("symplectic_euler", "hard: k_s = 1e5 N/m, nRT = 500 J, dt·ω = 2.5", "hard", {},
+                 frames, "stopped", "dt·ω <= √(4 - 2γdt) = 1.95"),
+        HardCase("symplectic_euler", "hard at dt = 1/6000 s, dt·ω = 1.67", "hard",
+                 dict(dt=1 / 6000, substeps=100), frames, "stable", "dt·ω <= √(4 - 2γdt) = 1.97",
+                 error=_energy_growth, error_name="energy growth / E_scale", bound=0.01),
+        HardCase("symplectic_euler", "contact 50× stiffer: k_contact = 1e5 N/m, dt·ω = 3.9 on landing",
+                 "default", dict(k_contact=1e5), frames, "stopped", "dt·ω <= √(4 - 2γdt) = 1.83"),
+        HardCase("symplectic_euler", "crush: plates closed to a zero gap", "crush", {},
+                 60 if quick else 120, "stable", "P = nRT/A grows as A falls: A stays > 0",
+                 error=_area_shrink, error_name="A0 / area.min", bound=1e3),
+    ]
