@@ -210,6 +210,28 @@ def test_momentum_conserved_in_balloon_collisions_without_gravity():
         assert np.abs(rec[f"momentum.{axis}"] - start[f"momentum.{axis}"]).max() < 1e-12 * scale
 
 
+@pytest.mark.parametrize("friction", [0.0, 0.4])
+def test_a_sliding_balloon_keeps_its_momentum_without_friction_and_rolls_at_half_speed_with(friction):
+    """A balloon resting on the ground is pushed sideways at v0 = 1 m/s. Without friction the ground
+    pushes only vertically: Σ m v_x stays put. With friction the slip turns into rolling; all the
+    mass is on the shell, a hoop (I = M R²), so angular momentum about the contact point gives
+    M v0 R = M v R + I v / R: it rolls on at v0 / 2."""
+    s = load(friction=friction, drop_height=0.279)
+    s.run(60)  # settle on the ground
+    s.v.from_numpy(s.v.to_numpy() + [1.0, 0.0])
+    s._metrics = None
+    rec = s.run(60)
+    ratio = rec["momentum.x"] / rec["momentum.x"][0]
+    if friction == 0.0:
+        assert np.abs(ratio - 1).max() < 1e-12
+    else:
+        assert ratio[-30:].mean() == pytest.approx(0.5, abs=0.05)
+        x, v = s.state()["x"], s.state()["v"]
+        r, u = x - x.mean(axis=0), v - v.mean(axis=0)
+        spin = np.mean((r[:, 0] * u[:, 1] - r[:, 1] * u[:, 0]) / (r * r).sum(axis=1))
+        assert -spin * np.linalg.norm(r, axis=1).mean() / v[:, 0].mean() == pytest.approx(1.0, abs=0.2)
+
+
 # -- the hard cases ---------------------------------------------------------------------------------
 def test_crush_keeps_area_positive_and_forces_finite():
     """The plates close to a zero gap and stay: the gas pressure P = nRT/A rises as the area falls
