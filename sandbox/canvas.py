@@ -149,7 +149,8 @@ def _span(lo, hi, first, last):
 
 # --- kernels: one launch per call, parallel over items, each item over its own pixels --------------
 # Items loop over their pixels row by row; circles and capsules cut each row to the span that the
-# shape can reach, polygons scan their bounding box.
+# shape can reach, polygons scan their bounding box. Indices are checked in Python for NumPy input;
+# kernels skip out-of-range ones (from a ti.ndarray) rather than read outside an array.
 
 @ti.kernel
 def _fill(image: ti.template(), color: _rgb):

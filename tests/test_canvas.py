@@ -291,3 +291,10 @@ def test_ti_gui_shows_the_same_image():
     gui.set_image(c.image)
     shown = np.flipud(gui.get_image()[..., :3].transpose(1, 0, 2))  # [i, j] with j up -> rows
     np.testing.assert_allclose(shown * 255, c.to_numpy(), atol=1)
+
+
+def test_bench_figures_are_well_formed():
+    from sandbox.bench_render import canvas_figures
+    figures = canvas_figures(repeats=1)
+    assert [f["name"] for f in figures][0] == "canvas frame"
+    assert all(set(f) == {"name", "value", "unit", "note"} and f["value"] > 0 for f in figures)

@@ -125,3 +125,10 @@ def test_bad_frames_and_settings_are_refused(tmp_path):
         with GifWriter(tmp_path / "g.gif") as gif:
             gif.append(np.zeros((8, 8, 3)))
     assert os.listdir(tmp_path) == []
+
+
+def test_bench_figures_are_well_formed():
+    from sandbox.bench_render import gif_figures
+    figures = gif_figures(repeats=1)
+    assert [f["unit"] for f in figures] == ["ms", "kB"]
+    assert all(f["value"] > 0 for f in figures)
