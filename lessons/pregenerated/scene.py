@@ -470,7 +470,12 @@ class Pregenerated(sandbox.Scene):
         n = p.vertices
         shapes = self.world(self.x_local.to_numpy().astype(np.float64))
         colour = (0.8, 0.15, 0.12) if p.body == "car" else (0.3, 0.75, 0.25)
-        canvas.polygons(shapes.reshape(-1, 2), np.arange(p.cars) * n, np.full(p.cars, n), colour)
+        starts, counts = np.arange(p.cars) * n, np.full(p.cars, n)
+        canvas.polygons(shapes.reshape(-1, 2), starts, counts, colour)
+        if p.body == "car":  # glass and roof: the body's own shape shrunk, so they dent with it
+            local = self.x_local.to_numpy().astype(np.float64)
+            for scale, shift, tint in ((0.62, -0.2, (0.62, 0.74, 0.82)), (0.45, -0.33, colour)):
+                canvas.polygons(self.world(scale * local + [shift, 0.0]).reshape(-1, 2), starts, counts, tint)
         ring = np.stack([np.arange(n), (np.arange(n) + 1) % n], axis=1)
         rest = self.world(np.repeat(self.rest.to_numpy().astype(np.float64)[None], p.cars, axis=0))
         for b in range(p.cars):  # the rest outline, faint: where the dent is
