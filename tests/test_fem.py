@@ -153,6 +153,34 @@ def test_forces_are_minus_the_energy_gradient_and_sum_to_zero(material):
     assert np.abs(forces.sum(axis=0)).max() < 1e-9 * np.abs(forces).max()
 
 
+@pytest.mark.parametrize("material", mat.MATERIALS)
+def test_symplectic_euler_conserves_momentum_and_angular_momentum_only_of_invariant_materials(material):
+    # A free, deformed, spinning blob: the forces sum to zero, and their torque is zero exactly when
+    # Ψ(R F) = Ψ(F); symplectic Euler then keeps Σ m v and Σ m x × v to round-off.
+    scene = sandbox.load("fem", "default", mesh="blob", cell=0.2, pin="none", gravity=0.0, material=material,
+                         youngs=1e5, dt=1e-3, substeps=10)
+    rng = np.random.default_rng(9)
+    centre = scene.X.mean(axis=0)
+    r = scene.X - centre
+    scene.x.from_numpy(centre + 1.1 * r @ rotation(0.2).T)
+    scene.v.from_numpy(3.0 * np.stack([-r[:, 1], r[:, 0]], axis=1) + 0.1 * rng.standard_normal(r.shape))
+    m = scene.mass_np
+
+    def momenta():
+        x, v = scene.state()["x"], scene.state()["v"]
+        return m @ v, float(m @ (x[:, 0] * v[:, 1] - x[:, 1] * v[:, 0]))
+
+    p0, L0 = momenta()
+    for _ in range(20):  # the integrator alone: the guard's reference energy predates the state set here
+        scene.advance()
+    p1, L1 = momenta()
+    assert np.abs(p1 - p0).max() < 1e-11 * np.abs(m).sum()
+    if material == "linear":
+        assert abs(L1 - L0) > 1e-3 * abs(L0)  # a rotation costs energy, so the forces have a torque
+    else:
+        assert abs(L1 - L0) < 1e-11 * abs(L0)
+
+
 def test_meshes_cover_their_shapes():
     disc = sandbox.load("fem", "drop")
     assert disc.rest_area_np.sum() == pytest.approx(np.pi * 0.3 ** 2, rel=0.02)

@@ -8,7 +8,6 @@
    locking), so the error falls as cells across the height are added — about 4× per refinement.
 2. Integrator × dt: the energy drift of the default cantilever swinging under gravity for 2 s.
 """
-import numpy as np
 
 from sandbox.study import Case, Study
 
