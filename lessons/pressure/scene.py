@@ -629,8 +629,10 @@ class Pressure(sandbox.Scene):
     def step_into(self, s, x_out, v_out):
         """One symplectic Euler step of the state with coefficient row s, into x_out, v_out."""
         p = self.p
-        contacts = (self.contact_edge, self.contact_t, self.contact_depth, self.contact_push, self.neighbours) \
-            if self.contacts_on else (self.crossings, self.area, self.area, self.x, self.energy_terms)  # stand-ins, never read
+        if self.contacts_on:
+            contacts = (self.contact_edge, self.contact_t, self.contact_depth, self.contact_push, self.neighbours)
+        else:  # stand-ins of the same kinds: the kernel compiled without contacts never reads them
+            contacts = (self.crossings, self.area, self.area, self.x, self.energy_terms)
         substep_kernel(self.x, self.v, x_out, v_out, self.area, self.centre, self.reach, *contacts,
                        self.coefficients, s, self.drag_index, p.k_bend > 0, self.contacts_on,
                        p.ground, p.walls, p.plates)
