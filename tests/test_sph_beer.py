@@ -179,11 +179,13 @@ def test_particle_count_and_mass_are_conserved_and_nothing_leaks_when_shaken():
 
 def test_compressed_relaxes_with_the_guard_silent():
     scene = sandbox.load("sph_beer", "compressed", n_particles=600)
-    first = scene.metrics()["density.max_rel_error"]
+    first = scene.metrics()["density.mean_rel_error"]
     rec = scene.run(4)  # the guard runs every frame
     assert first > 1.5  # it does start at about 3 ρ0
     assert rec["density.mean_rel_error"][-1] < 0.02
-    assert rec["density.max_rel_error"][-1] < 0.25 * first  # a few pairs stay close (README)
+    # A few particles stay paired (the poly6 gradient vanishes at r = 0, README): under 3%.
+    rho = scene.state()["rho"] / scene.p.rest_density
+    assert np.count_nonzero(rho > 1.1) < 0.03 * len(rho)
     assert rec["particles.escaped"].max() == 0
 
 
@@ -192,7 +194,9 @@ def test_pour_fills_the_glass_without_leaks():
     rec = scene.run(12)
     assert rec["particles.escaped"].max() == 0
     born = np.count_nonzero(scene.initial_conditions()[3] <= scene.time)
-    assert born > 200
+    rate = scene.p.tap_width * scene.p.pour_speed / scene.spacing  # rows of tap_width, Δx apart
+    assert abs(born - rate * scene.time) <= scene.p.tap_width
+    assert scene.active_count() == born
 
 
 # -- the guard at the CFL limit ---------------------------------------------------------------------------

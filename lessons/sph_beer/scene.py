@@ -17,7 +17,7 @@ from sandbox import Param
 from . import neighbours, solvers
 from .solvers import BEER, FOAM
 
-SOLVERS = ("wcsph", "pbf", "ddr")
+SOLVERS = ("wcsph", "pbf", "pbf_gs")
 LAYOUTS = ("glass", "column", "pour")
 
 #: Density error measured as compression, as SPlisHSPlasH does: the free surface is short of
@@ -35,18 +35,22 @@ BACKGROUND = (0.10, 0.11, 0.14)
 
 @sandbox.register("sph_beer")
 class BeerGlass(sandbox.Scene):
-    """A glass of beer in 2D SPH: WCSPH, position based fluids or double density relaxation."""
+    """A glass of beer in 2D SPH: WCSPH or position based fluids (Jacobi or Gauss-Seidel).
+
+    The default glass is 3 m tall: what holds a glass of thousands of particles together at a
+    position-based solver's few substeps per frame is g dt² << h (README, "why dt is limited"),
+    and a phone's glass in metres would need a hundred substeps. The WCSPH presets use small boxes."""
 
     PARAMS = (
-        Param("solver", "pbf", "pressure solver: wcsph (Tait, CFL-adaptive dt), pbf (position based "
-              "fluids), ddr (Clavet's double density relaxation)", choices=SOLVERS),
+        Param("solver", "pbf_gs", "pressure solver: wcsph (Tait, CFL-adaptive dt), pbf (position based "
+              "fluids, Jacobi), pbf_gs (the same constraints, Gauss-Seidel sweeps)", choices=SOLVERS),
         Param("n_particles", 6000, "SPH particles (beer and foam), all poured in for layout=pour",
               low=1, high=2_000_000),
         Param("h", 2.5, "kernel support radius h in particle spacings Δx (h/Δx)", "Δx", low=0.0,
               high=6.0, low_open=True),
         Param("rest_density", 1000.0, "rest density ρ0 of the beer", "kg/m²", low=0.0, high=1e5,
               low_open=True),
-        Param("sound_speed", 25.0, "WCSPH speed of sound c_s (stiffness B = ρ0 c_s²/7)", "m/s",
+        Param("sound_speed", 60.0, "WCSPH speed of sound c_s (stiffness B = ρ0 c_s²/7)", "m/s",
               low=0.0, high=1e4, low_open=True),
         Param("viscosity", 2.0, "WCSPH dynamic viscosity μ (Müller's viscosity force)", "Pa·s",
               low=0.0, high=1e4),
@@ -60,28 +64,25 @@ class BeerGlass(sandbox.Scene):
               low=0.0, high=1.0, low_open=True),
         Param("substeps", 4, "position-based solvers: substeps per frame (dt = frame_time/substeps)",
               low=1, high=10_000),
-        Param("iterations", 3, "position-based solvers: constraint iterations per substep", low=1,
+        Param("iterations", 2, "position-based solvers: constraint iterations (sweeps) per substep", low=1,
               high=1000),
         Param("omega", 0.5, "position-based solvers: Jacobi under-relaxation ω of the corrections",
               low=0.0, high=2.0, low_open=True),
         Param("relaxation", 1.0, "PBF constraint relaxation ε (in units of 1/h²)", low=0.0, high=1e6,
               low_open=True),
-        Param("stiffness", 0.5, "DDR pressure stiffness k (displacement in h per unit density)", low=0.0,
-              high=100.0, low_open=True),
-        Param("near_stiffness", 2.0, "DDR near-pressure stiffness k_near", low=0.0, high=100.0),
         Param("gravity", 9.81, "gravitational acceleration", "m/s²", low=0.0, high=1000.0, interactive=True),
         Param("tilt", 0.0, "tilt of the phone: gravity turns by this angle", "rad", low=-1.6, high=1.6,
               interactive=True),
         Param("slosh", 0.0, "amplitude of an animated tilt θ(t) = tilt + slosh sin(2π t/T)", "rad",
               low=0.0, high=1.6, interactive=True),
-        Param("slosh_period", 2.0, "period T of the animated tilt", "s", low=0.0, high=100.0,
+        Param("slosh_period", 4.0, "period T of the animated tilt", "s", low=0.0, high=100.0,
               low_open=True, interactive=True),
         Param("walls", True, "the glass is there (off: free space, for conservation tests)"),
-        Param("glass_height", 0.3, "height of the glass (closed at its rim, like a phone's screen)", "m",
+        Param("glass_height", 3.0, "height of the glass (closed at its rim, like a phone's screen)", "m",
               low=0.0, high=100.0, low_open=True),
-        Param("glass_bottom", 0.15, "inner width of the glass at its bottom", "m", low=0.0, high=100.0,
+        Param("glass_bottom", 1.5, "inner width of the glass at its bottom", "m", low=0.0, high=100.0,
               low_open=True),
-        Param("glass_top", 0.21, "inner width of the glass at its rim", "m", low=0.0, high=100.0,
+        Param("glass_top", 2.1, "inner width of the glass at its rim", "m", low=0.0, high=100.0,
               low_open=True),
         Param("layout", "glass", "initial beer: glass (filled to `fill`), column (a block `column` of "
               "the width, for dam breaks), pour (poured in from a tap)", choices=LAYOUTS),
@@ -97,25 +98,25 @@ class BeerGlass(sandbox.Scene):
         Param("foam_life", 20.0, "mean life of a foam particle before it collapses into beer", "s",
               low=0.0, high=1e6, low_open=True),
         Param("pour_foam", 0.3, "layout=pour: fraction of the poured particles that foam", low=0.0, high=1.0),
-        Param("pour_speed", 1.0, "layout=pour: speed of the beer leaving the tap", "m/s", low=0.0,
+        Param("pour_speed", 3.0, "layout=pour: speed of the beer leaving the tap", "m/s", low=0.0,
               high=100.0, low_open=True),
         Param("tap_width", 5, "layout=pour: particles side by side in the stream", low=1, high=100),
         Param("bubbles", 0, "rising bubbles (tracers that ride the beer)", low=0, high=100_000),
-        Param("bubble_radius", 0.002, "radius of a new bubble", "m", low=0.0, high=1.0, low_open=True),
-        Param("bubble_rise", 0.05, "rise speed of a bubble through the beer", "m/s", low=0.0, high=10.0),
-        Param("bubble_growth", 0.001, "growth of a bubble's radius", "m/s", low=0.0, high=1.0),
+        Param("bubble_radius", 0.02, "radius of a new bubble", "m", low=0.0, high=1.0, low_open=True),
+        Param("bubble_rise", 0.4, "rise speed of a bubble through the beer", "m/s", low=0.0, high=10.0),
+        Param("bubble_growth", 0.01, "growth of a bubble's radius", "m/s", low=0.0, high=1.0),
     )
     PRESETS = {
-        "default": dict(foam=0.14, slosh=0.3, slosh_period=1.6, bubbles=60),
+        "default": dict(foam=0.14, slosh=0.3, bubbles=60),
         "pour": dict(layout="pour", fill=0.65, n_particles=5000, bubbles=40),
         "dam_break": dict(solver="wcsph", layout="column", column=0.4, fill=0.6, n_particles=1800,
                           glass_bottom=0.5, glass_top=0.5, glass_height=0.5, sound_speed=30.0),
         "still": dict(solver="wcsph", layout="column", column=1.0, fill=0.5, n_particles=1200,
                       glass_bottom=0.3, glass_top=0.3, glass_height=0.4, sound_speed=25.0),
-        "compressed": dict(solver="wcsph", compression=3.0, fill=0.5, n_particles=1500),
-        "shake": dict(foam=0.14, slosh=0.9, slosh_period=0.5, bubbles=30),
-        "large": dict(n_particles=80_000, foam=0.14, slosh=0.3, slosh_period=1.6, bubbles=200,
-                      bubble_radius=0.001),
+        "compressed": dict(solver="wcsph", compression=3.0, fill=0.5, n_particles=1500,
+                           glass_bottom=0.3, glass_top=0.4, glass_height=0.5, sound_speed=25.0),
+        "shake": dict(foam=0.14, slosh=0.9, slosh_period=1.5, bubbles=30),
+        "large": dict(n_particles=80_000, foam=0.14, slosh=0.3, bubbles=200, bubble_radius=0.008),
     }
     PRESET_DOCS = {
         "default": "a glass of beer with a foam head and bubbles, sloshed back and forth (PBF)",
@@ -123,7 +124,7 @@ class BeerGlass(sandbox.Scene):
         "dam_break": "a column of water collapsing in a box: the standard SPH test (WCSPH)",
         "still": "a column at rest in a box: hydrostatic pressure p = ρ0 g d (WCSPH)",
         "compressed": "particles placed at 3× the rest density: must relax without leaking (WCSPH)",
-        "shake": "violent tilting, ±0.9 rad twice a second: no particle may leave (PBF)",
+        "shake": "violent tilting, ±0.9 rad every 1.5 s: no particle may leave (PBF)",
         "large": "the default glass with 80,000 particles (PBF)",
     }
     METRICS = {
@@ -196,9 +197,6 @@ class BeerGlass(sandbox.Scene):
             self.pressure = self.array("pressure", n)
         elif p.solver == "pbf":
             self.lam = self.array("lambda", n)
-        else:
-            self.pressure = self.array("pressure", n)
-            self.near_pressure = self.array("near_pressure", n)
         self.stats = self.array("stats", 3)  # max |v|, max |a|, max ρ of the last substep
         # The grid covers the glass and one cell around it; cells of size h.
         reach = max(p.glass_bottom, p.glass_top)
@@ -213,11 +211,6 @@ class BeerGlass(sandbox.Scene):
             self.bubble_x = self.array("bubble_x", p.bubbles, "vec2")
             self.bubble_size = self.array("bubble_size", p.bubbles)
             self.bubble_spawn = self.array("bubble_spawn", p.bubbles, "int")
-        # DDR's rest density is the number density Σ (1 - q)² of the square lattice at Δx.
-        offsets = np.arange(-math.ceil(p.h), math.ceil(p.h) + 1)
-        q = np.hypot(*np.meshgrid(offsets, offsets)).ravel() / p.h
-        q = q[(q > 0) & (q < 1)]
-        self.ddr_rest = float(((1 - q) ** 2).sum())
 
     def initial_conditions(self):
         """Positions, velocities, kinds, pour times and foam decay times, as NumPy arrays."""
@@ -272,6 +265,7 @@ class BeerGlass(sandbox.Scene):
 
     def initialize(self):
         x, v, kind, birth, decay_at = self.initial_conditions()
+        self.initial_birth = birth
         f = sandbox.runtime.np_float()
         self.x.from_numpy(x.astype(f))
         self.v.from_numpy(v.astype(f))
@@ -313,6 +307,12 @@ class BeerGlass(sandbox.Scene):
 
     def active(self):
         return (self.birth, self.pouring, self.time)
+
+    def active_count(self):
+        """Particles poured in so far (all of them, when nothing is poured)."""
+        if not self.pouring:
+            return self.p.n_particles
+        return int(np.count_nonzero(self.initial_birth <= self.time))
 
     def rebuild_grid(self, x):
         neighbours.build_grid(x, *self.active(), self.cell_count, self.cell_start, self.order,
@@ -362,18 +362,17 @@ class BeerGlass(sandbox.Scene):
         self.rebuild_grid(self.x_next)
         # x_next holds x*; each iteration reads it and writes the corrected x* into the spare buffer.
         pred, spare = self.x_next, self.v_next
-        for _ in range(p.iterations):
+        for sweep in range(p.iterations):
             if p.solver == "pbf":
                 solvers.pbf_lambda(pred, *self.active(), *self.grid(), self.rho, self.lam, self.mass,
                                    self.support, p.rest_density, p.relaxation, *walls)
                 solvers.pbf_project(pred, *self.active(), *self.grid(), self.lam, spare, self.mass,
                                     self.support, p.rest_density, p.omega, self.margin, *walls)
+                pred, spare = spare, pred
             else:
-                solvers.ddr_density(pred, *self.active(), *self.grid(), self.pressure, self.near_pressure,
-                                    self.support, self.ddr_rest, p.stiffness, p.near_stiffness)
-                solvers.ddr_project(pred, *self.active(), *self.grid(), self.pressure, self.near_pressure,
-                                    spare, self.support, self.margin, *walls)
-            pred, spare = spare, pred
+                solvers.pbf_sweep(pred, self.cell_start, self.order, self.active_count(), sweep % 2,
+                                  self.grid_origin[0], self.grid_origin[1], self.nx, self.ny, self.rho,
+                                  self.mass, self.support, p.rest_density, p.relaxation, self.margin, *walls)
         solvers.finish_step(self.x, self.v, self.kind, *self.active(), *self.grid(), pred, spare, self.stats,
                             self.decay_at, self.has_foam, dt, self.mass, self.support, p.rest_density, p.xsph)
         self.x_next, self.v_next = pred, spare

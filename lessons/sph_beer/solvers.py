@@ -1,12 +1,13 @@
 """The kernels of the three pressure solvers, the bubbles, the metrics and the rendered field.
 
-Every kernel loops over particles and gathers over neighbours (the 3 x 3 cells of the grid in
-neighbours.py); nothing is scattered with float atomics, and every update that reads neighbours
-writes into a second buffer (Jacobi), so results do not depend on thread timing.
+Every parallel kernel loops over particles and gathers over neighbours (the 3 x 3 cells of the grid
+in neighbours.py); nothing is scattered with float atomics, and every parallel update that reads
+neighbours writes into a second buffer (Jacobi), so results do not depend on thread timing. The
+one sequential kernel, the Gauss-Seidel sweep of pbf_gs, runs on one thread in a fixed order.
 
     wcsph   (Becker & Teschner 2007)  density -> Tait pressure -> forces -> symplectic Euler
-    pbf     (Macklin & Müller 2013)   predict -> iterate [λ_i, Δx_i] -> v = (x* - x)/dt -> XSPH
-    ddr     (Clavet et al. 2005)      predict -> iterate [ρ, ρ_near, P, P_near; ±D/2] -> v -> XSPH
+    pbf     (Macklin & Müller 2013)   predict -> Jacobi iterations [λ_i; Δx_i] -> v = (x* - x)/dt -> XSPH
+    pbf_gs  the same constraints      predict -> Gauss-Seidel sweeps [λ_i, move i and its neighbours] -> v
 """
 import taichi as ti
 
@@ -118,20 +119,6 @@ def pbf_constraint(rho: float, rho0: float):
     """C_i = max(ρ_i/ρ0 - 1, 0): only compression is corrected (a free surface is short of
     neighbours, and pulling it together would clump it)."""
     return ti.max(rho / rho0 - 1.0, 0.0)
-
-
-@ti.func
-def ddr_pressures(rho: float, rho_near: float, rest: float, k: float, k_near: float):
-    """Clavet's double density: P = k (ρ - ρ0), P_near = k_near ρ_near (dimensionless here: the
-    displacement below is measured in h, so no dt² and no units)."""
-    return k * (rho - rest), k_near * rho_near
-
-
-@ti.func
-def ddr_displacement(pressure: float, near_pressure: float, q: float, h: float):
-    """D = h (P (1 - q) + P_near (1 - q)²), applied ±D/2 along r̂_ij: the equal-mass centroid of
-    a pair never moves."""
-    return h * (pressure * (1.0 - q) + near_pressure * (1.0 - q) ** 2)
 
 
 # -- WCSPH ------------------------------------------------------------------------------------------
@@ -314,61 +301,51 @@ def pbf_project(x_pred: ti.types.ndarray(), birth: ti.types.ndarray(), pouring: 
         x_out[i] = xi
 
 
-# -- double density relaxation -------------------------------------------------------------------------
 @ti.kernel
-def ddr_density(x_pred: ti.types.ndarray(), birth: ti.types.ndarray(), pouring: ti.template(), t: float,
-                cell_start: ti.types.ndarray(), order: ti.types.ndarray(),
-                x0: float, y0: float, nx: int, ny: int,
-                pressure: ti.types.ndarray(), near_pressure: ti.types.ndarray(),
-                h: float, rest: float, k: float, k_near: float):
-    """ρ_i = Σ_j (1 - q)², ρ_near = Σ_j (1 - q)³ over j != i, q = r/h, and their pressures."""
-    for i in x_pred:
-        if is_active(birth, pouring, i, t):
-            xi = x_pred[i]
-            rho, rho_near = 0.0, 0.0
-            a0, a1, b0, b1 = cell_window(xi, x0, y0, h, nx, ny)
-            for a in range(a0, a1):
-                for b in range(b0, b1):
-                    c = a * ny + b
-                    for s in range(cell_start[c], cell_start[c + 1]):
-                        j = order[s]
-                        r = xi - x_pred[j]
-                        r2 = r.dot(r)
-                        if j != i and r2 < h * h:
-                            q = ti.sqrt(r2) / h
-                            rho += (1.0 - q) ** 2
-                            rho_near += (1.0 - q) ** 3
-            pressure[i], near_pressure[i] = ddr_pressures(rho, rho_near, rest, k, k_near)
-
-
-@ti.kernel
-def ddr_project(x_pred: ti.types.ndarray(), birth: ti.types.ndarray(), pouring: ti.template(), t: float,
-                cell_start: ti.types.ndarray(), order: ti.types.ndarray(),
-                x0: float, y0: float, nx: int, ny: int,
-                pressure: ti.types.ndarray(), near_pressure: ti.types.ndarray(), x_out: ti.types.ndarray(),
-                h: float, margin: float, walls: ti.template(), hb: float, slope: float, height: float):
-    """x_i += Σ_j D_ij/2 r̂_ij with the pair's mean pressures: Clavet's relaxation as a Jacobi sweep."""
-    for i in x_pred:
+def pbf_sweep(x_pred: ti.types.ndarray(), cell_start: ti.types.ndarray(), order: ti.types.ndarray(),
+              count: int, backwards: int, x0: float, y0: float, nx: int, ny: int, rho: ti.types.ndarray(),
+              m: float, h: float, rho0: float, relaxation: float, margin: float,
+              walls: ti.template(), hb: float, slope: float, height: float):
+    """One Gauss-Seidel sweep over the density constraints C_i = max(ρ_i/ρ0 - 1, 0), particle by
+    particle in the grid's order (column by column, bottom to top): λ = -C_i/(Σ_k |∇_k C_i|² + ε/h²),
+    then x_k += λ ∇_k C_i for i and each neighbour k (∇_j C_i = -(m/ρ0) ∇W_spiky(x_i - x_j)). Each
+    projection sees the ones before it, so one sweep lifts the whole column off the bottom, where
+    a Jacobi sweep moves information one neighbour ring. Every other sweep runs backwards (symmetric
+    Gauss-Seidel). Serial (one thread), hence deterministic."""
+    ti.loop_config(serialize=True)
+    for s in range(count):
+        i = order[count - 1 - s] if backwards else order[s]
         xi = x_pred[i]
-        if is_active(birth, pouring, i, t):
-            dx = vec2(0.0, 0.0)
-            a0, a1, b0, b1 = cell_window(xi, x0, y0, h, nx, ny)
+        rho_i = wall_density(xi, h, rho0, walls, hb, slope, height)
+        grad_i = wall_density_gradient(xi, h, rho0, walls, hb, slope, height) / rho0
+        sum_grad2 = 0.0
+        a0, a1, b0, b1 = cell_window(xi, x0, y0, h, nx, ny)
+        for a in range(a0, a1):
+            for b in range(b0, b1):
+                c = a * ny + b
+                for t in range(cell_start[c], cell_start[c + 1]):
+                    r = xi - x_pred[order[t]]
+                    rho_i += m * poly6(r.dot(r), h)
+                    grad_j = m / rho0 * poly6_gradient(r, h)
+                    grad_i += grad_j
+                    sum_grad2 += grad_j.dot(grad_j)
+        rho[i] = rho_i
+        lam = -pbf_constraint(rho_i, rho0) / (sum_grad2 + grad_i.dot(grad_i) + relaxation / (h * h))
+        if lam < 0.0:
             for a in range(a0, a1):
                 for b in range(b0, b1):
                     c = a * ny + b
-                    for s in range(cell_start[c], cell_start[c + 1]):
-                        j = order[s]
-                        r = xi - x_pred[j]
-                        r2 = r.dot(r)
-                        if j != i and 1e-24 < r2 < h * h:
-                            length = ti.sqrt(r2)
-                            d = ddr_displacement(0.5 * (pressure[i] + pressure[j]),
-                                                 0.5 * (near_pressure[i] + near_pressure[j]), length / h, h)
-                            dx += 0.5 * d * r / length
-            xi += dx
+                    for t in range(cell_start[c], cell_start[c + 1]):
+                        j = order[t]
+                        if j != i:
+                            xj = x_pred[j] - lam * m / rho0 * poly6_gradient(xi - x_pred[j], h)
+                            if ti.static(walls):
+                                xj, _ = keep_in_glass(xj, vec2(0.0, 0.0), margin, hb, slope, height)
+                            x_pred[j] = xj
+            xi += lam * grad_i
             if ti.static(walls):
                 xi, _ = keep_in_glass(xi, vec2(0.0, 0.0), margin, hb, slope, height)
-        x_out[i] = xi
+            x_pred[i] = xi
 
 
 # -- bubbles -----------------------------------------------------------------------------------------
