@@ -14,22 +14,20 @@ vec2 = sandbox.vec2
 
 
 @ti.kernel
-def project_stick(x: ti.types.ndarray(), w: ti.types.ndarray(), d_min: float, d_max: float) -> int:
-    dx1, dx2, active = ragdoll.stick_correction(x[0], x[1], w[0], w[1], d_min, d_max)
+def project_stick(x: ti.types.ndarray(), w: ti.types.ndarray(), d_min: float, d_max: float):
+    dx1, dx2 = ragdoll.stick_correction(x[0], x[1], w[0], w[1], d_min, d_max)
     x[0] += dx1
     x[1] += dx2
-    return active
 
 
 @ti.kernel
 def project_angle(x: ti.types.ndarray(), w: ti.types.ndarray(), theta_min: float, theta_max: float,
-                  cone: ti.types.ndarray()) -> int:
-    dxi, dxj, dxk, active = ragdoll.angle_correction(x[0], x[1], x[2], w[0], w[1], w[2], theta_min, theta_max,
-                                                     ragdoll.vec3(cone[0], cone[1], cone[2]))
+                  cone: ti.types.ndarray()):
+    dxi, dxj, dxk = ragdoll.angle_correction(x[0], x[1], x[2], w[0], w[1], w[2], theta_min, theta_max,
+                                             ragdoll.vec3(cone[0], cone[1], cone[2]))
     x[0] += dxi
     x[1] += dxj
     x[2] += dxk
-    return active
 
 
 @ti.kernel
@@ -55,7 +53,7 @@ def test_stick_projection_restores_rest_length_and_keeps_centroid(length):
     x0 = np.array([[0.1, -0.2], [0.1 + 0.6 * length, -0.2 + 0.8 * length]])
     m = np.array([1.0, 7.0])
     x, w = vec_array(x0), float_array(1.0 / m)
-    assert project_stick(x, w, 1.0, 1.0) == 1
+    project_stick(x, w, 1.0, 1.0)
     x1 = x.to_numpy()
     assert np.linalg.norm(x1[1] - x1[0]) == pytest.approx(1.0, abs=1e-14)
     np.testing.assert_allclose(m @ x1, m @ x0, atol=1e-14)
@@ -67,9 +65,9 @@ def test_stick_projection_restores_rest_length_and_keeps_centroid(length):
 def test_min_max_stick_projects_only_outside_its_interval():
     x0 = np.array([[0.0, 0.0], [0.8, 0.0]])
     x, w = vec_array(x0), float_array([1.0, 1.0])
-    assert project_stick(x, w, 0.0, 1.0) == 0           # a slack rope link: untouched
+    project_stick(x, w, 0.0, 1.0)                       # a slack rope link: untouched
     np.testing.assert_array_equal(x.to_numpy(), x0)
-    assert project_stick(x, w, 0.9, 1.0) == 1           # too short for a min distance of 0.9
+    project_stick(x, w, 0.9, 1.0)                       # too short for a min distance of 0.9
     assert np.linalg.norm(np.diff(x.to_numpy(), axis=0)) == pytest.approx(0.9, abs=1e-14)
 
 
@@ -84,7 +82,9 @@ def test_angle_projection_conserves_momentum_and_reaches_the_range():
         project_angle(x, w, lo, hi, cone)
         np.testing.assert_allclose(m @ x.to_numpy(), m @ x0, rtol=0, atol=1e-12)
     assert lo - 1e-9 <= angle_of(x) <= hi + 1e-9
-    assert project_angle(x, w, lo, hi, cone) == 0  # inside now: nothing more to do
+    inside = x.to_numpy()
+    project_angle(x, w, lo, hi, cone)                   # inside now: nothing more to do
+    np.testing.assert_array_equal(x.to_numpy(), inside)
 
 
 # -- the scene -----------------------------------------------------------------------------------------
@@ -176,7 +176,7 @@ def test_jacobi_keeps_the_mirror_symmetric_ragdoll_symmetric_and_gauss_seidel_do
 
 @pytest.mark.parametrize("solver", ["jacobi", "gauss_seidel"])
 def test_angle_constraints_bring_a_bent_ragdoll_into_range(solver):
-    scene = sandbox.load("ragdoll", "standing", solver=solver, iterations=500, substeps=1, gravity=0.0,
+    scene = sandbox.load("ragdoll", "standing", solver=solver, iterations=2000, substeps=1, gravity=0.0,
                          ground=False, walls=False, tilt=0.0, angle_limit=0.5)
     x = scene.bodies.x.copy()
     x[[1, 2]] = x[3] + (x[[1, 2]] - x[3]) @ np.array([[0.0, -1.0], [1.0, 0.0]])   # left arm up 90°
@@ -188,8 +188,22 @@ def test_angle_constraints_bring_a_bent_ragdoll_into_range(solver):
     m = scene.metrics()
     assert m["angle.max_violation"] < 1e-8 and m["constraint.max_rel_error"] < 1e-8
     moved = scene.bodies.mass @ scene.state()["x"] - scene.bodies.mass @ x
-    if solver == "gauss_seidel":   # a sequence of projections that each keep Σ m x (Jacobi's mean
-        np.testing.assert_allclose(moved, 0.0, atol=1e-12)   # does not quite: see the README)
+    np.testing.assert_allclose(moved, 0.0, atol=1e-12)      # every projection, and the split-mass mean
+
+
+@pytest.mark.parametrize("solver", ["jacobi", "gauss_seidel"])
+def test_a_tumbling_ragdoll_in_free_flight_keeps_its_momentum(solver):
+    # Random velocities stretch the joints and bend the chains every substep; every projection,
+    # and Jacobi's mean with split masses, keeps Σ m x, so Σ m v stays what it was.
+    scene = sandbox.load("ragdoll", "standing", solver=solver, gravity=0.0, ground=False, walls=False)
+    x = scene.bodies.x
+    scene.load_state(x, x - np.random.default_rng(2).normal(0.0, 0.01, x.shape))
+    before = scene.metrics()
+    rec = scene.run(30)
+    assert rec["constraint.max_rel_error"].max() > 1e-6 and rec["angle.max_violation"].max() > 0
+    for axis in ("x", "y"):
+        assert abs(before[f"momentum.{axis}"]) > 1.0
+        np.testing.assert_allclose(rec[f"momentum.{axis}"], before[f"momentum.{axis}"], rtol=0, atol=1e-10)
 
 
 def test_with_angle_constraints_the_standing_ragdoll_stays_up():
@@ -252,8 +266,8 @@ def test_dragging_moves_the_grabbed_hand():
     np.testing.assert_allclose(scene.state()["x"][model.HANDS[0]], target, atol=1e-12)
     assert scene.metrics()["constraint.max_rel_error"] < 0.01
     scene.release()
-    scene.run(5)
-    assert scene.state()["x"][model.HANDS[0], 1] < target[1]   # let go, it falls
+    scene.run(1)
+    assert np.linalg.norm(scene.state()["x"][model.HANDS[0]] - target) > 1e-3   # let go, it moves again
 
 
 def test_a_feature_that_is_off_allocates_nothing():

@@ -48,15 +48,15 @@ def stick_correction(x1, x2, w1: float, w2: float, d_min: float, d_max: float):
     """Jakobsen's stick with inverse masses w: d = x2 - x1, L = |d|, L* = clamp(L, d_min, d_max),
     diff = (L - L*) / (L (w1 + w2)),  Δx1 = +w1 diff d,  Δx2 = -w2 diff d.
     One projection gives |x2 - x1| = L* exactly, and m1 Δx1 + m2 Δx2 = 0 (the mass-weighted
-    centroid stays). Returns (Δx1, Δx2, 1) when the distance is outside [d_min, d_max], else zeros."""
+    centroid stays). Zero corrections when the distance is inside [d_min, d_max]."""
     d = x2 - x1
     length = d.norm()
     target = ti.math.clamp(length, d_min, d_max)
-    dx1, dx2, active = vec2(0.0, 0.0), vec2(0.0, 0.0), 0
+    dx1, dx2 = vec2(0.0, 0.0), vec2(0.0, 0.0)
     if length != target and length > 0.0 and w1 + w2 > 0.0:
         diff = (length - target) / (length * (w1 + w2))
-        dx1, dx2, active = w1 * diff * d, -w2 * diff * d, 1
-    return dx1, dx2, active
+        dx1, dx2 = w1 * diff * d, -w2 * diff * d
+    return dx1, dx2
 
 
 @ti.func
@@ -92,9 +92,9 @@ def angle_correction(xi, xj, xk, wi: float, wj: float, wk: float, theta_min: flo
     λ = C / Σ w_p |g_p|²,  Δx_p = -λ w_p g_p.
     Σ g_p = 0, so Σ m_p Δx_p = 0: momentum is preserved, as the lecture asks (and, θ being
     rotation-invariant, angular momentum too). First order in C: iterations finish the job.
-    Returns (Δx_i, Δx_j, Δx_k, 1) when θ is outside the range, else zeros."""
+    Zero corrections when θ is inside the range."""
     u, w = xi - xj, xk - xj
-    dxi, dxj, dxk, active = vec2(0.0, 0.0), vec2(0.0, 0.0), vec2(0.0, 0.0), 0
+    dxi, dxj, dxk = vec2(0.0, 0.0), vec2(0.0, 0.0), vec2(0.0, 0.0)
     uu, ww = u.dot(u), w.dot(w)
     if uu > 0.0 and ww > 0.0 and not angle_in_range(u, w, cone):
         theta = chain_angle(xi, xj, xk)
@@ -105,8 +105,8 @@ def angle_correction(xi, xj, xk, wi: float, wj: float, wk: float, theta_min: flo
         norm = wi * gi.dot(gi) + wj * gj.dot(gj) + wk * gk.dot(gk)
         if c != 0.0 and norm > 0.0:
             lam = c / norm
-            dxi, dxj, dxk, active = -lam * wi * gi, -lam * wj * gj, -lam * wk * gk, 1
-    return dxi, dxj, dxk, active
+            dxi, dxj, dxk = -lam * wi * gi, -lam * wj * gj, -lam * wk * gk
+    return dxi, dxj, dxk
 
 
 # -- formulas: collisions -------------------------------------------------------------------------
@@ -281,30 +281,13 @@ def update_particles(x: ti.template(), x_prev: ti.template(), w: ti.template(), 
 
 
 @ti.func
-def stick(x: ti.template(), w: ti.template(), sticks: ti.template(), limits: ti.template(), s, drag_index):
-    """Joint s: its two particles and their corrections (stick_correction) from the current x."""
-    i, j = sticks[s, 0], sticks[s, 1]
-    dxi, dxj, active = stick_correction(x[i], x[j], inverse_mass(w, i, drag_index),
-                                        inverse_mass(w, j, drag_index), limits[s, 0], limits[s, 1])
-    return i, j, dxi, dxj, active
-
-
-@ti.func
-def chain(x: ti.template(), w: ti.template(), chains: ti.template(), limits: ti.template(), c, drag_index):
-    """Chain c: its three particles and their corrections (angle_correction) from the current x."""
-    i, j, k = chains[c, 0], chains[c, 1], chains[c, 2]
-    dxi, dxj, dxk, active = angle_correction(
-        x[i], x[j], x[k], inverse_mass(w, i, drag_index), inverse_mass(w, j, drag_index),
-        inverse_mass(w, k, drag_index), limits[c, 0], limits[c, 1], vec3(limits[c, 2], limits[c, 3], limits[c, 4]))
-    return i, j, k, dxi, dxj, dxk, active
-
-
-@ti.func
 def sticks_in_sequence(x: ti.template(), w: ti.template(), sticks: ti.template(), limits: ti.template(),
                        s0, s1, drag_index):
     """Gauss–Seidel: project the joints one after the other, each seeing the ones before."""
     for s in range(s0, s1):
-        i, j, dxi, dxj, _ = stick(x, w, sticks, limits, s, drag_index)
+        i, j = sticks[s, 0], sticks[s, 1]
+        dxi, dxj = stick_correction(x[i], x[j], inverse_mass(w, i, drag_index), inverse_mass(w, j, drag_index),
+                                    limits[s, 0], limits[s, 1])
         x[i], x[j] = x[i] + dxi, x[j] + dxj
 
 
@@ -313,47 +296,92 @@ def chains_in_sequence(x: ti.template(), w: ti.template(), chains: ti.template()
                        c0, c1, drag_index):
     """Gauss–Seidel for the angle constraints."""
     for c in range(c0, c1):
-        i, j, k, dxi, dxj, dxk, _ = chain(x, w, chains, limits, c, drag_index)
+        i, j, k = chains[c, 0], chains[c, 1], chains[c, 2]
+        dxi, dxj, dxk = angle_correction(
+            x[i], x[j], x[k], inverse_mass(w, i, drag_index), inverse_mass(w, j, drag_index),
+            inverse_mass(w, k, drag_index), limits[c, 0], limits[c, 1],
+            vec3(limits[c, 2], limits[c, 3], limits[c, 4]))
         x[i], x[j], x[k] = x[i] + dxi, x[j] + dxj, x[k] + dxk
 
 
 @ti.func
-def move_to_mean(x: ti.template(), p0, p1, inc_start: ti.template(), inc: ti.template(),
-                 delta: ti.template(), active: ti.template()):
-    """The lecture's parallel update: each x_i ← mean of its candidates x_i + Δx_c over the active
-    constraints c that name it (gathered through its incidence list, in a fixed order)."""
+def stick_violated(x: ti.template(), sticks: ti.template(), limits: ti.template(), s):
+    """Is joint s outside [d_min, d_max] (the test of stick_correction)?"""
+    length = (x[sticks[s, 1]] - x[sticks[s, 0]]).norm()
+    return length != ti.math.clamp(length, limits[s, 0], limits[s, 1])
+
+
+@ti.func
+def chain_violated(x: ti.template(), chains: ti.template(), limits: ti.template(), c):
+    """Is chain c's angle outside its range (the test of angle_correction)?"""
+    u, w = x[chains[c, 0]] - x[chains[c, 1]], x[chains[c, 2]] - x[chains[c, 1]]
+    return not angle_in_range(u, w, vec3(limits[c, 2], limits[c, 3], limits[c, 4]))
+
+
+@ti.func
+def count_candidates(p0, p1, inc_start: ti.template(), inc: ti.template(), active: ti.template(),
+                     share: ti.template()):
+    """K_i: how many of the constraints that name particle i are violated (propose a candidate)."""
     for i in range(p0, p1):
-        total, count = vec2(0.0, 0.0), 0
+        count = 0
         for e in range(inc_start[i], inc_start[i + 1]):
-            c = inc[e, 0]
-            if active[c] == 1:
-                total += delta[c, inc[e, 1]]
-                count += 1
-        if count > 0:
-            x[i] = x[i] + total / count
+            count += active[inc[e, 0]]
+        share[i] = count
+
+
+@ti.func
+def split_inverse_mass(w: ti.template(), i, drag_index, share: ti.template()):
+    """K_i w_i: each of the K_i constraints that move particle i projects with a K_i-th of its mass
+    (mass splitting), so that the mean of the candidates keeps Σ m x exactly."""
+    return ti.max(share[i], 1) * inverse_mass(w, i, drag_index)
+
+
+@ti.func
+def move_to_mean(x: ti.template(), p0, p1, inc_start: ti.template(), inc: ti.template(),
+                 delta: ti.template(), share: ti.template()):
+    """The lecture's parallel update: each x_i ← the mean of its K_i candidates x_i + Δx_c,
+    x_i += Σ_c Δx_c / K_i, gathered through its incidence list in a fixed order. The split masses
+    give Σ_i (m_i / K_i) Δx_ic = 0 for every constraint c, so Σ m x does not change."""
+    for i in range(p0, p1):
+        if share[i] > 0:
+            total = vec2(0.0, 0.0)
+            for e in range(inc_start[i], inc_start[i + 1]):
+                total += delta[inc[e, 0], inc[e, 1]]
+            x[i] = x[i] + total / share[i]
 
 
 @ti.func
 def sticks_in_parallel(x: ti.template(), w: ti.template(), sticks: ti.template(), limits: ti.template(),
                        s0, s1, p0, p1, inc_start: ti.template(), inc: ti.template(), delta: ti.template(),
-                       active: ti.template(), drag_index):
-    """Jacobi: every joint proposes its candidates from the same positions, then each point moves
-    to their mean."""
+                       active: ti.template(), share: ti.template(), drag_index):
+    """Jacobi: every violated joint proposes candidates for its points from the same positions,
+    then each point moves to the mean of its candidates."""
     for s in range(s0, s1):
-        _i, _j, dxi, dxj, on = stick(x, w, sticks, limits, s, drag_index)
-        delta[s, 0], delta[s, 1], active[s] = dxi, dxj, on
-    move_to_mean(x, p0, p1, inc_start, inc, delta, active)
+        active[s] = ti.cast(stick_violated(x, sticks, limits, s), int)
+    count_candidates(p0, p1, inc_start, inc, active, share)
+    for s in range(s0, s1):
+        i, j = sticks[s, 0], sticks[s, 1]
+        delta[s, 0], delta[s, 1] = stick_correction(
+            x[i], x[j], split_inverse_mass(w, i, drag_index, share), split_inverse_mass(w, j, drag_index, share),
+            limits[s, 0], limits[s, 1])
+    move_to_mean(x, p0, p1, inc_start, inc, delta, share)
 
 
 @ti.func
 def chains_in_parallel(x: ti.template(), w: ti.template(), chains: ti.template(), limits: ti.template(),
                        c0, c1, p0, p1, inc_start: ti.template(), inc: ti.template(), delta: ti.template(),
-                       active: ti.template(), drag_index):
+                       active: ti.template(), share: ti.template(), drag_index):
     """Jacobi for the angle constraints."""
     for c in range(c0, c1):
-        _i, _j, _k, dxi, dxj, dxk, on = chain(x, w, chains, limits, c, drag_index)
-        delta[c, 0], delta[c, 1], delta[c, 2], active[c] = dxi, dxj, dxk, on
-    move_to_mean(x, p0, p1, inc_start, inc, delta, active)
+        active[c] = ti.cast(chain_violated(x, chains, limits, c), int)
+    count_candidates(p0, p1, inc_start, inc, active, share)
+    for c in range(c0, c1):
+        i, j, k = chains[c, 0], chains[c, 1], chains[c, 2]
+        delta[c, 0], delta[c, 1], delta[c, 2] = angle_correction(
+            x[i], x[j], x[k], split_inverse_mass(w, i, drag_index, share),
+            split_inverse_mass(w, j, drag_index, share), split_inverse_mass(w, k, drag_index, share),
+            limits[c, 0], limits[c, 1], vec3(limits[c, 2], limits[c, 3], limits[c, 4]))
+    move_to_mean(x, p0, p1, inc_start, inc, delta, share)
 
 
 # -- kernels -----------------------------------------------------------------------------------------
@@ -363,7 +391,7 @@ def advance_bodies(x: ti.types.ndarray(), x_prev: ti.types.ndarray(), w: ti.type
                    sticks: ti.types.ndarray(), stick_limits: ti.types.ndarray(),
                    stick_start: ti.types.ndarray(), stick_inc_start: ti.types.ndarray(),
                    stick_inc: ti.types.ndarray(), stick_delta: ti.types.ndarray(),
-                   stick_active: ti.types.ndarray(),
+                   stick_active: ti.types.ndarray(), share: ti.types.ndarray(),
                    chains: ti.types.ndarray(), chain_limits: ti.types.ndarray(),
                    chain_start: ti.types.ndarray(), chain_inc_start: ti.types.ndarray(),
                    chain_inc: ti.types.ndarray(), chain_delta: ti.types.ndarray(),
@@ -392,10 +420,11 @@ def advance_bodies(x: ti.types.ndarray(), x_prev: ti.types.ndarray(), w: ti.type
                                            drag_index)
                 else:
                     sticks_in_parallel(x, w, sticks, stick_limits, s0, s1, p0, p1, stick_inc_start, stick_inc,
-                                       stick_delta, stick_active, drag_index)
+                                       stick_delta, stick_active, share, drag_index)
                     if ti.static(angles):
                         chains_in_parallel(x, w, chains, chain_limits, chain_start[b], chain_start[b + 1], p0, p1,
-                                           chain_inc_start, chain_inc, chain_delta, chain_active, drag_index)
+                                           chain_inc_start, chain_inc, chain_delta, chain_active, share,
+                                           drag_index)
                 for i in range(p0, p1):
                     if inverse_mass(w, i, drag_index) > 0.0:
                         x[i] = collide(x[i], x_prev[i], radius[i], friction, ground, walls, obstacles,
@@ -567,6 +596,7 @@ class Ragdoll(sandbox.Scene):
             self.stick_inc = self.array("stick_inc", entries.shape, "int")
             self.stick_delta = self.array("stick_delta", (ns, 2), "vec2")
             self.stick_active = self.array("stick_active", ns, "int")
+            self.share = self.array("share", n, "int")
             self.stick_inc_start.from_numpy(start.astype(np.int32))
             self.stick_inc.from_numpy(entries.astype(np.int32))
         if p.angle_constraints and na:
@@ -637,6 +667,7 @@ class Ragdoll(sandbox.Scene):
             self.sticks, self.stick_limits, self.stick_start,
             self._stand_in("stick_inc_start", stand), self._stand_in("stick_inc", stand),
             self._stand_in("stick_delta", stand), self._stand_in("stick_active", stand),
+            self._stand_in("share", stand),
             self._stand_in("chains", stand), self._stand_in("chain_limits", stand),
             self._stand_in("chain_start", stand), self._stand_in("chain_inc_start", stand),
             self._stand_in("chain_inc", stand), self._stand_in("chain_delta", stand),
