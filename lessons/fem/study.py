@@ -60,7 +60,7 @@ def study(quick=False):
                        frames=frames, preset="beam") for n in counts]
     return Study(
         lesson="fem",
-        title="fem: cantilever deflection against Euler–Bernoulli, and energy drift, against run time",
+        title="fem: deflection error and energy drift against run time",
         error_measure=("for knob cells_across: |δ − δ_EB| / δ_EB, the relative error of the static tip deflection of a "
                        f"{LENGTH} m × {HEIGHT} m cantilever (ν = 0, E = {YOUNGS:g} Pa) against δ_EB = q L⁴/(8 E I); "
                        f"for knob dt: |E(T) − E(0)| / (M g L) of the default cantilever after T = {DRIFT_SECONDS} s."),
