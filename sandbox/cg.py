@@ -16,17 +16,20 @@ and that relative residual. A guess that already meets the tolerance costs zero 
 
 Algorithm: the Chronopoulos–Gear variant of preconditioned CG (Chronopoulos & Gear 1989; in the
 notation of Ghysels & Vanroose 2014), which is the textbook PCG rearranged so that both inner
-products of an iteration come together: one product A u and three kernel launches per iteration
-(A u, one dot product, one fused update) instead of four, which matters where each launch costs
-~50 µs (the CPU backend). With u = M⁻¹ r, w = A u, γ = (r, u), δ = (w, u):
+products of an iteration come together. With u = M⁻¹ r, w = A u, γ = (r, u), δ = (w, u):
 
     β = γ / γ_old,   α = γ / (δ - β γ / α_old)      (β = 0, α = γ / δ at the first iteration)
     p = u + β p,  s = w + β s,  x += α p,  r -= α s,  u = M⁻¹ r
 
+An iteration is two kernel launches: the product w = A u, and one launch of two loops that sums
+δ and then updates the vectors (every block works out α and β itself from the block sums, so no
+host round trip sits between them). On the CPU backend the first loop of a launch costs the most
+(~50 µs: waking the threads), so this matters more than the arithmetic.
+
 Determinism: every dot product is a sum over fixed blocks of the index range, each block summed in
-order by one thread and the block sums added in NumPy (float64), so the result does not depend on
-the thread count (no float atomics). The block sums are NumPy arrays passed to the kernels, which
-the CPU backend writes in place.
+order by one thread and the block sums added in a fixed order, so the result does not depend on
+the thread count (no float atomics). The block sums live in small NumPy arrays that the kernels
+write in place on the CPU backend.
 """
 import numpy as np
 import taichi as ti
@@ -45,7 +48,7 @@ def _block_range(block, n, blocks):
 @ti.kernel
 def _start(b: ti.types.ndarray(), ax: ti.types.ndarray(), diagonal: ti.types.ndarray(),
            r: ti.types.ndarray(), u: ti.types.ndarray(), sums: ti.types.ndarray(), n: int, blocks: int):
-    """r = b - A x,  u = M⁻¹ r;  block sums of (r, u), (r, r) and (b, b)."""
+    """r = b - A x,  u = M⁻¹ r;  block sums of (r, u), (r, r) and (b, b) into columns 0, 2, 3."""
     for block in range(blocks):
         lo, hi = _block_range(block, n, blocks)
         ru, rr, bb = 0.0, 0.0, 0.0
@@ -56,38 +59,57 @@ def _start(b: ti.types.ndarray(), ax: ti.types.ndarray(), diagonal: ti.types.nda
             ru += ri.dot(ui)
             rr += ri.dot(ri)
             bb += b[i].dot(b[i])
-        sums[block, 0], sums[block, 1], sums[block, 2] = ru, rr, bb
+        sums[block, 0], sums[block, 2], sums[block, 3] = ru, rr, bb
+
+
+@ti.func
+def _total(sums: ti.template(), column, blocks):
+    """Σ over the blocks of sums[block, column], in block order."""
+    acc = 0.0
+    for block in range(blocks):
+        acc += sums[block, column]
+    return acc
 
 
 @ti.kernel
-def _dot(a: ti.types.ndarray(), c: ti.types.ndarray(), sums: ti.types.ndarray(), n: int, blocks: int):
-    """Block sums of (a, c)."""
-    for block in range(blocks):
+def _iterate(x: ti.types.ndarray(), r: ti.types.ndarray(), u: ti.types.ndarray(), w: ti.types.ndarray(),
+             p: ti.types.ndarray(), s: ti.types.ndarray(), diagonal: ti.types.ndarray(),
+             sums: ti.types.ndarray(), delta: ti.types.ndarray(), scalars: ti.types.ndarray(), first: int,
+             slot: int, n: int, blocks: int):
+    """One iteration after w = A u. ``sums[:, slot]`` holds the block sums of γ = (r, u); the
+    iteration writes the new ones to column 1 - slot, the block sums of (r, r) to column 2, and
+    (γ, α) to ``scalars[1 - slot]`` for the next iteration's β."""
+    for block in range(blocks):  # block sums of δ = (w, u)
         lo, hi = _block_range(block, n, blocks)
         acc = 0.0
         for i in range(lo, hi):
-            acc += a[i].dot(c[i])
-        sums[block] = acc
-
-
-@ti.kernel
-def _update(x: ti.types.ndarray(), r: ti.types.ndarray(), u: ti.types.ndarray(), w: ti.types.ndarray(),
-            p: ti.types.ndarray(), s: ti.types.ndarray(), diagonal: ti.types.ndarray(),
-            sums: ti.types.ndarray(), alpha: float, beta: float, n: int, blocks: int):
-    """p = u + β p, s = w + β s, x += α p, r -= α s, u = M⁻¹ r;  block sums of (r, u) and (r, r)."""
-    for block in range(blocks):
+            acc += w[i].dot(u[i])
+        delta[block] = acc
+    for block in range(blocks):  # α, β (the same in every block), then the vectors
+        gamma = _total(sums, slot, blocks)
+        d = 0.0
+        for b in range(blocks):
+            d += delta[b]
+        alpha, beta = gamma / d, 0.0
+        if first == 0:
+            beta = gamma / scalars[slot, 0]
+            alpha = gamma / (d - beta * gamma / scalars[slot, 1])
         lo, hi = _block_range(block, n, blocks)
         ru, rr = 0.0, 0.0
         for i in range(lo, hi):
-            pi = u[i] + beta * p[i]
-            si = w[i] + beta * s[i]
+            pi, si = u[i], w[i]
+            if first == 0:  # (the first iteration never reads p and s: they may hold anything)
+                pi += beta * p[i]
+                si += beta * s[i]
             ri = r[i] - alpha * si
             ui = ri / diagonal[i]
             p[i], s[i], r[i], u[i] = pi, si, ri, ui
             x[i] += alpha * pi
             ru += ri.dot(ui)
             rr += ri.dot(ri)
-        sums[block, 0], sums[block, 1] = ru, rr
+        sums[block, 1 - slot], sums[block, 2] = ru, rr
+        if block == 0:
+            scalars[1 - slot, 0], scalars[1 - slot, 1] = gamma, alpha
 
 
 class ConjugateGradient:
@@ -107,8 +129,9 @@ class ConjugateGradient:
         self.n = int(n)
         self.blocks = max(1, min(BLOCKS, self.n))
         self.r, self.u, self.w, self.p, self.s = (array(f"cg.{name}", self.n, "vec2") for name in "ruwps")
-        self._sums = np.zeros((self.blocks, 3), dtype=np_float())
+        self._sums = np.zeros((self.blocks, 4), dtype=np_float())  # (r, u) in two slots, (r, r), (b, b)
         self._delta = np.zeros(self.blocks, dtype=np_float())
+        self._scalars = np.zeros((2, 2), dtype=np_float())  # (γ, α) of the last iteration, two slots
 
     def solve(self, matvec, diagonal, b, x, tolerance=1e-6, max_iterations=200):
         """Solve A x = b from the guess in ``x``; returns (iterations, relative residual).
@@ -119,22 +142,16 @@ class ConjugateGradient:
         n, blocks, sums = self.n, self.blocks, self._sums
         matvec(x, self.w)
         _start(b, self.w, diagonal, self.r, self.u, sums, n, blocks)
-        gamma, rr, bb = (float(v) for v in sums.astype(np.float64).sum(axis=0))
-        scale = np.sqrt(bb) if bb > 0 else 1.0
-        residual = np.sqrt(rr) / scale
-        iterations, alpha, gamma_old = 0, 0.0, 0.0
+        totals = sums.astype(np.float64).sum(axis=0)
+        scale = np.sqrt(totals[3]) if totals[3] > 0 else 1.0
+        residual, gamma = np.sqrt(totals[2]) / scale, totals[0]
+        iterations = 0
         while residual > tolerance and iterations < max_iterations and gamma > 0:
+            slot = iterations % 2
             matvec(self.u, self.w)
-            _dot(self.w, self.u, self._delta, n, blocks)
-            delta = float(self._delta.astype(np.float64).sum())
-            if iterations == 0:
-                beta, alpha = 0.0, gamma / delta
-            else:
-                beta = gamma / gamma_old
-                alpha = gamma / (delta - beta * gamma / alpha)
-            _update(x, self.r, self.u, self.w, self.p, self.s, diagonal, sums, alpha, beta, n, blocks)
-            gamma_old = gamma
-            gamma, rr = (float(v) for v in sums[:, :2].astype(np.float64).sum(axis=0))
-            residual = np.sqrt(rr) / scale
+            _iterate(x, self.r, self.u, self.w, self.p, self.s, diagonal, sums, self._delta, self._scalars,
+                     int(iterations == 0), slot, n, blocks)
+            totals = sums.astype(np.float64).sum(axis=0)
+            residual, gamma = np.sqrt(totals[2]) / scale, totals[1 - slot]
             iterations += 1
         return iterations, float(residual)
