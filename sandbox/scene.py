@@ -34,6 +34,7 @@ class Scene:
       energy_growth: how far energy.total may rise above its first-frame value, in units of
         ``energy_scale()``, before the guard stops the run; None to check finiteness only.
       grab_radius: how near (metres) the mouse must be to a particle to grab it.
+      KEYS: the lesson's own keys in the window, in words ("c: crash"); see :meth:`key`.
     """
 
     lesson = "?"
@@ -44,6 +45,7 @@ class Scene:
     view = (-1.0, -1.0, 1.0, 1.0)
     energy_growth = None
     grab_radius = 0.05
+    KEYS = ""
 
     def __init__(self, scene="default", **overrides):
         ensure_init()
@@ -94,6 +96,11 @@ class Scene:
     def stability_limit(self):
         """The stability limit the parameters are judged against, in words, or None."""
         return None
+
+    def key(self, key):
+        """A key pressed in the window that the window does not use itself (one character, lower
+        case); return True if the lesson acted on it."""
+        return False
 
     def positions(self):
         """The positions that the mouse can grab, (N, 2)."""

@@ -154,6 +154,8 @@ class Window:
                 elif key == ti.GUI.LMB and not self.in_panel(e.pos):
                     self.dragging = self.scene.grab(self.world(e.pos)) is not None
                     self.release_pending = False
+                elif len(key) == 1:
+                    self.scene.key(key)
             elif e.type == ti.GUI.MOTION and self.dragging:
                 self.scene.drag(self.world(e.pos))
             elif e.type == ti.GUI.RELEASE and key == ti.GUI.LMB and self.dragging:
@@ -210,7 +212,8 @@ class Window:
             beside_panel = (self.canvas.width - PANEL_WIDTH) // CHAR_WIDTH - 1
             for i, line in enumerate(textwrap.wrap(text, max(20, beside_panel)), start=len(lines) + 1):
                 self.gui.text(line, (0.01, 1.0 - (4 + i * LINE) / height), FONT, ALERT)
-        self.gui.text(KEYS_HELP, (0.01, (4 + LINE) / height), FONT - 2, TEXT)
+        keys = KEYS_HELP + (f"   {self.scene.KEYS}" if self.scene.KEYS else "")
+        self.gui.text(keys, (0.01, (4 + LINE) / height), FONT - 2, TEXT)
 
 
 class Slider:

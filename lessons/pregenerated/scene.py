@@ -434,8 +434,7 @@ class Pregenerated(sandbox.Scene):
     KEYS = "c: crash into the wall ahead"
 
     def key(self, key):
-        """React to a key pressed in the window; True if it was this lesson's. (sandbox/window.py
-        does not pass keys to lessons yet: this is the hook it would call.)"""
+        """The window's key c slams the car(s) nose first into the wall ahead."""
         if key == "c":
             self.slam(0)
             return True
