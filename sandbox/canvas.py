@@ -30,6 +30,9 @@ from .runtime import ensure_init, np_float
 #: that thin springs and small particles stay visible.
 MIN_STROKE_PX = 1.0
 
+#: Polygon edges gathered per pixel row; a row that meets more scans all of its polygon's edges.
+MAX_ROW_EDGES = 32
+
 #: Colour maps as small lookup tables, sampled evenly from 0 to 1 and interpolated linearly.
 COLORMAPS = {
     # Beer seen through the glass: dark amber where thin, through gold, to pale foam.
@@ -76,27 +79,19 @@ def _capsule_sd(p, a, b, h):
 
 
 @ti.func
-def _polygon_sd(p, points: ti.template(), start, count, scale, ox, oy):
-    """Signed distance from p to the polygon of vertices points[start : start + count] (world
-    metres, mapped to pixels): sd = s min_k |p - nearest point of edge k|, with s = -1 inside by the
-    even-odd rule (an odd number of edges crosses the ray from p towards +x), s = +1 outside.
-    Convex or not, either orientation."""
-    d2 = float(1e30)
-    s = 1.0
-    b = _pixel_of(points, start + count - 1, scale, ox, oy)
-    for k in range(start, start + count):
-        a = _pixel_of(points, k, scale, ox, oy)
-        q = _from_segment(p, a, b)
-        d2 = ti.min(d2, q.dot(q))
-        # The ray crosses edge a-b when a.y <= p.y < b.y with p left of a->b, or b.y <= p.y < a.y
-        # with p right of it (half-open in y, so a shared vertex counts once).
-        above_a = p.y >= a.y
-        below_b = p.y < b.y
-        left = (b.x - a.x) * (p.y - a.y) > (b.y - a.y) * (p.x - a.x)
-        if (above_a and below_b and left) or (not above_a and not below_b and not left):
-            s = -s
-        b = a
-    return s * ti.sqrt(d2)
+def _polygon_edge(p, a, b, d2, s):
+    """One edge a-b of a polygon's signed distance at p: d2 = min(d2, |p - nearest point of ab|^2),
+    and s flips when the ray from p towards +x crosses ab (a.y <= p.y < b.y with p left of a->b, or
+    b.y <= p.y < a.y with p right of it: half-open in y, so a shared vertex counts once). Over all
+    edges, sd = s sqrt(d2) with s = -1 inside by the even-odd rule: convex or not, either
+    orientation."""
+    q = _from_segment(p, a, b)
+    above_a = p.y >= a.y
+    below_b = p.y < b.y
+    left = (b.x - a.x) * (p.y - a.y) > (b.y - a.y) * (p.x - a.x)
+    if (above_a and below_b and left) or (not above_a and not below_b and not left):
+        s = -s
+    return ti.min(d2, q.dot(q)), s
 
 
 @ti.func
@@ -149,7 +144,7 @@ def _span(lo, hi, first, last):
 
 # --- kernels: one launch per call, parallel over items, each item over its own pixels --------------
 # Items loop over their pixels row by row; circles and capsules cut each row to the span that the
-# shape can reach, polygons scan their bounding box. Indices are checked in Python for NumPy input;
+# shape can reach, polygons scan their bounding box against the edges near each row. Indices are checked in Python for NumPy input;
 # kernels skip out-of-range ones (from a ti.ndarray) rather than read outside an array.
 
 @ti.kernel
@@ -218,6 +213,7 @@ def _draw_polygons(image: ti.template(), points: ti.types.ndarray(), starts: ti.
     for q in range(starts.shape[0]):
         start, count = starts[q], counts[q]
         if start >= 0 and count >= 3 and start + count <= points.shape[0]:
+            last = start + count - 1
             lo = _pixel_of(points, start, scale, ox, oy)
             hi = lo
             for k in range(start + 1, start + count):
@@ -227,11 +223,32 @@ def _draw_polygons(image: ti.template(), points: ti.types.ndarray(), starts: ti.
             x0, x1 = _span(lo.x - 0.5, hi.x + 0.5, 0, image.shape[0])
             y0, y1 = _span(lo.y - 0.5, hi.y + 0.5, 0, image.shape[1])
             for y in range(y0, y1):
+                # Edge k runs from vertex k to vertex k - 1. Only edges within 0.5 px of the row
+                # matter: a pixel centre's ray crosses only edges spanning its height, and where the
+                # nearest edge is farther than 0.5 px, coverage is 0 or 1 whatever the distance.
+                row = ti.Vector.zero(ti.i32, MAX_ROW_EDGES)
+                n = 0
+                b = _pixel_of(points, last, scale, ox, oy)
+                for k in range(start, start + count):
+                    a = _pixel_of(points, k, scale, ox, oy)
+                    if ti.min(a.y, b.y) - 0.5 <= y + 0.5 <= ti.max(a.y, b.y) + 0.5:
+                        if n < MAX_ROW_EDGES:
+                            row[n] = k
+                        n += 1
+                    b = a
+                gathered = n <= MAX_ROW_EDGES  # else this row meets very many edges: scan them all
                 for x in range(x0, x1):
                     p = ti.Vector([x + 0.5, y + 0.5])
-                    a = _coverage(_polygon_sd(p, points, start, count, scale, ox, oy))
-                    if a > 0.0:
-                        _blend(image, x, y, color, a)
+                    d2, s = float(1e30), 1.0
+                    for e in range(n if gathered else count):
+                        k = start + e
+                        if gathered:
+                            k = row[e]
+                        d2, s = _polygon_edge(p, _pixel_of(points, k, scale, ox, oy),
+                                              _pixel_of(points, last if k == start else k - 1, scale, ox, oy), d2, s)
+                    cov = _coverage(s * ti.sqrt(d2))
+                    if cov > 0.0:
+                        _blend(image, x, y, color, cov)
 
 
 @ti.func

@@ -193,6 +193,18 @@ def test_polygons_draws_many_polygons_with_their_own_colours_in_either_orientati
         c.polygons(points, [0, 7], [6, 3], (1, 0, 0))
 
 
+def test_polygon_with_very_many_edges_on_one_row():
+    plain = np.array([[2.0, 2.0], [8.0, 2.0], [8.0, 6.0], [2.0, 6.0]])
+    bottom = np.stack([np.linspace(2.0, 8.0, 101), np.full(101, 2.0)], axis=1)  # 100 edges in a row
+    subdivided = np.concatenate([bottom, plain[2:]])
+    c = canvas()
+    c.polygon(plain, (1.0, 0.0, 0.0))
+    reference = c.to_numpy()
+    c = canvas()
+    c.polygon(subdivided, (1.0, 0.0, 0.0))
+    np.testing.assert_allclose(c.to_numpy(), reference, atol=1)
+
+
 # --- scalar fields ---------------------------------------------------------------------------------
 
 def radial_field(cell=0.25, n=41, centre=(5.0, 5.0), radius=3.0):
