@@ -233,3 +233,16 @@ def test_render_smoke(tmp_path):
                   "--set", "n_particles=800", "--out", str(tmp_path / "beer.gif"))
     assert out.returncode == 0, out.stderr
     assert (tmp_path / "beer.gif").stat().st_size > 0
+
+
+def test_numpy_reference_of_the_bench_takes_the_same_wcsph_substep():
+    # The bench's vectorised NumPy substep (cKDTree pairs, bincount sums) against the kernels.
+    from lessons.sph_beer.bench import numpy_wcsph_substep
+    scene = sandbox.load("sph_beer", "dam_break", n_particles=500, tilt=0.3)
+    scene.run(2)
+    x, v = scene.state()["x"], scene.state()["v"]
+    dt = scene.wcsph_limit()
+    x_ref, v_ref = numpy_wcsph_substep(x, v, dt, scene)
+    scene.wcsph_substep(dt)
+    assert np.allclose(scene.state()["x"], x_ref, rtol=0, atol=1e-12)
+    assert np.allclose(scene.state()["v"], v_ref, rtol=1e-9, atol=1e-9)

@@ -1,0 +1,169 @@
+"""``sandbox bench sph_beer``: WCSPH throughput and scaling, the beer glass in real time, and two
+references timed in the same run — a vectorised NumPy WCSPH substep (SciPy's cKDTree for the
+neighbours) and Taichi's own ``pbf2d.py`` example in a subprocess."""
+import math
+import os
+import subprocess
+import sys
+
+import numpy as np
+
+import sandbox
+from sandbox.bench import figure, median_seconds
+
+WCSPH_SIZES = (20_000, 80_000)
+
+
+def wcsph_scene(n):
+    return sandbox.load("sph_beer", "dam_break", n_particles=n)
+
+
+def seconds_per_substep(scene, substeps):
+    """Median wall seconds of one WCSPH substep at the scene's CFL step (compiled, warm)."""
+    dt = scene.wcsph_limit()
+
+    def run():
+        for _ in range(substeps):
+            scene.wcsph_substep(dt)
+
+    return median_seconds(run, repeats=3) / substeps
+
+
+# -- the NumPy reference: the same substep as solvers.wcsph_density + wcsph_forces ---------------------
+def numpy_wcsph_substep(x, v, dt, s):
+    """One WCSPH substep in vectorised NumPy: poly6 density with the glass's share, Tait pressure,
+    the poly6-gradient pressure force, Müller viscosity, the wall's push, gravity, symplectic
+    Euler and the glass projection — the arithmetic of solvers.py, pair by pair from a cKDTree."""
+    from scipy.spatial import cKDTree
+    p, h, m, rho0 = s.p, s.support, s.mass, s.p.rest_density
+    pairs = cKDTree(x).query_pairs(h, output_type="ndarray")
+    i, j = pairs[:, 0], pairs[:, 1]
+    r = x[i] - x[j]
+    r2 = (r * r).sum(1)
+    n = len(x)
+    w = 4 / (math.pi * h ** 8) * (h * h - r2) ** 3
+    _, hb, slope, height = s.glass()
+    normals, offsets = wall_planes(hb, slope, height)
+    d = x @ normals.T - offsets  # (n, 4) distances to the walls
+    phi = np.where(d < h, wall_fraction(np.clip(d, 0, h), h), 0.0)
+    rho = m * 4 / (math.pi * h ** 2) + m * (np.bincount(i, w, n) + np.bincount(j, w, n))
+    rho += rho0 * (phi.sum(1) - (phi[:, 0] + phi[:, 1]) * (phi[:, 2] + phi[:, 3]))
+    b = rho0 * p.sound_speed ** 2 / 7
+    pressure = np.maximum(b * ((rho / rho0) ** 7 - 1), 0)
+    grad = (-24 / (math.pi * h ** 8) * (h * h - r2) ** 2)[:, None] * r
+    f = -m * (pressure[i] / rho[i] ** 2 + pressure[j] / rho[j] ** 2)[:, None] * grad
+    lap = 40 / (math.pi * h ** 5) * (h - np.sqrt(r2))
+    f += (p.viscosity * m * lap / (rho[i] * rho[j]))[:, None] * (v[j] - v[i])
+    acc = np.zeros_like(x)
+    for k in range(2):
+        acc[:, k] = np.bincount(i, f[:, k], n) - np.bincount(j, f[:, k], n)
+    slope_d = np.where(d < h, -128 / (35 * math.pi * h ** 8) * (h * h - np.clip(d, 0, h) ** 2) ** 3.5, 0.0)
+    other = np.stack([phi[:, 2] + phi[:, 3]] * 2 + [phi[:, 0] + phi[:, 1]] * 2, axis=1)
+    grad_wall = rho0 * ((slope_d * (1 - other)) @ normals)
+    acc += -(pressure / rho ** 2)[:, None] * grad_wall
+    gx, gy = s.gravity_vector(s.time)
+    acc += [gx, gy]
+    v = v + dt * acc
+    x = x + dt * v
+    for _ in range(2):
+        for k in range(4):
+            depth = x @ normals[k] - offsets[k] - s.margin
+            hit = depth < 0
+            x[hit] -= depth[hit, None] * normals[k]
+            vn = v[hit] @ normals[k]
+            v[hit] -= np.minimum(vn, 0)[:, None] * normals[k]
+    return x, v
+
+
+def wall_planes(hb, slope, height):
+    norm = math.hypot(1.0, slope)
+    normals = np.array([[0, 1], [0, -1], [-1 / norm, slope / norm], [1 / norm, slope / norm]])
+    return normals, np.array([0.0, -height, -hb / norm, -hb / norm])
+
+
+def wall_fraction(d, h):
+    phi = np.arcsin(d / h)
+    f = (35 * phi / 128 + 7 * np.sin(2 * phi) / 32 + 7 * np.sin(4 * phi) / 128 + np.sin(6 * phi) / 96
+         + np.sin(8 * phi) / 1024)
+    return 128 / (35 * math.pi) * (35 * math.pi / 256 - f)
+
+
+# -- Taichi's pbf2d.py -------------------------------------------------------------------------------
+_PBF2D = r"""
+import importlib.util, os, sys, time
+import taichi as ti
+path = os.path.join(os.path.dirname(ti.__file__), "examples", "simulation", "pbf2d.py")
+spec = importlib.util.spec_from_file_location("pbf2d", path)
+pbf = importlib.util.module_from_spec(spec)
+spec.loader.exec_module(pbf)
+pbf.init_particles()
+for _ in range(5):
+    pbf.move_board(); pbf.run_pbf()
+ti.sync()
+steps = int(sys.argv[1])
+times = []
+for _ in range(3):
+    start = time.perf_counter()
+    for _ in range(steps):
+        pbf.move_board(); pbf.run_pbf()
+    ti.sync()
+    times.append((time.perf_counter() - start) / steps)
+times.sort()
+print(times[1], pbf.time_delta, pbf.num_particles)
+"""
+
+
+def pbf2d_reference(steps):
+    """(seconds per step, simulated seconds per step, particles) of Taichi's pbf2d.py on the CPU."""
+    env = dict(os.environ, TI_ARCH="cpu")
+    out = subprocess.run([sys.executable, "-c", _PBF2D, str(steps)], capture_output=True, text=True,
+                         env=env, timeout=600)
+    if out.returncode != 0:
+        return None
+    seconds, dt, n = out.stdout.split()[-3:]
+    return float(seconds), float(dt), int(n)
+
+
+def bench(quick=False):
+    figures = []
+    note = "median; the 2-core machine is shared, so figures are noisy"
+    per_substep = {}
+    for n in WCSPH_SIZES:
+        scene = wcsph_scene(n)
+        scene.run_unchecked(1)
+        per_substep[n] = seconds_per_substep(scene, 5 if quick else 20)
+        figures.append(figure(f"wcsph dam_break, {scene.p.n_particles} particles", n / per_substep[n],
+                              "particle-substeps/s", note + ("; target ≥ 2,000,000" if n == 20_000 else "")))
+    small, large = WCSPH_SIZES
+    figures.append(figure(f"wcsph time per substep, {large} / {small} particles",
+                          per_substep[large] / per_substep[small], "×", "target ≤ 4.6 (linear: 4)"))
+
+    glass = sandbox.load("sph_beer", "default")
+    glass.run_unchecked(2)
+    frames = 10 if quick else 30
+    glass_frame = median_seconds(lambda: [glass.advance() for _ in range(frames)], repeats=3) / frames
+    figures.append(figure(f"default glass ({glass.p.solver}, {glass.p.n_particles} particles, "
+                          f"{glass.p.substeps} substeps x {glass.p.iterations} sweeps)",
+                          1.0 / glass_frame, "frames of 1/30 s per wall s", note + "; real time ≥ 30"))
+
+    scene = wcsph_scene(small)
+    scene.run_unchecked(1)
+    dt = scene.wcsph_limit()
+    x = scene.x.to_numpy().astype(np.float64)
+    v = scene.v.to_numpy().astype(np.float64)
+    numpy_seconds = median_seconds(lambda: numpy_wcsph_substep(x, v, dt, scene), repeats=3)
+    figures.append(figure(f"NumPy+cKDTree wcsph substep, {small} particles", numpy_seconds * 1e3, "ms", note))
+    figures.append(figure("ours / NumPy speed-up, wcsph substep", numpy_seconds / per_substep[small], "×",
+                          "target ≥ 20"))
+
+    ours = per_substep[small] / scene.wcsph_limit() / small
+    figures.append(figure(f"ours wcsph, wall s per simulated s per particle ({small})", ours, "s",
+                          "at the CFL step"))
+    reference = pbf2d_reference(20 if quick else 100)
+    if reference:
+        seconds, dt, n = reference
+        figures.append(figure(f"Taichi pbf2d.py ({n} particles, dt {dt:g} s), wall s per simulated s "
+                              "per particle", seconds / dt / n, "s", note))
+    figures.append(figure(f"ours default glass ({glass.p.n_particles}), wall s per simulated s per particle",
+                          glass_frame / glass.p.frame_time / glass.p.n_particles, "s", note))
+    return figures
