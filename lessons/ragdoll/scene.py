@@ -526,8 +526,8 @@ class Ragdoll(sandbox.Scene):
     PRESETS = {
         "default": dict(stairs=6, start_x=-3.3, start_y=2.6, speed=1.5, launch_angle=0.3,
                         obstacles="2.2,0.35,0.35"),
-        "limp": dict(angle_constraints=False, tilt=0.05),
-        "standing": dict(angle_limit=0.15, tilt=0.05),
+        "limp": dict(angle_constraints=False, tilt=0.05, box_width=4.0),
+        "standing": dict(angle_limit=0.15, tilt=0.05, box_width=4.0),
         "heavy_head": dict(stairs=6, start_x=-3.3, start_y=2.6, speed=1.5, launch_angle=0.3,
                            head_mass=1000.0, obstacles="2.2,0.35,0.35"),
         "thrown": dict(start_x=-2.5, start_y=0.6, speed=50.0, launch_angle=0.1, box_width=8.0),
