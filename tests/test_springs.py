@@ -277,6 +277,21 @@ def test_coincident_points_at_run_time_give_no_nan(integrator):
     assert np.isfinite(scene.state()["x"]).all()
 
 
+@pytest.mark.parametrize("integrator", ["symplectic_euler", "verlet", "rk4", "implicit_euler"])
+def test_a_dragged_point_reaches_the_mouse_in_one_frame(integrator):
+    scene = sandbox.load("springs", "cloth", nx=8, ny=8, spacing=0.1, integrator=integrator, substeps=8,
+                         cg_tolerance=1e-12)
+    start = scene.state()["x"][27]
+    assert scene.grab(start + [0.01, 0.0]) == 27
+    target = start + [0.05, -0.03]
+    scene.drag(target)
+    scene.step()
+    np.testing.assert_allclose(scene.state()["x"][27], target, atol=1e-9)
+    scene.release()
+    scene.step()
+    assert np.isfinite(scene.state()["x"]).all()
+
+
 # -- determinism and the command line --------------------------------------------------------------
 @pytest.mark.parametrize("preset, overrides", [("jelly", dict(serial_points=0)),
                                                ("cloth", dict(integrator="implicit_euler", nx=12, ny=12))])

@@ -202,11 +202,14 @@ def verlet_drift(i, x: ti.template(), v: ti.template(), a: ti.template(), kinema
     the predicted end velocity ṽ = v½ + dt/2 a, at which the kick takes the damping forces: that
     keeps the method second order with k_d > 0 (v½ would make it first order)."""
     dt = c[DT]
-    xi, vi = x[i], v[i] + 0.5 * dt * a[i]
+    xi, vi, ai = x[i], v[i], a[i]
+    if is_kinematic(i, kinematic, drag_index):
+        ai = vec2(0.0, 0.0)  # (a point just grabbed still holds its last acceleration)
+    vi += 0.5 * dt * ai
     xi += dt * vi
     if not is_kinematic(i, kinematic, drag_index):
         xi, vi = contacts(xi, vi, t + dt, ground, obstacle, c)
-    return xi, vi, vi + 0.5 * dt * a[i]
+    return xi, vi, vi + 0.5 * dt * ai
 
 
 @ti.func
@@ -640,7 +643,7 @@ class Springs(sandbox.Scene):
         return 2.0 * math.sqrt(p.k_s / p.mass) * math.sin(p.mode * math.pi / (2 * steps))
 
     def initialize(self):
-        self._cg_iterations, self._cg_residuals = [], []
+        self._cg_iterations, self._cg_residuals, self._dragged = [], [], False
         self.set_state(self.initial_positions(), np.zeros((self.n_points, 2)))
 
     def set_state(self, x, v):
@@ -684,7 +687,10 @@ class Springs(sandbox.Scene):
     def advance(self):
         p = self.p
         frame_time = p.substeps * p.dt
-        if self.drag_index >= 0:  # the grabbed point moves to the target in a straight line this frame
+        # The mouse does work on the body: the guard measures growth from the energy after a frame
+        # in which a point was dragged (see measure).
+        self._dragged = self.drag_index >= 0
+        if self._dragged:  # the grabbed point moves to the target in a straight line this frame
             x = self.x.to_numpy()[self.drag_index]
             vx, vy = (np.asarray(self.drag_target) - x) / frame_time
             set_velocity(self.v, self.drag_index, float(vx), float(vy))
@@ -757,6 +763,8 @@ class Springs(sandbox.Scene):
             "constraint.max_rel_error": springs[:, 1].max(),
             "elements.inverted": float(np.count_nonzero(self.cell_area_values() < 0.0)),
         }
+        if self._dragged:
+            self._reference_energy = out["energy.total"]
         if p.integrator == "implicit_euler":
             out["cg.iterations"] = float(np.mean(self._cg_iterations)) if self._cg_iterations else 0.0
             out["cg.residual"] = float(np.max(self._cg_residuals)) if self._cg_residuals else 0.0
