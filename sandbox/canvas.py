@@ -33,7 +33,7 @@ MIN_STROKE_PX = 1.0
 #: Polygon edges gathered per pixel row; a row that meets more scans all of its polygon's edges.
 MAX_ROW_EDGES = 32
 
-#: Colour maps as small lookup tables, sampled evenly from 0 to 1 and interpolated linearly.
+#: Colour maps as a few colours evenly spaced from 0 to 1, interpolated linearly (see _colormap_table).
 COLORMAPS = {
     # Beer seen through the glass: dark amber where thin, through gold, to pale foam.
     "amber": ((0.36, 0.14, 0.02), (0.62, 0.28, 0.03), (0.85, 0.50, 0.07), (0.96, 0.70, 0.18),
@@ -133,12 +133,12 @@ def _color(colors: ti.template(), i):
 
 @ti.func
 def _span(lo, hi, first, last):
-    """Index range [i0, i1) of the pixels whose centres i + 0.5 lie in [lo, hi] (pixel coordinates),
-    within [first, last): i0 = ceil(lo - 0.5), i1 = floor(hi - 0.5) + 1, clipped. Clipping the
-    floats first keeps huge coordinates from overflowing the integer conversion; clipping the
-    integers again keeps a NaN coordinate from drawing outside the image."""
+    """Index range [i0, i1) of the pixels whose centres i + 0.5 lie in [lo, hi) (pixel coordinates),
+    within [first, last): i0 = ceil(lo - 0.5), i1 = ceil(hi - 0.5), clipped. Half-open, so adjacent
+    ranges share no pixel. Clipping the floats first keeps huge coordinates from overflowing the
+    integer conversion; clipping the integers again keeps a NaN from drawing outside the image."""
     i0 = ti.cast(ti.math.clamp(ti.ceil(lo - 0.5), first, last), ti.i32)
-    i1 = ti.cast(ti.math.clamp(ti.floor(hi - 0.5) + 1.0, first, last), ti.i32)
+    i1 = ti.cast(ti.math.clamp(ti.ceil(hi - 0.5), first, last), ti.i32)
     return ti.math.clamp(i0, first, last), ti.math.clamp(i1, first, last)
 
 
@@ -252,15 +252,10 @@ def _draw_polygons(image: ti.template(), points: ti.types.ndarray(), starts: ti.
 
 
 @ti.func
-def _bilinear(values: ti.template(), g):
-    """Bilinear interpolation of the node values at grid point g (in cells from node (0, 0)):
-    f = (1-u)(1-v) f00 + u(1-v) f10 + (1-u)v f01 + uv f11 with (u, v) = g - (i, j), and its exact
-    gradient in the cell, df/dg = ((1-v)(f10-f00) + v(f11-f01), (1-u)(f01-f00) + u(f11-f10))."""
-    i = ti.math.clamp(ti.cast(ti.floor(g.x), ti.i32), 0, values.shape[0] - 2)
-    j = ti.math.clamp(ti.cast(ti.floor(g.y), ti.i32), 0, values.shape[1] - 2)
-    u, v = g.x - i, g.y - j
-    f00, f10 = ti.cast(values[i, j], float), ti.cast(values[i + 1, j], float)
-    f01, f11 = ti.cast(values[i, j + 1], float), ti.cast(values[i + 1, j + 1], float)
+def _bilinear(f00, f10, f01, f11, u, v):
+    """Bilinear interpolation in a cell of corner values f00, f10, f01, f11 at (u, v) in [0, 1]^2:
+    f = (1-u)(1-v) f00 + u(1-v) f10 + (1-u)v f01 + uv f11, and its exact gradient in cell units,
+    df/d(u, v) = ((1-v)(f10-f00) + v(f11-f01), (1-u)(f01-f00) + u(f11-f10))."""
     f = (1 - u) * (1 - v) * f00 + u * (1 - v) * f10 + (1 - u) * v * f01 + u * v * f11
     grad = ti.Vector([(1 - v) * (f10 - f00) + v * (f11 - f01), (1 - u) * (f01 - f00) + u * (f11 - f10)])
     return f, grad
@@ -268,11 +263,9 @@ def _bilinear(values: ti.template(), g):
 
 @ti.func
 def _colormap(lut: ti.template(), t):
-    """Colour at t in [0, 1] of a lookup table of L evenly spaced colours, linearly interpolated:
-    c = lut[k] + (s - k)(lut[k+1] - lut[k]) with s = t (L - 1), k = min(floor(s), L - 2)."""
-    s = ti.math.clamp(t, 0.0, 1.0) * (lut.shape[0] - 1)
-    k = ti.min(ti.cast(s, ti.i32), lut.shape[0] - 2)
-    return _color(lut, k) + ti.cast(s - k, ti.f32) * (_color(lut, k + 1) - _color(lut, k))
+    """Colour at t in [0, 1] of a lookup table of L colours evenly spaced from 0 to 1: the nearest,
+    lut[round(t (L - 1))]."""
+    return _color(lut, ti.cast(ti.math.clamp(t, 0.0, 1.0) * (lut.shape[0] - 1) + 0.5, ti.i32))
 
 
 @ti.kernel
@@ -280,27 +273,32 @@ def _draw_scalar_field(image: ti.template(), values: ti.types.ndarray(), lut: ti
                        x0: float, y0: float, cell: float, vmin: float, vmax: float,
                        iso: float, iso_color: _rgb, iso_half: float,
                        with_iso: ti.template(), clip_below: ti.template()):
-    # (x0, y0): pixel coordinates of node (0, 0); cell: node spacing in pixels.
-    lo = ti.Vector([x0, y0])
-    hi = lo + cell * ti.Vector([values.shape[0] - 1, values.shape[1] - 1])
-    i0, i1 = _span(lo.x, hi.x, 0, image.shape[0])
-    j0, j1 = _span(lo.y, hi.y, 0, image.shape[1])
-    for y, x in ti.ndrange((j0, j1), (i0, i1)):
-        f, grad = _bilinear(values, (ti.Vector([x + 0.5, y + 0.5]) - lo) / cell)
-        color = _colormap(lut, (f - vmin) / (vmax - vmin))
-        if ti.static(not with_iso):
-            _blend(image, x, y, color, 1.0)
-        else:
-            # Distance to the contour f = iso, to first order: (f - iso) / |grad f|, in pixels.
-            dist = (f - iso) / ti.max(grad.norm() / cell, 1e-12)
-            fill = 1.0
-            if ti.static(clip_below):
-                fill = _coverage(-dist)
-            if fill > 0.0:
-                _blend(image, x, y, color, fill)
-            line = _coverage(ti.abs(dist) - iso_half)
-            if line > 0.0:
-                _blend(image, x, y, iso_color, line)
+    # (x0, y0): pixel coordinates of node (0, 0); cell: node spacing in pixels. Parallel over the
+    # grid's cells, each over the pixels whose centres it holds (no two cells share one), reading
+    # its four node values once.
+    for i, j in ti.ndrange(values.shape[0] - 1, values.shape[1] - 1):
+        f00, f10 = ti.cast(values[i, j], float), ti.cast(values[i + 1, j], float)
+        f01, f11 = ti.cast(values[i, j + 1], float), ti.cast(values[i + 1, j + 1], float)
+        cx, cy = x0 + i * cell, y0 + j * cell  # the cell's corner (i, j), pixel coordinates
+        xa, xb = _span(cx, cx + cell, 0, image.shape[0])
+        ya, yb = _span(cy, cy + cell, 0, image.shape[1])
+        for y in range(ya, yb):
+            for x in range(xa, xb):
+                f, grad = _bilinear(f00, f10, f01, f11, (x + 0.5 - cx) / cell, (y + 0.5 - cy) / cell)
+                color = _colormap(lut, (f - vmin) / (vmax - vmin))
+                if ti.static(not with_iso):
+                    _blend(image, x, y, color, 1.0)
+                else:
+                    # Distance to the contour f = iso, to first order: (f - iso) / |grad f|, in pixels.
+                    dist = (f - iso) / ti.max(grad.norm() / cell, 1e-12)
+                    fill = 1.0
+                    if ti.static(clip_below):
+                        fill = _coverage(-dist)
+                    if fill > 0.0:
+                        _blend(image, x, y, color, fill)
+                    line = _coverage(ti.abs(dist) - iso_half)
+                    if line > 0.0:
+                        _blend(image, x, y, iso_color, line)
 
 
 @ti.kernel
@@ -438,8 +436,8 @@ class Canvas:
         """A grid of node values, bilinearly interpolated to the pixels and coloured by a colour map.
 
         values: (nx, ny), the value at world point origin + (i, j) * cell (cell in metres); pixels
-        outside the grid's rectangle are untouched. colormap: a name in COLORMAPS or an (L, 3)
-        table; values map to it linearly from vmin to vmax (clamped).
+        whose centres lie outside the grid's rectangle are untouched. colormap: a name in COLORMAPS
+        or an (L, 3) table of colours; values map to it linearly from vmin to vmax (clamped).
         With ``iso``: an anti-aliased contour line of width ``iso_width_px`` pixels is drawn where
         f = iso, at the distance |f - iso| / |grad f| from each pixel, in ``iso_color`` (default:
         the colour map's colour at iso, darkened); with ``below_iso_transparent`` the pixels where
@@ -459,7 +457,7 @@ class Canvas:
             iso, iso_color = 0.0, (0.0, 0.0, 0.0)  # unused: the kernel is compiled without the contour
         elif iso_color is None:
             t = np.clip((iso - vmin) / (vmax - vmin), 0.0, 1.0)
-            iso_color = 0.55 * np.array([np.interp(t, np.linspace(0, 1, len(lut)), lut[:, k]) for k in range(3)])
+            iso_color = 0.55 * lut[round(t * (len(lut) - 1))]
         x0, y0 = self.world_to_pixel(float(origin[0]), float(origin[1]))
         _draw_scalar_field(self.image, values, lut, x0, y0, cell * self.scale, vmin, vmax, iso,
                            _rgb(*_single_color(iso_color, "iso_color")), 0.5 * iso_width_px,
@@ -569,12 +567,15 @@ def _index_pairs(value, n, name):
     return pairs
 
 
-def _colormap_table(colormap):
+def _colormap_table(colormap, entries=256):
+    """The colour map as a table of ``entries`` colours (RGB float32) from t = 0 to 1, linearly
+    interpolated here once, so that kernels look up the nearest entry: one step per 8-bit level."""
     if isinstance(colormap, str):
         if colormap not in COLORMAPS:
             raise ParamError(f"colormap={colormap!r} is unknown; choose one of {', '.join(sorted(COLORMAPS))}")
         colormap = COLORMAPS[colormap]
-    lut = np.ascontiguousarray(colormap, dtype=np.float32)
+    lut = np.asarray(colormap, dtype=np.float32)
     if lut.ndim != 2 or lut.shape[1] != 3 or lut.shape[0] < 2:
         raise ParamError(f"colormap must be a name or an (L, 3) table of at least 2 colours, not shape {lut.shape}")
-    return lut
+    t, knots = np.linspace(0.0, 1.0, entries), np.linspace(0.0, 1.0, len(lut))
+    return np.stack([np.interp(t, knots, lut[:, k]) for k in range(3)], axis=1).astype(np.float32)
