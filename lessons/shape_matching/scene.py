@@ -523,7 +523,7 @@ class ShapeMatching(sandbox.Scene):
         Param("body_size", 0.6, "width of a body", "m", low=0.0, high=100.0, low_open=True),
         Param("mode", "linear", "goals: rigid (R q), linear (β A + (1 - β) R), quadratic (β Ã + (1 - β) R̃, "
               "the 5-term basis), all (bodies take the three in turn)", choices=MODES),
-        Param("alpha", 0.1, "stiffness α: the fraction of the way to its goal a point is pulled per substep",
+        Param("alpha", 0.3, "stiffness α: the fraction of the way to its goal a point is pulled per substep",
               low=0.0, high=1.0, interactive=True),
         Param("beta", 0.5, "β: the share of the linear or quadratic fit in the goals (0: rigid)",
               low=0.0, high=1.0, interactive=True),
@@ -558,8 +558,8 @@ class ShapeMatching(sandbox.Scene):
     )
     PRESETS = {
         "default": {},
-        "modes": dict(layout="row", bodies=3, mode="all", body_size=1.0, alpha=0.1, beta=0.6,
-                      preserve_area=False, box_height=2.5),
+        "modes": dict(layout="row", bodies=3, mode="all", body_size=1.0, alpha=0.2, beta=0.8, damping=3.0,
+                      preserve_area=False, box_width=4.5, box_height=2.5),
         "squash": dict(layout="plate", bodies=1, body_size=0.8, collisions=False, alpha=0.5, beta=0.3,
                        damping=20.0, box_height=1.5),
         "pile": dict(layout="pile", bodies=200, body_size=0.32, radius=0.02, box_width=6.0, box_height=8.0,
