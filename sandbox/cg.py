@@ -84,16 +84,13 @@ def _iterate(x: ti.types.ndarray(), r: ti.types.ndarray(), u: ti.types.ndarray()
         acc = 0.0
         for i in range(lo, hi):
             acc += w[i].dot(u[i])
-        delta[block] = acc
+        delta[block, 0] = acc
     for block in range(blocks):  # α, β (the same in every block), then the vectors
-        gamma = _total(sums, slot, blocks)
-        d = 0.0
-        for b in range(blocks):
-            d += delta[b]
-        alpha, beta = gamma / d, 0.0
+        gamma, delta_total = _total(sums, slot, blocks), _total(delta, 0, blocks)
+        alpha, beta = gamma / delta_total, 0.0
         if first == 0:
             beta = gamma / scalars[slot, 0]
-            alpha = gamma / (d - beta * gamma / scalars[slot, 1])
+            alpha = gamma / (delta_total - beta * gamma / scalars[slot, 1])
         lo, hi = _block_range(block, n, blocks)
         ru, rr = 0.0, 0.0
         for i in range(lo, hi):
@@ -130,7 +127,7 @@ class ConjugateGradient:
         self.blocks = max(1, min(BLOCKS, self.n))
         self.r, self.u, self.w, self.p, self.s = (array(f"cg.{name}", self.n, "vec2") for name in "ruwps")
         self._sums = np.zeros((self.blocks, 4), dtype=np_float())  # (r, u) in two slots, (r, r), (b, b)
-        self._delta = np.zeros(self.blocks, dtype=np_float())
+        self._delta = np.zeros((self.blocks, 1), dtype=np_float())
         self._scalars = np.zeros((2, 2), dtype=np_float())  # (γ, α) of the last iteration, two slots
 
     def solve(self, matvec, diagonal, b, x, tolerance=1e-6, max_iterations=200):

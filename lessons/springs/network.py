@@ -30,8 +30,8 @@ class Network:
     def __post_init__(self):
         self.points = np.asarray(self.points, dtype=np.float64).reshape(-1, 2)
         self.springs = np.asarray(self.springs, dtype=np.int64).reshape(-1, 2)
-        self.pinned = np.zeros(0, np.int64) if self.pinned is None else np.asarray(self.pinned, np.int64).reshape(-1)
-        self.cells = np.zeros((0, 4), np.int64) if self.cells is None else np.asarray(self.cells, np.int64).reshape(-1, 4)
+        self.pinned = np.asarray([] if self.pinned is None else self.pinned, np.int64).reshape(-1)
+        self.cells = np.asarray([] if self.cells is None else self.cells, np.int64).reshape(-1, 4)
 
     @property
     def rest(self):
