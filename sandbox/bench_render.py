@@ -58,6 +58,10 @@ def canvas_figures(repeats=7):
     gui.close()
 
     per_gui = lines_s / GUI_SEGMENTS
+    balloons = _balloons(canvas, np.random.default_rng(2))
+    polygons_s = median_seconds(lambda: canvas.polygons(*balloons), repeats)
+    field = _liquid(canvas)
+    field_s = median_seconds(lambda: canvas.scalar_field(*field, "amber", -0.5, 0.3, iso=0.0), repeats)
     scene = f"{SIZE}x{SIZE}, {ITEMS:,} discs (r 2-4 px) + {ITEMS:,} segments (10 px, 1 px wide)"
     return [
         figure("canvas frame", frame_s * 1e3, "ms", f"{scene} + to_numpy, median of {repeats}; target ≤ 20 ms"),
@@ -66,7 +70,24 @@ def canvas_figures(repeats=7):
         figure("ti.GUI segment, gui.line", line_s / GUI_SEGMENTS * 1e6, "µs", "one call per segment"),
         figure("canvas speed-up per segment over gui.lines", per_gui / ours_s, "x",
                "target ≥ 50x; both anti-aliased"),
+        figure("canvas polygons", polygons_s * 1e3, "ms", "200 balloons of 64 vertices, radius 20 px, one call"),
+        figure("canvas scalar field", field_s * 1e3, "ms", f"{SIZE}x{SIZE} pixels from a 129x129 grid, with iso-contour"),
     ]
+
+
+def _balloons(canvas, rng, count=200, vertices=64):
+    """polygons() arguments: ``count`` circles of ``vertices`` vertices and radius 20 px."""
+    angle = np.linspace(0.0, 2.0 * np.pi, vertices, endpoint=False)
+    ring = 20.0 / canvas.scale * np.stack([np.cos(angle), np.sin(angle)], axis=1)
+    points = (rng.random((count, 1, 2)) + ring).reshape(-1, 2)
+    return points, np.arange(count) * vertices, np.full(count, vertices), rng.random((count, 3))
+
+
+def _liquid(canvas, nodes=129):
+    """scalar_field() values, origin and cell: a wavy blob over the whole view."""
+    g = np.linspace(0.0, 1.0, nodes)
+    x, y = np.meshgrid(g, g, indexing="ij")
+    return 0.3 - np.hypot(x - 0.5, y - 0.4) + 0.05 * np.sin(20.0 * x), (0.0, 0.0), 1.0 / (nodes - 1)
 
 
 def _gif_frames(count=30):
