@@ -134,16 +134,25 @@ class Scene:
         self.drag_index = -1
         self._metrics = None
         self.initialize()
-        self._reference_energy = None
-        first = self.metrics()
-        self._reference_energy = first.get("energy.total")
+        self.state_changed()
 
     def step(self):
-        """Advance one frame and run the instability guard on it."""
+        """Advance one frame and run the instability guard on it. While the mouse drags, the
+        mouse does work on the scene: only finiteness is checked then, and the energy growth is
+        measured afresh from the moment of release."""
         self.time += self.advance()
         self.frame += 1
         self._metrics = None
-        guard.check(self, self.metrics(), self._reference_energy)
+        guard.check(self, self.metrics(), None if self.drag_index >= 0 else self._reference_energy)
+
+    def state_changed(self, rebase_energy=True):
+        """Call after writing the state from outside the integrator (a test, a lesson's
+        ``set_state``): forgets the cached metrics and, with ``rebase_energy``, makes the guard
+        measure energy growth from the new state."""
+        self._metrics = None
+        if rebase_energy:
+            self._reference_energy = None
+            self._reference_energy = self.metrics().get("energy.total")
 
     def run(self, frames, progress=None):
         """Step ``frames`` frames; returns a :class:`Recording` of the metrics of every frame
@@ -207,7 +216,10 @@ class Scene:
             self.drag_target = np.array(pos, dtype=np.float64)
 
     def release(self):
-        self.drag_index = -1
+        """Let go of the grabbed particle; the guard's energy reference restarts from here."""
+        if self.drag_index >= 0:
+            self.drag_index = -1
+            self.state_changed()
 
     def describe(self):
         """What ``sandbox info`` prints about this scene, as a dict."""

@@ -126,7 +126,7 @@ def test_all_shell_forces_are_minus_gradient_of_total_energy():
     def energy(x):
         s.x.from_numpy(x)
         s.v.from_numpy(zero)
-        s._metrics = None
+        s.state_changed(rebase_energy=False)
         m = s.metrics()
         return m["energy.potential"] + m["energy.elastic"] + m["energy.pressure"]
 
@@ -201,7 +201,7 @@ def test_momentum_conserved_in_balloon_collisions_without_gravity():
     v[: s.p.n_points] = [2.0, 0.3]
     v[s.p.n_points:] = [-1.0, -0.5]
     s.v.from_numpy(v)
-    s._metrics = None
+    s.state_changed(rebase_energy=False)
     start = s.metrics()
     rec = s.run(30)
     assert rec["contact.max_depth"].max() > 0  # they did touch
@@ -219,7 +219,7 @@ def test_a_sliding_balloon_keeps_its_momentum_without_friction_and_rolls_at_half
     s = load(friction=friction, drop_height=0.279)
     s.run(60)  # settle on the ground
     s.v.from_numpy(s.v.to_numpy() + [1.0, 0.0])
-    s._metrics = None
+    s.state_changed(rebase_energy=False)
     rec = s.run(60)
     ratio = rec["momentum.x"] / rec["momentum.x"][0]
     if friction == 0.0:

@@ -530,15 +530,6 @@ class Pressure(sandbox.Scene):
         # Plates, the inflate ramp and the mouse do work on the balloons: no bound while they can.
         return None if (self.p.plates or self.p.inflate_time > 0 or self.drag_index >= 0) else 0.5
 
-    def release(self):
-        """Let go of the mouse, and measure energy growth from here on: the mouse's work is no
-        instability. (The base class keeps the reference energy; sandbox has no hook for this.)"""
-        was_dragging = self.drag_index >= 0
-        super().release()
-        if was_dragging:
-            self._metrics = None
-            self._reference_energy = self.metrics()["energy.total"]
-
     def energy_scale(self):
         return max(self._energy_magnitude, 1e-12)
 
