@@ -199,6 +199,30 @@ def test_pour_fills_the_glass_without_leaks():
     assert scene.active_count() == born
 
 
+@pytest.mark.parametrize("solver", ["pbf", "pbf_gs"])
+def test_position_based_solvers_are_stable_at_frame_sized_steps(solver):
+    # One substep of 1/30 s per frame, in the violent shake: the guard stays silent and nothing
+    # leaks. The Gauss-Seidel sweeps also keep the beer from being crushed (mean compression < 1);
+    # the Jacobi iterations, one neighbour ring each, do not (the study shows it).
+    scene = sandbox.load("sph_beer", "shake", solver=solver, substeps=1, n_particles=1500, bubbles=0)
+    assert scene.p.frame_time / scene.p.substeps == pytest.approx(1 / 30)
+    rec = scene.run(20)
+    assert rec["particles.escaped"].max() == 0
+    assert np.isfinite(scene.state()["v"]).all()
+    if solver == "pbf_gs":
+        assert rec["density.mean_rel_error"][-5:].mean() < 1.0
+
+
+def test_the_foam_head_stays_on_the_beer_while_sloshed():
+    scene = sandbox.load("sph_beer", "default", n_particles=1500, bubbles=0, foam_life=1e6)
+    scene.run(30)
+    x, kind = scene.state()["x"], scene.state()["kind"]
+    gx, gy = scene.gravity_vector(scene.time)
+    height = x @ -np.array([gx, gy]) / scene.p.gravity  # along -g: "up" in the tilted glass
+    foam, beer = height[kind == 1], height[kind == 0]
+    assert foam.size and np.median(foam) > np.quantile(beer, 0.9)
+
+
 # -- the guard at the CFL limit ---------------------------------------------------------------------------
 def test_wcsph_beyond_the_cfl_limit_is_stopped_by_the_guard():
     stable_dt = 0.4 * sandbox.load("sph_beer", "dam_break", n_particles=400).support / 30.0

@@ -193,6 +193,8 @@ class BeerGlass(sandbox.Scene):
         self.rho = self.array("rho", n)
         self.birth = self.array("birth", n if self.pouring else 1)
         self.decay_at = self.array("decay_at", n if self.has_foam else 1)
+        position_based_foam = self.has_foam and p.solver != "wcsph"
+        self.submerged = self.array("submerged", n if position_based_foam else 1)
         if p.solver == "wcsph":
             self.pressure = self.array("pressure", n)
         elif p.solver == "pbf":
@@ -357,7 +359,8 @@ class BeerGlass(sandbox.Scene):
         p = self.p
         gx, gy = self.gravity_vector(self.time)
         walls = self.glass()
-        solvers.predict(self.x, self.v, self.kind, *self.active(), self.x_next, dt, gx, gy, p.foam_weight,
+        solvers.predict(self.x, self.v, self.kind, *self.active(), self.x_next, self.submerged, self.has_foam,
+                        dt, gx, gy, p.foam_weight,
                         self.margin, *walls, *self.drag())
         self.rebuild_grid(self.x_next)
         # x_next holds x*; each iteration reads it and writes the corrected x* into the spare buffer.
@@ -374,7 +377,8 @@ class BeerGlass(sandbox.Scene):
                                   self.grid_origin[0], self.grid_origin[1], self.nx, self.ny, self.rho,
                                   self.mass, self.support, p.rest_density, p.relaxation, self.margin, *walls)
         solvers.finish_step(self.x, self.v, self.kind, *self.active(), *self.grid(), pred, spare, self.stats,
-                            self.decay_at, self.has_foam, dt, self.mass, self.support, p.rest_density, p.xsph)
+                            self.decay_at, self.submerged, self.has_foam, self.kind, dt, self.mass, self.support,
+                            p.rest_density, p.xsph)
         self.x_next, self.v_next = pred, spare
 
     def advance(self):

@@ -85,6 +85,15 @@ def gravity_on(kind, gx: float, gy: float, foam_weight: float):
 
 
 @ti.func
+def buoyant_gravity(gx: float, gy: float, foam_weight: float, submerged: float):
+    """g_foam = (w - c) g for the position-based solvers, c the beer fraction around the foam: a
+    submerged bubble of foam (c ~ 1) rises at (1 - w) g, foam above the beer (c ~ 0) settles at w g,
+    and it floats where c = w, on the beer. (Their equal-mass projections push a light particle no
+    harder than a heavy one, so buoyancy must be put in; WCSPH gets it from the pressure.)"""
+    return (foam_weight - submerged) * vec2(gx, gy)
+
+
+@ti.func
 def pressure_acceleration(m: float, p_i: float, rho_i: float, p_j: float, rho_j: float, r, h: float):
     """a_ij = -m (p_i/ρ_i² + p_j/ρ_j²) ∇W_poly6(x_i - x_j): symmetric in i, j, so a_ij = -a_ji and
     the pressure forces conserve momentum exactly. With the density's own kernel it is exactly
@@ -194,6 +203,7 @@ def wcsph_forces(x: ti.types.ndarray(), v: ti.types.ndarray(), kind: ti.types.nd
 @ti.kernel
 def predict(x: ti.types.ndarray(), v: ti.types.ndarray(), kind: ti.types.ndarray(),
             birth: ti.types.ndarray(), pouring: ti.template(), t: float, x_pred: ti.types.ndarray(),
+            submerged: ti.types.ndarray(), foam: ti.template(),
             dt: float, gx: float, gy: float, foam_weight: float, margin: float,
             walls: ti.template(), hb: float, slope: float, height: float,
             drag_index: int, drag_x: float, drag_y: float):
@@ -201,7 +211,11 @@ def predict(x: ti.types.ndarray(), v: ti.types.ndarray(), kind: ti.types.ndarray
     for i in x:
         xp = x[i]
         if is_active(birth, pouring, i, t):
-            vp = v[i] + dt * gravity_on(kind[i], gx, gy, foam_weight)
+            g = gravity_on(kind[i], gx, gy, foam_weight)
+            if ti.static(foam):
+                if kind[i] == FOAM:
+                    g = buoyant_gravity(gx, gy, foam_weight, submerged[i])
+            vp = v[i] + dt * g
             xp = x[i] + dt * vp
             if i == drag_index:
                 xp = vec2(drag_x, drag_y)
@@ -216,8 +230,8 @@ def finish_step(x: ti.types.ndarray(), v: ti.types.ndarray(), kind: ti.types.nda
                 cell_start: ti.types.ndarray(), order: ti.types.ndarray(),
                 x0: float, y0: float, nx: int, ny: int,
                 x_pred: ti.types.ndarray(), v_tmp: ti.types.ndarray(), stats: ti.types.ndarray(),
-                decay_at: ti.types.ndarray(), foam: ti.template(),
-                dt: float, m: float, h: float, rho0: float, xsph: float):
+                decay_at: ti.types.ndarray(), submerged: ti.types.ndarray(), foam: ti.template(),
+                kind_of: ti.types.ndarray(), dt: float, m: float, h: float, rho0: float, xsph: float):
     """v = (x* - x)/dt, smoothed by XSPH; x = x*."""
     for i in x:
         if i == 0:
@@ -229,6 +243,7 @@ def finish_step(x: ti.types.ndarray(), v: ti.types.ndarray(), kind: ti.types.nda
         if is_active(birth, pouring, i, t):
             vi = v_tmp[i]
             dv = vec2(0.0, 0.0)
+            beer = 0.0
             a0, a1, b0, b1 = cell_window(x_pred[i], x0, y0, h, nx, ny)
             for a in range(a0, a1):
                 for b in range(b0, b1):
@@ -237,6 +252,11 @@ def finish_step(x: ti.types.ndarray(), v: ti.types.ndarray(), kind: ti.types.nda
                         j = order[k]
                         r = x_pred[i] - x_pred[j]
                         dv += xsph_velocity(xsph, m, rho0, vi, v_tmp[j], r.dot(r), h)
+                        if ti.static(foam):
+                            if kind_of[j] == BEER:
+                                beer += m / rho0 * poly6(r.dot(r), h)
+            if ti.static(foam):
+                submerged[i] = beer
             v[i] = vi + dv
             x[i] = x_pred[i]
             ti.atomic_max(stats[0], v[i].norm())
