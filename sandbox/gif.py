@@ -115,7 +115,8 @@ class GifWriter:
         self.frames += 1
 
     def close(self):
-        """Encode the frames and move the GIF into place. Without frames nothing is written."""
+        """Encode the frames and move the GIF into place; with no frames, write nothing and raise
+        SandboxError."""
         if self._file is None:
             return
         if self.frames == 0:
@@ -129,6 +130,7 @@ class GifWriter:
             with open(tmp, "xb") as out:
                 out.write(self._encoded.getbuffer())
             os.replace(tmp, self.path)
+            self._encoded = None
         except BaseException:
             self.abort()
             if os.path.exists(tmp):
