@@ -1,5 +1,5 @@
 """``sandbox bench shape_matching``: the pile (200 bodies × 64 points, with body-body collisions)
-in substeps per second, the cost of each of its four kernels, and the same bodies without contacts
+in substeps per second, the cost of each of its three kernels, and the same bodies without contacts
 (one launch per frame). The bench runs in f32; figures are medians, the machine is shared."""
 import sandbox
 from sandbox.bench import figure, median_seconds, substeps_per_second
@@ -9,13 +9,12 @@ def kernel_times(scene, repeats):
     """Median µs of each kernel of one contact substep of ``scene``."""
     t = scene.time
     parts = {
-        "match clusters": lambda: scene.match(),
-        "pull to goals": lambda: scene.pull(t),
+        "step the bodies (match + pull)": lambda: scene.step_bodies(0, 1, scene.x_pred, scene.v_pred),
         "sort into cells": lambda: scene.sort(scene.x_pred),
         "collide bodies": lambda: scene.collide(t),
+        "whole substep": lambda: scene.substep_with_contacts(0, t),
     }
-    out = {name: median_seconds(fn, repeats=repeats) * 1e6 for name, fn in parts.items()}
-    out["whole substep"] = median_seconds(lambda: scene.substep_at(t), repeats=repeats) * 1e6
+    return {name: median_seconds(fn, repeats=repeats) * 1e6 for name, fn in parts.items()}
     return out
 
 

@@ -12,9 +12,10 @@ For α <= 1 this never overshoots, whatever dt: the method is unconditionally st
 the analysis). Bodies meet the ground, the walls, a moving plate and each other (points of
 different bodies through a uniform grid), with friction; the mouse drags single points.
 
-With body-body contacts a substep is four kernel launches (a launch costs ~50 µs on the CPU
-backend): match the clusters; pull the points to their goals; sort the points into the grid; resolve
-the contacts. Bodies that never touch run a whole frame in one launch, each body on its own.
+Every launch costs ~50 µs on the CPU backend, so the work is fused: one kernel steps the bodies,
+each in parallel with the others, matching its clusters and pulling its points. Bodies that never
+touch run a whole frame in that one launch; with body-body contacts a substep is three launches:
+step the bodies into a predicted state, sort the points into a grid, resolve the contacts.
 """
 import math
 
@@ -366,7 +367,7 @@ def match_clusters(x: ti.types.ndarray(), v: ti.types.ndarray(), x0: ti.types.nd
                    omega: ti.types.ndarray(), quadratic: ti.template(), plastic: ti.template(),
                    flow: ti.template(), preserve_area: ti.template(), beta: float, dt: float,
                    c_yield: float, c_creep: float, c_max: float):
-    """Every cluster matched to the current points (see match_cluster)."""
+    """Every cluster matched to the current points (see match_cluster); for the measurements."""
     for c in cm:
         match_cluster(c, x, v, x0, m, shares, members, member_first, member_count, cluster_mode, rest_cm,
                       a_qq, q2_mean, at_qq, plastic_state, cm, linear, quad, rot, vcm, omega, quadratic,
@@ -374,25 +375,8 @@ def match_clusters(x: ti.types.ndarray(), v: ti.types.ndarray(), x0: ti.types.nd
 
 
 @ti.kernel
-def pull_to_goals(x: ti.types.ndarray(), v: ti.types.ndarray(), x_out: ti.types.ndarray(),
-                  v_out: ti.types.ndarray(), x0: ti.types.ndarray(), point_first: ti.types.ndarray(),
-                  shares: ti.types.ndarray(), point_clusters: ti.types.ndarray(),
-                  rest_cm: ti.types.ndarray(), cm: ti.types.ndarray(), linear: ti.types.ndarray(),
-                  quad: ti.types.ndarray(), q2_mean: ti.types.ndarray(), vcm: ti.types.ndarray(),
-                  omega: ti.types.ndarray(), quadratic: ti.template(), ground: ti.template(),
-                  walls: ti.template(), alpha: float, dt: float, gravity: float, damping: float,
-                  radius: float, half_width: float, plate_y: float, plate_vy: float, friction: float,
-                  drag_index: int, drag_x: float, drag_y: float):
-    """Every point pulled to its goal (see pull_point); x_out may be x itself."""
-    for i in x:
-        x_out[i], v_out[i] = pull_point(i, x, v, x0, point_first, shares, point_clusters, rest_cm, cm,
-                                        linear, quad, q2_mean, vcm, omega, quadratic, ground, walls, alpha,
-                                        dt, gravity, damping, radius, half_width, plate_y, plate_vy,
-                                        friction, drag_index, drag_x, drag_y)
-
-
-@ti.kernel
-def advance_bodies(x: ti.types.ndarray(), v: ti.types.ndarray(), x0: ti.types.ndarray(),
+def advance_bodies(x: ti.types.ndarray(), v: ti.types.ndarray(), x_out: ti.types.ndarray(),
+                   v_out: ti.types.ndarray(), x0: ti.types.ndarray(),
                    m: ti.types.ndarray(), shares: ti.types.ndarray(), members: ti.types.ndarray(),
                    member_first: ti.types.ndarray(), member_count: ti.types.ndarray(),
                    cluster_mode: ti.types.ndarray(), rest_cm: ti.types.ndarray(), a_qq: ti.types.ndarray(),
@@ -406,13 +390,14 @@ def advance_bodies(x: ti.types.ndarray(), v: ti.types.ndarray(), x0: ti.types.nd
                    quadratic: ti.template(), plastic: ti.template(), flow: ti.template(),
                    preserve_area: ti.template(), ground: ti.template(), walls: ti.template(), beta: float,
                    dt: float, c_yield: float, c_creep: float, c_max: float, alpha: float, gravity: float,
-                   damping: float, radius: float, half_width: float, friction: float, substeps: int,
-                   drag_index: int, drag_x: float, drag_y: float):
-    """A whole frame for bodies that do not touch each other: each body, in parallel with the
-    others, runs all substeps on its own clusters and points, one launch per frame.
-    plate_track[s] = (plate_y, plate_vy) at substep s."""
+                   damping: float, radius: float, half_width: float, friction: float, first: int,
+                   count: int, drag_index: int, drag_x: float, drag_y: float):
+    """Substeps first .. first + count - 1 of a frame, each body in parallel with the others:
+    match its clusters (match_cluster), then pull its points (pull_point) into x_out, v_out. Bodies
+    that never touch run the whole frame in one launch (x_out = x); with contacts it is one substep
+    into the predicted state. plate_track[s] = (plate_y, plate_vy) at substep s."""
     for b in body_point_first:
-        for s in range(substeps):
+        for s in range(first, first + count):
             plate_y, plate_vy = plate_track[s, 0], plate_track[s, 1]
             for c in range(body_cluster_first[b], body_cluster_first[b] + body_cluster_count[b]):
                 match_cluster(c, x, v, x0, m, shares, members, member_first, member_count, cluster_mode,
@@ -420,10 +405,10 @@ def advance_bodies(x: ti.types.ndarray(), v: ti.types.ndarray(), x0: ti.types.nd
                               omega, quadratic, plastic, flow, preserve_area, beta, dt, c_yield, c_creep,
                               c_max)
             for i in range(body_point_first[b], body_point_first[b] + body_point_count[b]):
-                x[i], v[i] = pull_point(i, x, v, x0, point_first, shares, point_clusters, rest_cm, cm,
-                                        linear, quad, q2_mean, vcm, omega, quadratic, ground, walls, alpha,
-                                        dt, gravity, damping, radius, half_width, plate_y, plate_vy,
-                                        friction, drag_index, drag_x, drag_y)
+                x_out[i], v_out[i] = pull_point(i, x, v, x0, point_first, shares, point_clusters, rest_cm,
+                                                cm, linear, quad, q2_mean, vcm, omega, quadratic, ground, walls,
+                                                alpha, dt, gravity, damping, radius, half_width, plate_y,
+                                                plate_vy, friction, drag_index, drag_x, drag_y)
 
 
 @ti.kernel
@@ -696,27 +681,27 @@ class ShapeMatching(sandbox.Scene):
         # Measurements.
         self.goal_x = self.array("goals", n, "vec2")
         self.depth = self.array("depth", n)
-        # Body-body contacts need a predicted state and the grid; without them a frame is one launch.
+        # Body-body contacts need a predicted state and the grid.
         self.cell = 2 * p.radius
         self.nx = max(1, math.ceil(p.box_width / self.cell))
         self.ny = max(1, math.ceil(p.box_height / self.cell))
         self.body = upload("body", body, "int") if p.collisions else absent()
-        if not p.collisions:
-            # Bodies that never touch run a whole frame per launch: each needs its ranges.
-            self.body_point_first = upload("body_point_first", self.body_first, "int")
-            self.body_point_count = upload("body_point_count", counts, "int")
-            body_clusters = np.bincount([body[c[0]] for c in clusters], minlength=len(placed))
-            self.body_cluster_first = upload("body_cluster_first",
-                                             np.concatenate([[0], np.cumsum(body_clusters)[:-1]]), "int")
-            self.body_cluster_count = upload("body_cluster_count", body_clusters, "int")
-            self.plate_track = self.array("plate_track", (p.substeps, 2))
-            self.cell_first = self.cell_count = self.sorted_points = absent()
-        else:
+        # Per-body ranges: every substep runs body by body (advance_bodies).
+        self.body_point_first = upload("body_point_first", self.body_first, "int")
+        self.body_point_count = upload("body_point_count", counts, "int")
+        body_clusters = np.bincount([body[c[0]] for c in clusters], minlength=len(placed))
+        self.body_cluster_first = upload("body_cluster_first", np.concatenate([[0], np.cumsum(body_clusters)[:-1]]),
+                                         "int")
+        self.body_cluster_count = upload("body_cluster_count", body_clusters, "int")
+        self.plate_track = self.array("plate_track", (p.substeps, 2))
+        if p.collisions:
             self.x_pred = self.array("x_pred", n, "vec2")
             self.v_pred = self.array("v_pred", n, "vec2")
             self.cell_first = self.array("cell_first", self.nx * self.ny, "int")
             self.cell_count = self.array("cell_count", self.nx * self.ny, "int")
             self.sorted_points = self.array("sorted_points", n, "int")
+        else:
+            self.cell_first = self.cell_count = self.sorted_points = absent()
         # For the rest-shape error, in NumPy: each body's rest offsets and squared RMS radius.
         self.rest_offsets = rest - np.repeat(np.add.reduceat(rest, self.body_first) / counts[:, None], counts, axis=0)
         self.body_size2 = np.repeat(np.add.reduceat((self.rest_offsets ** 2).sum(axis=1), self.body_first) / counts,
@@ -747,29 +732,32 @@ class ShapeMatching(sandbox.Scene):
             return self.body_top - depth, 0.0
         return self.body_top - depth * (3 * T - t) / T, depth / T
 
-    def match(self, flow=False):
-        """Match every cluster to the current positions (cm, goal matrices, R, rigid motion);
-        ``flow`` also advances the plastic state (a step does, a measurement does not)."""
+    def match(self):
+        """Match every cluster to the current positions (cm, goal matrices, R, rigid motion), for
+        measuring: the plastic state is left as it is."""
         p = self.p
         match_clusters(self.x, self.v, self.x0, self.m, self.shares, self.members, self.member_first,
                        self.member_count, self.cluster_mode, self.rest_cm, self.a_qq, self.q2_mean,
                        self.at_qq, self.plastic_state, self.cm, self.linear, self.quad, self.rot, self.vcm,
-                       self.omega, self.quadratic, p.plasticity, flow, p.preserve_area, p.beta, p.dt,
+                       self.omega, self.quadratic, p.plasticity, False, p.preserve_area, p.beta, p.dt,
                        p.c_yield, p.c_creep, p.c_max)
 
     def sort(self, x):
         sort_into_cells(x, self.cell_first, self.cell_count, self.sorted_points, -self.p.box_width / 2,
                         self.cell, self.nx, self.ny)
 
-    def pull(self, t):
-        """All points pulled to their goals and stepped into the predicted state (x_pred, v_pred)."""
+    def step_bodies(self, first, count, x_out, v_out):
+        """Substeps first .. first + count - 1 of this frame, body by body, into (x_out, v_out)."""
         p = self.p
-        plate_y, plate_vy = self.plate(t)
-        pull_to_goals(self.x, self.v, self.x_pred, self.v_pred, self.x0, self.point_first, self.shares,
-                      self.point_clusters, self.rest_cm, self.cm, self.linear, self.quad, self.q2_mean,
-                      self.vcm, self.omega, self.quadratic, p.ground, p.walls, p.alpha, p.dt, p.gravity,
-                      p.damping, p.radius, p.box_width / 2, plate_y, plate_vy, p.friction, self.drag_index,
-                      float(self.drag_target[0]), float(self.drag_target[1]))
+        advance_bodies(self.x, self.v, x_out, v_out, self.x0, self.m, self.shares, self.members,
+                       self.member_first, self.member_count, self.cluster_mode, self.rest_cm, self.a_qq,
+                       self.q2_mean, self.at_qq, self.plastic_state, self.cm, self.linear, self.quad, self.rot,
+                       self.vcm, self.omega, self.point_first, self.point_clusters, self.body_point_first,
+                       self.body_point_count, self.body_cluster_first, self.body_cluster_count, self.plate_track,
+                       self.quadratic, p.plasticity, p.plasticity, p.preserve_area, p.ground, p.walls, p.beta,
+                       p.dt, p.c_yield, p.c_creep, p.c_max, p.alpha, p.gravity, p.damping, p.radius,
+                       p.box_width / 2, p.friction, first, count, self.drag_index, float(self.drag_target[0]),
+                       float(self.drag_target[1]))
 
     def collide(self, t):
         """The predicted state's body-body contacts resolved into the state (x, v)."""
@@ -779,30 +767,21 @@ class ShapeMatching(sandbox.Scene):
                        self.cell_count, self.sorted_points, p.ground, p.walls, p.dt, p.radius, p.box_width / 2,
                        plate_y, plate_vy, p.friction, -p.box_width / 2, self.cell, self.nx, self.ny)
 
-    def substep_at(self, t):
-        """One substep with body-body contacts: four launches."""
-        self.match(flow=self.p.plasticity)
-        self.pull(t)
+    def substep_with_contacts(self, s, t):
+        """Substep s of the frame (at time t) with body-body contacts: three launches."""
+        self.step_bodies(s, 1, self.x_pred, self.v_pred)
         self.sort(self.x_pred)
         self.collide(t)
 
     def advance(self):
         p = self.p
         times = self.time + p.dt * np.arange(p.substeps)
+        self.plate_track.from_numpy(np.array([self.plate(t) for t in times], dtype=sandbox.runtime.np_float()))
         if p.collisions:
-            for t in times:
-                self.substep_at(t)
+            for s, t in enumerate(times):
+                self.substep_with_contacts(s, t)
         else:
-            self.plate_track.from_numpy(np.array([self.plate(t) for t in times], dtype=sandbox.runtime.np_float()))
-            advance_bodies(self.x, self.v, self.x0, self.m, self.shares, self.members, self.member_first,
-                           self.member_count, self.cluster_mode, self.rest_cm, self.a_qq, self.q2_mean, self.at_qq,
-                           self.plastic_state, self.cm, self.linear, self.quad, self.rot, self.vcm, self.omega,
-                           self.point_first, self.point_clusters, self.body_point_first, self.body_point_count,
-                           self.body_cluster_first, self.body_cluster_count, self.plate_track, self.quadratic,
-                           p.plasticity, p.plasticity, p.preserve_area, p.ground, p.walls, p.beta, p.dt,
-                           p.c_yield, p.c_creep, p.c_max, p.alpha, p.gravity, p.damping, p.radius,
-                           p.box_width / 2, p.friction, p.substeps, self.drag_index,
-                           float(self.drag_target[0]), float(self.drag_target[1]))
+            self.step_bodies(0, p.substeps, self.x, self.v)  # the whole frame in one launch
         return p.substeps * p.dt
 
     # -- measuring ----------------------------------------------------------------------------
