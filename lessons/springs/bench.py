@@ -8,6 +8,8 @@ import os
 import subprocess
 import sys
 
+import numpy as np
+
 import sandbox
 from sandbox.bench import figure, median_seconds, substeps_per_second
 
@@ -64,11 +66,17 @@ def bench(quick=False):
     for tolerance in (1e-2, 1e-3):
         scene = cloth(64, integrator="implicit_euler", dt=1 / 60, substeps=1, cg_tolerance=tolerance)
         scene.run(30)  # let the warm start settle into the swing
-        steps = substeps_per_second(scene, 20, repeats)
-        scene.run(1)
-        figures.append(figure(f"cloth 64×64, implicit Euler, dt = 1/60 s, cg_tolerance {tolerance:g}", steps,
-                              "steps/s", f"target ≥ 60 (real time); {scene.metrics()['cg.iterations']:.0f} CG "
-                                         f"iterations, dt·ω = {scene.dt_omega():.0f}"))
+        iterations = []
+
+        def five_steps():
+            for _ in range(5):
+                scene.time += scene.advance()
+                iterations.extend(scene._cg_iterations)  # this frame's solves
+
+        seconds = median_seconds(five_steps, repeats=repeats) / 5
+        figures.append(figure(f"cloth 64×64, implicit Euler, dt = 1/60 s, cg_tolerance {tolerance:g}", 1 / seconds,
+                              "steps/s", f"target ≥ 60 (real time); median {np.median(iterations):.0f} CG "
+                                         f"iterations a step, dt·ω = {scene.dt_omega():.0f}"))
     # Taichi's example: (N + 1)² points, structural and both shear springs, dt = 0.01 s, mass 1.
     found = reference_seconds_per_step((12, 13, 16) if quick else (12, 13, 16, 24, 32), 10 if quick else 30,
                                        repeats)
