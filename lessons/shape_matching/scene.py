@@ -592,8 +592,9 @@ class ShapeMatching(sandbox.Scene):
         if p.layout == "plate" and not p.ground:
             raise sandbox.ParamError("layout=plate needs ground=True: the plate presses against the ground")
         if p.layout == "plate" and bodies.column_count(p.box_width, p.body_size, p.bodies) < p.bodies:
-            raise sandbox.ParamError(f"bodies={p.bodies} do not fit side by side under the plate in box_width="
-                                     f"{p.box_width:g}; layout=plate needs box_width >= {1.3 * p.body_size * p.bodies:g}")
+            raise sandbox.ParamError(f"bodies={p.bodies} do not fit side by side under the plate in "
+                                     f"box_width={p.box_width:g}; layout=plate needs box_width >= "
+                                     f"{1.3 * p.body_size * p.bodies:g}")
 
     @property
     def energy_growth(self):
@@ -642,7 +643,7 @@ class ShapeMatching(sandbox.Scene):
         def upload(name, values, dtype="float"):
             values = np.asarray(values)
             arr = self.array(name, values.shape[:1] + (values.shape[1:] if dtype == "float" else ()), dtype)
-            arr.from_numpy(values.astype(np.int32 if dtype.startswith("i") or dtype == "int" else fl))
+            arr.from_numpy(values.astype(np.int32 if dtype.startswith("i") else fl))
             return arr
 
         def absent(dtype="float", ndim=1):
@@ -657,7 +658,7 @@ class ShapeMatching(sandbox.Scene):
         self.m = upload("m", mass)
         self.shares = upload("shares", shares, "int")
         self.point_first = upload("point_first", np.concatenate([[0], np.cumsum(shares)[:-1]]), "int")
-        self.point_clusters = upload("point_clusters", np.concatenate([pc for pc in point_clusters]), "int")
+        self.point_clusters = upload("point_clusters", np.concatenate(point_clusters), "int")
         self.members = upload("members", np.concatenate(clusters), "int")
         sizes = np.array([len(c) for c in clusters])
         self.member_first = upload("member_first", np.concatenate([[0], np.cumsum(sizes)[:-1]]), "int")
