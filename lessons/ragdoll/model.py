@@ -147,7 +147,7 @@ def build_bodies(p, seed):
     pairs = np.array(pairs, dtype=np.int64).reshape(-1, 2)
     rest = np.linalg.norm(x[pairs[:, 1]] - x[pairs[:, 0]], axis=1)
     chains = np.array(chains, dtype=np.int64).reshape(-1, 3)
-    base = (np.arange(nb) * n1)
+    base = np.arange(nb) * n1
     sticks = (pairs[None] + base[:, None, None]).reshape(-1, 2)
     rest = np.tile(rest, nb)
     alpha = p.angle_limit
@@ -179,7 +179,8 @@ def angle_cone(theta_min, theta_max):
 def incidence(n, constraints):
     """For each particle, the (constraint, slot) pairs that name it, in constraint order, as CSR:
     start (n + 1,) and entries (K, 2). The Jacobi solver gathers its candidates through this."""
-    c, slot = np.nonzero(np.ones(constraints.shape, dtype=bool))
+    count, slots = constraints.shape
+    c, slot = np.repeat(np.arange(count), slots), np.tile(np.arange(slots), count)
     owner = constraints.reshape(-1)
     order = np.argsort(owner, kind="stable")
     start = np.zeros(n + 1, dtype=np.int64)
