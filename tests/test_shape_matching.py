@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 import sandbox
-from helpers import numerical_gradient, run_cli, state_digest
+from helpers import digest_of, numerical_gradient, run_cli, state_digest
 
 LESSON = "shape_matching"
 #: No gravity, boundaries, contacts or damping: the shape-matching update alone.
@@ -182,10 +182,13 @@ def test_bad_parameters_are_refused(overrides, name):
 
 # -- determinism ------------------------------------------------------------------------------------
 def test_deterministic_across_runs_and_thread_counts():
+    """With body-body contacts: one thread and two threads in fresh processes, and this process."""
     overrides = dict(bodies=8, box_width=2.0)
     one_thread = state_digest(LESSON, "default", overrides, frames=15, threads=1)
     assert one_thread == state_digest(LESSON, "default", overrides, frames=15, threads=2)
-    assert one_thread == state_digest(LESSON, "default", overrides, frames=15, threads=2)
+    here = load(**overrides)
+    here.run(15)
+    assert one_thread == digest_of(here.state())
 
 
 # -- energy, contacts, friction, the mouse -------------------------------------------------------------
