@@ -327,3 +327,10 @@ def test_study_measures_the_stability_limits_that_theory_predicts():
     assert 1.96 < largest_stable_z("symplectic_euler", iterations=8) <= 2.0
     assert 2.79 < largest_stable_z("rk4", low=2.0, high=3.5, iterations=7) <= 2.0 * math.sqrt(2.0)
     assert largest_stable_z("explicit_euler") == 0.0
+
+
+def test_the_report_hard_cases_end_as_theory_predicts():
+    from sandbox.report import judge
+    from lessons.springs.stability import cases
+    outcomes = [judge("springs", hard) for hard in cases(quick=True)]
+    assert [(o.method, o.case, o.verdict) for o in outcomes] == [(o.method, o.case, o.expect) for o in outcomes]

@@ -554,6 +554,7 @@ class Springs(sandbox.Scene):
         "cg.residual": "implicit Euler: largest relative CG residual |b - A Δv|/|b| of the frame",
     }
     grab_radius = 0.1
+    REPORT_QUICK_SKIP = ("big_cloth",)  # 200 substeps of 16,384 points a frame
 
     def __init__(self, scene="default", network=None, **overrides):
         self._custom_network = network

@@ -1,0 +1,56 @@
+"""The springs lesson's hard cases for the report's stability table.
+
+One undamped spring on both sides of each integrator's limit dt·ω (2 for symplectic Euler and
+Verlet, 2√2 for RK4, none for implicit Euler, never stable for explicit Euler); the stiff cloth
+(dt·ω ≈ 10), which every explicit method must be stopped on and implicit Euler must carry; and the
+crushed jelly, whose cells invert but whose springs must stay finite.
+"""
+import math
+
+import numpy as np
+
+from sandbox.report import HardCase
+
+OMEGA_ONE = math.sqrt(100.0 * 2 / 0.01)  # one spring of the chain preset between two free points
+
+
+def _energy_ratio(scene):
+    """energy.total at the end over its first value: bounded for a stable method."""
+    return scene.metrics()["energy.total"] / scene._reference_energy
+
+
+def _max_strain(scene):
+    return scene.metrics()["constraint.max_rel_error"]
+
+
+def _largest_displacement(scene):
+    return float(np.abs(scene.state()["x"] - scene.network.points).max())
+
+
+def cases(quick=False):
+    frames = 20 if quick else 100  # of 100 substeps each
+    out = []
+    for method, stable_z, unstable_z, limit in (("explicit_euler", None, 0.3, "none: energy × (1 + z²) a step"),
+                                                ("symplectic_euler", 1.9, 2.1, "dt·ω < 2"),
+                                                ("verlet", 1.9, 2.1, "dt·ω < 2"),
+                                                ("rk4", 2.7, 2.9, "dt·ω < 2√2 ≈ 2.83"),
+                                                ("implicit_euler", 100.0, None, "every dt")):
+        for z, expect in ((stable_z, "stable"), (unstable_z, "stopped")):
+            if z is not None:
+                out.append(HardCase(method, f"one spring, dt·ω = {z:g}", "chain",
+                                    dict(nx=2, pin="none", integrator=method, dt=z / OMEGA_ONE, substeps=100,
+                                         cg_tolerance=1e-10),
+                                    frames if method != "implicit_euler" else frames // 10, expect, limit,
+                                    error=_energy_ratio, error_name="E / E0", bound=60.0))
+    for method in ("explicit_euler", "symplectic_euler", "verlet", "rk4"):
+        out.append(HardCase(method, "stiff cloth, dt·ω ≈ 10", "stiff", dict(integrator=method), 10 if quick else 30,
+                            "stopped", "dt·ω < 2 (2.83 for RK4)", error=_max_strain, error_name="max strain",
+                            bound=1.0))
+    out.append(HardCase("implicit_euler", "stiff cloth, dt·ω ≈ 10", "stiff",
+                        dict(integrator="implicit_euler", nx=16, ny=16, spacing=1 / 15, mass=0.008),
+                        5 if quick else 10, "stable", "every dt", error=_max_strain, error_name="max strain",
+                        bound=0.5))
+    out.append(HardCase("symplectic_euler", "jelly crushed flat (cells invert)", "inversion", {},
+                        40 if quick else 90, "stable", "dt·ω ≈ 0.9 < 2", error=_largest_displacement,
+                        error_name="largest displacement (m)", bound=5.0))
+    return out
