@@ -361,9 +361,11 @@ def sticks_in_parallel(x: ti.template(), w: ti.template(), sticks: ti.template()
     count_candidates(p0, p1, inc_start, inc, active, share)
     for s in range(s0, s1):
         i, j = sticks[s, 0], sticks[s, 1]
-        delta[s, 0], delta[s, 1] = stick_correction(
-            x[i], x[j], split_inverse_mass(w, i, drag_index, share), split_inverse_mass(w, j, drag_index, share),
-            limits[s, 0], limits[s, 1])
+        delta[s, 0], delta[s, 1] = vec2(0.0, 0.0), vec2(0.0, 0.0)
+        if active[s]:
+            delta[s, 0], delta[s, 1] = stick_correction(
+                x[i], x[j], split_inverse_mass(w, i, drag_index, share),
+                split_inverse_mass(w, j, drag_index, share), limits[s, 0], limits[s, 1])
     move_to_mean(x, p0, p1, inc_start, inc, delta, share)
 
 
@@ -377,10 +379,12 @@ def chains_in_parallel(x: ti.template(), w: ti.template(), chains: ti.template()
     count_candidates(p0, p1, inc_start, inc, active, share)
     for c in range(c0, c1):
         i, j, k = chains[c, 0], chains[c, 1], chains[c, 2]
-        delta[c, 0], delta[c, 1], delta[c, 2] = angle_correction(
-            x[i], x[j], x[k], split_inverse_mass(w, i, drag_index, share),
-            split_inverse_mass(w, j, drag_index, share), split_inverse_mass(w, k, drag_index, share),
-            limits[c, 0], limits[c, 1], vec3(limits[c, 2], limits[c, 3], limits[c, 4]))
+        delta[c, 0], delta[c, 1], delta[c, 2] = vec2(0.0, 0.0), vec2(0.0, 0.0), vec2(0.0, 0.0)
+        if active[c]:
+            delta[c, 0], delta[c, 1], delta[c, 2] = angle_correction(
+                x[i], x[j], x[k], split_inverse_mass(w, i, drag_index, share),
+                split_inverse_mass(w, j, drag_index, share), split_inverse_mass(w, k, drag_index, share),
+                limits[c, 0], limits[c, 1], vec3(limits[c, 2], limits[c, 3], limits[c, 4]))
     move_to_mean(x, p0, p1, inc_start, inc, delta, share)
 
 
