@@ -103,6 +103,18 @@ def test_quadratic_mode_with_beta_one_reproduces_quadratic_deformations(clusters
     assert np.abs(scene.goals() - x).max() < 1e-12
 
 
+def test_more_clusters_let_a_rigid_body_follow_a_bend():
+    """Rigid clusters: one cluster can only rotate the whole body, overlapping clusters rotate
+    each region on its own, so the averaged goals follow a bend ever more closely."""
+    errors = []
+    for k in (1, 2, 3):
+        scene = load(mode="rigid", clusters=k, bodies=1, **dict(FREE, body_size=0.6))
+        x = per_body(scene, lambda b, q: np.stack([q[:, 0], q[:, 1] + 1.5 * q[:, 0] ** 2], axis=1))
+        scene.set_state(x)
+        errors.append(scene.metrics()["shape.rms_error"])
+    assert errors[0] > errors[1] > errors[2] and errors[2] < 0.6 * errors[0]
+
+
 # -- the update ---------------------------------------------------------------------------------------
 @pytest.mark.parametrize("mode,clusters", [("rigid", 1), ("linear", 2), ("quadratic", 1)])
 def test_goal_pull_conserves_linear_and_angular_momentum(mode, clusters):
@@ -163,11 +175,17 @@ def test_squash_recovers_its_rest_shape_and_plastic_clusters_keep_the_dent():
     second after the plate has gone (what remains is the sag under gravity, ~ g dt²/α). With
     plasticity the dent stays."""
     for preset, recovered in (("squash", True), ("plastic", False)):
-        rec = load(preset).run(150)  # the plate presses, holds, rises by t = 1.5 s; 5 s in all
+        scene = load(preset)
+        rec = scene.run(150)  # the plate presses, holds, rises by t = 1.5 s; 5 s in all
         error = rec["shape.rest_rms_error"]
         assert error[(rec["time"] > 0.6) & (rec["time"] < 1.0)].min() > 0.3  # squashed flat
         settled = error[rec["time"] > 4.0]
         assert (settled.max() < 0.01) if recovered else (settled.min() > 0.2), preset
+    # The plastic state keeps the area (det S_p = 1) and stays within c_max of I.
+    s_p = scene.state()["plastic_state"]
+    assert np.abs(np.linalg.det(s_p) - 1).max() < 1e-9
+    assert np.linalg.norm(s_p - np.eye(2), axis=(1, 2)).max() <= scene.p.c_max + 1e-9
+    assert np.linalg.norm(s_p - np.eye(2), axis=(1, 2)).max() > 0.5 * scene.p.c_max  # it did flow
 
 
 # -- parameters -------------------------------------------------------------------------------------
