@@ -142,7 +142,7 @@ def test_forces_are_minus_the_energy_gradient_and_sum_to_zero(material):
 
     def energy(y):
         scene.x.from_numpy(y)
-        scene._metrics = None
+        scene.state_changed(rebase_energy=False)
         return scene.measure()["energy.elastic"]
 
     scene.x.from_numpy(x)

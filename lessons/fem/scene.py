@@ -437,13 +437,6 @@ class Fem(sandbox.Scene):
         # The plate and the mouse do work on the body; without them energy may not grow.
         return None if self.p.plate or self.drag_index >= 0 else 0.5
 
-    def release(self):
-        """Let go of the dragged vertex; the guard then measures energy growth from here, since
-        the mouse has done work on the body."""
-        super().release()
-        self._metrics = None
-        self._reference_energy = self.metrics()["energy.total"]
-
     # -- allocation and state -------------------------------------------------------------------
     def build(self):
         p, X, triangles = self.p, self.X, self.triangles
