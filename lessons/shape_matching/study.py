@@ -3,7 +3,8 @@ and cluster count over dt.
 
 The standard deformation is the ``squash`` preset: a box pressed to 40 % of its height, held and
 released by t = 1.5 s; BODIES of them side by side, so that the run time measures the arithmetic
-rather than the kernel launches. The error is shape.rest_rms_error one second later. With α fixed per step
+rather than the kernel launches. The error is shape.rms_error (the RMS distance of the points from
+their goals) one second later. With α fixed per step
 the pull is a spring of stiffness k = α m / dt² per point, so a smaller dt makes a stiffer body:
 what remains — the sag under gravity, about g dt²/α at the bottom row, and the last of the
 wobble — falls as dt², and the run time rises as 1/dt.
@@ -23,8 +24,8 @@ METHODS = {
 }
 
 
-def rest_error(scene, case):
-    return scene.metrics()["shape.rest_rms_error"]
+def goal_error(scene, case):
+    return scene.metrics()["shape.rms_error"]
 
 
 def study(quick=False):
@@ -35,10 +36,10 @@ def study(quick=False):
     return Study(
         lesson="shape_matching",
         title="shape_matching: recovery from a squash against run time",
-        error_measure=("shape.rest_rms_error (RMS distance of the points from their best rigidly fitted rest "
-                       "shape, relative to the body's RMS radius) of the squash preset 1 s after the plate has "
-                       f"gone (t = {DURATION} s), α = 0.5 per substep."),
+        error_measure=("shape.rms_error (RMS distance of the points from their goals, relative to the body's "
+                       "RMS radius) of 16 boxes of the squash preset 1 s after the plate has gone "
+                       f"(t = {DURATION} s), α = 0.5 per substep."),
         cases=cases,
-        error=rest_error,
+        error=goal_error,
         notes=["α is a fraction per substep, so the stiffness α m/dt² grows as dt shrinks; the sag under "
                "gravity, g dt²/α, sets the floor of the error (slope 2 in dt)."])
