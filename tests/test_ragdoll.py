@@ -100,6 +100,15 @@ def test_free_fall_of_an_unconstrained_particle_is_exact():
     np.testing.assert_allclose(scene.state()["x"], exact, rtol=0, atol=1e-9)
 
 
+def test_velocity_damping_decays_the_verlet_velocity_geometrically():
+    # x' - x = (1 - c)(x - x*) without forces: v_n = (1 - c)^n v_0, c = damping·dt.
+    scene = sandbox.load("ragdoll", "rope", links=1, pin=False, max_stretch=100.0, speed=2.0, gravity=0.0,
+                         damping=3.0, obstacles="", ground=False, walls=False)
+    scene.run(5)
+    n, c = 5 * scene.p.substeps, 3.0 * scene.p.dt
+    np.testing.assert_allclose(scene.state()["v"][:, 0], 2.0 * (1 - c) ** n, rtol=1e-10)
+
+
 @pytest.mark.parametrize("overrides, words", [
     (dict(iterations=0), "iterations"),
     (dict(iterations=-3), "iterations"),
