@@ -55,7 +55,7 @@ def test_rotation_is_proper_for_any_apq_including_singular_and_reflected():
         if b % 4 == 1:
             m = np.outer(rng.normal(size=2), rng.normal(size=2))     # rank 1: points on a line
         elif b % 4 == 2:
-            m = m @ np.diag([1.0, -1.0])                              # a reflection
+            m = rotation(rng.uniform(0, 2 * np.pi)) @ np.diag(rng.uniform(0.5, 2.0, 2) * [1, -1])  # mirrored
         elif b % 4 == 3 and b < 20:
             m = np.zeros((2, 2))                                      # every point on one spot
         maps.append(m)
