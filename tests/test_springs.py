@@ -53,7 +53,7 @@ def test_one_spring_period_with_verlet():
 
 
 def test_chain_oscillates_at_its_normal_mode_frequency():
-    scene = sandbox.load("springs", "chain", bend=False)
+    scene = sandbox.load("springs", "chain")
     omega = scene.mode_frequency()
     assert omega == pytest.approx(2 * math.sqrt(K / M) * math.sin(math.pi / 30))
     middle = scene.n_points // 2

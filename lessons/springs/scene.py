@@ -524,7 +524,8 @@ class Springs(sandbox.Scene):
         "inversion": dict(_jelly, angle=0.0, origin_y=0.0, obstacle=True, obstacle_y=1.2, obstacle_radius=0.35,
                           obstacle_speed=1.0, obstacle_stop=0.38, k_d=0.5, friction=2.0),
         "structural_only": dict(_jelly, shear=False, bend=False),
-        "chain": dict(nx=16, ny=1, spacing=0.1, origin_x=-0.75, origin_y=1.0, pin="ends", gravity=0.0, drag=0.0,
+        "chain": dict(nx=16, ny=1, spacing=0.1, origin_x=-0.75, origin_y=1.0, pin="ends", bend=False, gravity=0.0,
+                      drag=0.0,
                       ground=False, k_s=100.0, k_d=0.0, mass=0.01, mode=1, amplitude=0.02, integrator="verlet",
                       dt=1e-3, substeps=10),
         "big_cloth": dict(nx=128, ny=128, spacing=1 / 127, mass=0.002 / 16, dt=1 / 12000, substeps=200),
@@ -639,7 +640,8 @@ class Springs(sandbox.Scene):
 
     def mode_frequency(self):
         """ω of the chain's excited mode (rad/s): ends fixed 2 √(k/m) sin(n π/(2 (N - 1))), ends free
-        2 √(k/m) sin(n π/(2 N)) (N points, nearest-neighbour springs: bend springs off)."""
+        2 √(k/m) sin(n π/(2 N)) (N points, nearest-neighbour springs: with bend springs on, as
+        ``sandbox.load("springs", "chain", bend=True)``, the modes are others)."""
         p = self.p
         steps = p.nx - 1 if p.pin == "ends" else p.nx
         return 2.0 * math.sqrt(p.k_s / p.mass) * math.sin(p.mode * math.pi / (2 * steps))

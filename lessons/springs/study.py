@@ -18,7 +18,7 @@ from .scene import INTEGRATORS, STABILITY_LIMITS
 
 SETUPS = {
     # name: (preset, overrides, frame time (s), frames, substeps per frame swept)
-    "chain": ("chain", dict(bend=False), 0.01, 20, (1, 2, 4, 8, 16, 32)),
+    "chain": ("chain", {}, 0.01, 20, (1, 2, 4, 8, 16, 32)),
     "cloth": ("cloth", dict(nx=16, ny=16, spacing=1 / 15, mass=0.008), 1 / 60, 12, (1, 2, 5, 10, 20, 40, 80)),
 }
 QUICK_SUBSTEPS = {"chain": (2, 8, 32), "cloth": (5, 20, 80)}
@@ -53,9 +53,9 @@ def chain_highest_frequency(scene):
 
 def stays_bounded(integrator, z, steps=5000, seed=0):
     """Whether the chain at dt = z/ω_max keeps every point within 1000× its starting displacement."""
-    probe = sandbox.load("springs", "chain", bend=False, mode=0)
+    probe = sandbox.load("springs", "chain", mode=0)
     dt = z / chain_highest_frequency(probe)
-    scene = sandbox.load("springs", "chain", bend=False, mode=0, integrator=integrator, dt=dt, substeps=100,
+    scene = sandbox.load("springs", "chain", mode=0, integrator=integrator, dt=dt, substeps=100,
                          cg_tolerance=1e-10)
     rest = scene.network.points
     free = np.ones(len(rest), bool)
