@@ -44,6 +44,13 @@ def shape_matrix(x: ti.template(), tri):
 
 
 @ti.func
+def deformation_gradient(x0, x1, x2, Dm_inv):
+    """F = D_s D_m⁻¹ with D_s = [x₁ − x₀, x₂ − x₀] (columns) from the corners' positions."""
+    Ds = mat2([[x1.x - x0.x, x2.x - x0.x], [x1.y - x0.y, x2.y - x0.y]])
+    return Ds @ Dm_inv
+
+
+@ti.func
 def shape_gradient(Dm_inv, corner):
     """∇N_c of the linear shape functions (F = Σ_c x_c ⊗ ∇N_c): the rows of D_m⁻¹ for corners 1
     and 2, minus their sum for corner 0."""
@@ -90,7 +97,8 @@ def vertex_force(x: ti.template(), triangles: ti.template(), rest_inverse: ti.te
     f = vec2(0.0)
     for k in range(adjacency_start[i], adjacency_start[i + 1]):
         e, c = adjacency[k] // 3, adjacency[k] % 3
-        F = shape_matrix(x, triangles[e]) @ rest_inverse[e]
+        tri = triangles[e]
+        F = deformation_gradient(x[tri[0]], x[tri[1]], x[tri[2]], rest_inverse[e])
         f += corner_force(piola_stress(F, material, mu, lam), rest_inverse[e], rest_area[e], c)
     return f
 
@@ -205,7 +213,8 @@ def implicit_system(x: ti.types.ndarray(), v: ti.types.ndarray(), triangles: ti.
     triangle's 6×6 stiffness (from the definite ∂P/∂F, stored here as 3×3 blocks for the CG
     products); rhs and the Jacobi diagonal. Pinned and dragged vertices keep Δv = 0."""
     for e in triangles:
-        F = shape_matrix(x, triangles[e]) @ rest_inverse[e]
+        tri = triangles[e]
+        F = deformation_gradient(x[tri[0]], x[tri[1]], x[tri[2]], rest_inverse[e])
         store_element_stiffness(stiffness, e, F, rest_inverse[e], rest_area[e], material, mu, lam)
     for i in x:
         if pinned[i] != 0 or i == drag_index:
