@@ -292,6 +292,18 @@ def test_a_dragged_point_reaches_the_mouse_in_one_frame(integrator):
     assert np.isfinite(scene.state()["x"]).all()
 
 
+def test_a_pin_dragged_and_released_stays_where_the_mouse_left_it():
+    scene = sandbox.load("springs", "cloth", nx=8, ny=8, spacing=0.1)
+    corner = int(scene.network.pinned[0])
+    target = scene.state()["x"][corner] + [-0.1, 0.05]
+    assert scene.grab(scene.state()["x"][corner]) == corner
+    scene.drag(target)
+    scene.step()
+    scene.release()
+    scene.run(3)
+    np.testing.assert_allclose(scene.state()["x"][corner], target, atol=1e-9)
+
+
 # -- determinism and the command line --------------------------------------------------------------
 @pytest.mark.parametrize("preset, overrides", [("jelly", dict(serial_points=0)),
                                                ("cloth", dict(integrator="implicit_euler", nx=12, ny=12))])

@@ -750,6 +750,12 @@ class Springs(sandbox.Scene):
         self._cg_residuals.append(residual)
         implicit_finish(self.x, self.v, self.dv, self.kinematic, c, self.drag_index, p.ground, p.obstacle)
 
+    def release(self):
+        """Let go of the dragged point; a pinned one stays where the mouse left it."""
+        if self.drag_index in self.network.pinned:
+            set_velocity(self.v, self.drag_index, 0.0, 0.0)
+        super().release()
+
     # -- measuring -------------------------------------------------------------------------------
     def measure(self):
         p = self.p
