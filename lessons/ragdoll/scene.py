@@ -471,8 +471,7 @@ def measure_terms(x: ti.types.ndarray(), x_prev: ti.types.ndarray(), mass: ti.ty
 # -- the scene ----------------------------------------------------------------------------------------
 @sandbox.register("ragdoll")
 class Ragdoll(sandbox.Scene):
-    """The lecture's ragdoll (or a rope, or a crowd of ragdolls) under gravity, falling on stairs,
-    walls, the ground and circular obstacles."""
+    """The lecture's Verlet ragdoll (or a crowd of them, or a rope) on stairs, walls and obstacles."""
 
     PARAMS = (
         Param("solver", "jacobi", "distance/angle constraints in parallel (jacobi: each point moves "
