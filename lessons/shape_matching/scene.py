@@ -37,6 +37,10 @@ LAYOUTS = ("drop", "row", "plate", "pile", "scrambled")
 DET_MIN = 0.1
 #: Height of the plate when there is none.
 NO_PLATE = 1e30
+#: Under-relaxation ω of the body-body pushes: a point's contacts overlap in what they correct (two
+#: points below it both push it up), so their Jacobi sum over-corrects and piles jitter; ω = 0.7
+#: calms a 200-body pile about threefold (kinetic energy) without letting it sink deeper.
+CONTACT_RELAXATION = 0.7
 
 
 # -- formulas -----------------------------------------------------------------------------------
@@ -201,9 +205,9 @@ def boundary_penetration(x, radius: float, half_width: float, plate_y: float,
 def contact_response(xi, vi, xj, vj, mi: float, mj: float, side: float, radius: float, friction: float,
                      dt: float):
     """Points i and j of different bodies closer than 2r, d = |x_i - x_j|, n = (x_i - x_j)/d: i
-    takes its mass share m_j/(m_i + m_j) of the overlap, Δx_i = share (2r - d) n (j takes the rest
-    when it gathers i: Jacobi, no atomics), and its velocity follows, Δv_i = Δx_i/dt, as in
-    position-based dynamics. Friction: the tangential relative velocity loses at most μ |Δv_i|.
+    takes its mass share m_j/(m_i + m_j) of the overlap, Δx_i = ω share (2r - d) n with the
+    under-relaxation ω = CONTACT_RELAXATION (j takes the rest when it gathers i: Jacobi, no
+    atomics), and its velocity follows, Δv_i = Δx_i/dt, as in position-based dynamics. Friction: the tangential relative velocity loses at most μ |Δv_i|.
     Coincident points (d = 0, e.g. two points clamped into the same corner) are parted vertically,
     n = (0, side) with side = ±1 by the order of i and j, so that they never stick together."""
     dx, dv = vec2(0.0), vec2(0.0)
@@ -215,7 +219,7 @@ def contact_response(xi, vi, xj, vj, mi: float, mj: float, side: float, radius: 
         if d > 0.0:
             n = offset / d
         share = mj / (mi + mj)
-        dx = share * (2.0 * radius - d) * n
+        dx = CONTACT_RELAXATION * share * (2.0 * radius - d) * n
         dv = dx / dt
         rel = vi - vj
         tangential = rel - rel.dot(n) * n
