@@ -45,21 +45,30 @@ def _block_range(block, n, blocks):
     return block * n // blocks, (block + 1) * n // blocks
 
 
+# The kernels take few arguments on purpose (each costs ~5-10 µs of Python per launch): the vectors
+# r, p, s that only the solver sees share one array ``work`` (rows R, P, S), and the block sums
+# share ``sums``, one row per block: (r, u) in two slots (this iteration's and the next's), (r, r),
+# (b, b) and δ = (w, u).
+R, P, S = 0, 1, 2
+RU, RR, BB, DELTA = 0, 2, 3, 4
+
+
 @ti.kernel
 def _start(b: ti.types.ndarray(), ax: ti.types.ndarray(), diagonal: ti.types.ndarray(),
-           r: ti.types.ndarray(), u: ti.types.ndarray(), sums: ti.types.ndarray(), n: int, blocks: int):
-    """r = b - A x,  u = M⁻¹ r;  block sums of (r, u), (r, r) and (b, b) into columns 0, 2, 3."""
+           work: ti.types.ndarray(), u: ti.types.ndarray(), sums: ti.types.ndarray()):
+    """r = b - A x,  u = M⁻¹ r;  block sums of (r, u) (slot 0), (r, r) and (b, b)."""
+    n, blocks = b.shape[0], sums.shape[0]
     for block in range(blocks):
         lo, hi = _block_range(block, n, blocks)
         ru, rr, bb = 0.0, 0.0, 0.0
         for i in range(lo, hi):
             ri = b[i] - ax[i]
             ui = ri / diagonal[i]
-            r[i], u[i] = ri, ui
+            work[R, i], u[i] = ri, ui
             ru += ri.dot(ui)
             rr += ri.dot(ri)
             bb += b[i].dot(b[i])
-        sums[block, 0], sums[block, 2], sums[block, 3] = ru, rr, bb
+        sums[block, RU], sums[block, RR], sums[block, BB] = ru, rr, bb
 
 
 @ti.func
@@ -72,39 +81,39 @@ def _total(sums: ti.template(), column, blocks):
 
 
 @ti.kernel
-def _iterate(x: ti.types.ndarray(), r: ti.types.ndarray(), u: ti.types.ndarray(), w: ti.types.ndarray(),
-             p: ti.types.ndarray(), s: ti.types.ndarray(), diagonal: ti.types.ndarray(),
-             sums: ti.types.ndarray(), delta: ti.types.ndarray(), scalars: ti.types.ndarray(), first: int,
-             slot: int, n: int, blocks: int):
-    """One iteration after w = A u. ``sums[:, slot]`` holds the block sums of γ = (r, u); the
-    iteration writes the new ones to column 1 - slot, the block sums of (r, r) to column 2, and
-    (γ, α) to ``scalars[1 - slot]`` for the next iteration's β."""
+def _iterate(x: ti.types.ndarray(), work: ti.types.ndarray(), u: ti.types.ndarray(), w: ti.types.ndarray(),
+             diagonal: ti.types.ndarray(), sums: ti.types.ndarray(), scalars: ti.types.ndarray(), iteration: int):
+    """Iteration ``iteration`` (0, 1, ...) after w = A u. Its (r, u) block sums are in slot
+    iteration % 2; it writes the next ones to the other slot, and (γ, α) to that row of
+    ``scalars`` for the next iteration's β."""
+    n, blocks = x.shape[0], sums.shape[0]
+    slot, first = iteration % 2, iteration == 0
     for block in range(blocks):  # block sums of δ = (w, u)
         lo, hi = _block_range(block, n, blocks)
         acc = 0.0
         for i in range(lo, hi):
             acc += w[i].dot(u[i])
-        delta[block, 0] = acc
+        sums[block, DELTA] = acc
     for block in range(blocks):  # α, β (the same in every block), then the vectors
-        gamma, delta_total = _total(sums, slot, blocks), _total(delta, 0, blocks)
-        alpha, beta = gamma / delta_total, 0.0
-        if first == 0:
+        gamma, delta = _total(sums, RU + slot, blocks), _total(sums, DELTA, blocks)
+        alpha, beta = gamma / delta, 0.0
+        if not first:
             beta = gamma / scalars[slot, 0]
-            alpha = gamma / (delta_total - beta * gamma / scalars[slot, 1])
+            alpha = gamma / (delta - beta * gamma / scalars[slot, 1])
         lo, hi = _block_range(block, n, blocks)
         ru, rr = 0.0, 0.0
         for i in range(lo, hi):
             pi, si = u[i], w[i]
-            if first == 0:  # (the first iteration never reads p and s: they may hold anything)
-                pi += beta * p[i]
-                si += beta * s[i]
-            ri = r[i] - alpha * si
+            if not first:  # (the first iteration never reads p and s: they may hold anything)
+                pi += beta * work[P, i]
+                si += beta * work[S, i]
+            ri = work[R, i] - alpha * si
             ui = ri / diagonal[i]
-            p[i], s[i], r[i], u[i] = pi, si, ri, ui
+            work[P, i], work[S, i], work[R, i], u[i] = pi, si, ri, ui
             x[i] += alpha * pi
             ru += ri.dot(ui)
             rr += ri.dot(ri)
-        sums[block, 1 - slot], sums[block, 2] = ru, rr
+        sums[block, RU + 1 - slot], sums[block, RR] = ru, rr
         if block == 0:
             scalars[1 - slot, 0], scalars[1 - slot, 1] = gamma, alpha
 
@@ -125,9 +134,9 @@ class ConjugateGradient:
                 return ti.ndarray(dtype=get(dtype), shape=shape)
         self.n = int(n)
         self.blocks = max(1, min(BLOCKS, self.n))
-        self.r, self.u, self.w, self.p, self.s = (array(f"cg.{name}", self.n, "vec2") for name in "ruwps")
-        self._sums = np.zeros((self.blocks, 4), dtype=np_float())  # (r, u) in two slots, (r, r), (b, b)
-        self._delta = np.zeros((self.blocks, 1), dtype=np_float())
+        self.u, self.w = (array(f"cg.{name}", self.n, "vec2") for name in "uw")
+        self.work = array("cg.rps", (3, self.n), "vec2")  # r, p, s
+        self._sums = np.zeros((self.blocks, 5), dtype=np_float())
         self._scalars = np.zeros((2, 2), dtype=np_float())  # (γ, α) of the last iteration, two slots
 
     def solve(self, matvec, diagonal, b, x, tolerance=1e-6, max_iterations=200):
@@ -136,19 +145,17 @@ class ConjugateGradient:
         matvec(p, out): launches out = A p (ndarrays of n vec2). diagonal: the diagonal of A as
         n vec2, all positive. b, x: ndarrays of n vec2; x is overwritten with the solution.
         """
-        n, blocks, sums = self.n, self.blocks, self._sums
+        sums = self._sums
         matvec(x, self.w)
-        _start(b, self.w, diagonal, self.r, self.u, sums, n, blocks)
+        _start(b, self.w, diagonal, self.work, self.u, sums)
         totals = sums.astype(np.float64).sum(axis=0)
-        scale = np.sqrt(totals[3]) if totals[3] > 0 else 1.0
-        residual, gamma = np.sqrt(totals[2]) / scale, totals[0]
+        scale = np.sqrt(totals[BB]) if totals[BB] > 0 else 1.0
+        residual, gamma = np.sqrt(totals[RR]) / scale, totals[RU]
         iterations = 0
         while residual > tolerance and iterations < max_iterations and gamma > 0:
-            slot = iterations % 2
             matvec(self.u, self.w)
-            _iterate(x, self.r, self.u, self.w, self.p, self.s, diagonal, sums, self._delta, self._scalars,
-                     int(iterations == 0), slot, n, blocks)
+            _iterate(x, self.work, self.u, self.w, diagonal, sums, self._scalars, iterations)
             totals = sums.astype(np.float64).sum(axis=0)
-            residual, gamma = np.sqrt(totals[2]) / scale, totals[1 - slot]
+            residual, gamma = np.sqrt(totals[RR]) / scale, totals[RU + 1 - iterations % 2]
             iterations += 1
         return iterations, float(residual)
