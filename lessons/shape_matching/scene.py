@@ -552,7 +552,7 @@ class ShapeMatching(sandbox.Scene):
         "squash": dict(layout="plate", bodies=1, body_size=0.8, collisions=False, alpha=0.5, beta=0.3,
                        damping=20.0, box_height=1.5),
         "pile": dict(layout="pile", bodies=200, body_size=0.32, radius=0.02, box_width=6.0, box_height=8.0,
-                     dt=1 / 600, alpha=0.3, beta=0.3, substeps=10),
+                     dt=1 / 600, alpha=0.3, beta=0.3, substeps=20),
         "extreme": dict(layout="scrambled", bodies=12, mode="all", alpha=1.0, dt=0.05, substeps=1,
                         beta=0.5, preserve_area=False),
         "plastic": dict(layout="plate", bodies=1, body_size=0.8, collisions=False, alpha=0.5, beta=0.3,
