@@ -22,6 +22,7 @@ import taichi as ti
 
 import sandbox
 from sandbox import Param, ParamError
+from sandbox.mechanics import kinetic_energy, potential_energy
 from sandbox.cg import ConjugateGradient
 
 from . import mesh as meshes
@@ -160,18 +161,6 @@ def symplectic_euler_step(x, v, f, m: float, dt: float, gravity: float, damping:
     """v' = v + dt (f/m + a_ext(v));  x' = x + dt v'."""
     v_new = v + dt * (f / m + external_acceleration(v, gravity, damping))
     return x + dt * v_new, v_new
-
-
-@ti.func
-def kinetic_energy(m: float, v):
-    """E_k = m |v|² / 2."""
-    return 0.5 * m * v.dot(v)
-
-
-@ti.func
-def potential_energy(m: float, x, gravity: float):
-    """E_p = m g y (zero at the ground, y = 0)."""
-    return m * gravity * x.y
 
 
 # -- kernels: one parallel loop per substep and per CG product (a loop costs ~50 µs to launch) ----

@@ -10,6 +10,7 @@ import taichi as ti
 
 import sandbox
 from sandbox import Param
+from sandbox.mechanics import kinetic_energy, potential_energy
 
 vec2 = sandbox.vec2
 
@@ -75,18 +76,6 @@ def collide(x, v, radius: float, half_width: float, restitution: float, friction
                     v.x = -restitution * v.x
                     v.y = ti.math.sign(v.y) * ti.max(ti.abs(v.y) - friction * impulse, 0.0)
     return x, v
-
-
-@ti.func
-def kinetic_energy(m: float, v):
-    """E_k = m |v|² / 2."""
-    return 0.5 * m * v.dot(v)
-
-
-@ti.func
-def potential_energy(m: float, x, gravity: float):
-    """E_p = m g y (zero at the ground, y = 0)."""
-    return m * gravity * x.y
 
 
 # -- kernels: loop over particles, and over the substeps of a frame inside each particle --------

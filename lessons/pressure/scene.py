@@ -20,6 +20,7 @@ import taichi as ti
 
 import sandbox
 from sandbox import Param
+from sandbox.mechanics import potential_energy
 
 vec2 = sandbox.vec2
 
@@ -99,12 +100,6 @@ def contact_force(depth: float, normal, v_rel, k_c: float, c_n: float, mu: float
     v_n = v_rel.dot(normal)
     f_n = ti.max(k_c * depth - c_n * v_n, 0.0)
     return f_n * normal + friction_force(f_n, v_rel - v_n * normal, mu, m, dt)
-
-
-@ti.func
-def potential_energy(m: float, x, gravity: float):
-    """E_p = m g y (zero at the ground, y = 0)."""
-    return m * gravity * x.y
 
 
 @ti.func

@@ -22,6 +22,7 @@ import taichi as ti
 
 import sandbox
 from sandbox import Param, ParamError
+from sandbox.mechanics import kinetic_energy, potential_energy
 
 from . import model
 
@@ -230,18 +231,6 @@ def penetration(p, r: float, ground: ti.template(), walls: ti.template(), obstac
 def verlet_velocity(x, x_prev, dt: float):
     """v = (x - x*) / dt: Verlet's implicit velocity."""
     return (x - x_prev) / dt
-
-
-@ti.func
-def kinetic_energy(m: float, v):
-    """E_k = m |v|² / 2."""
-    return 0.5 * m * v.dot(v)
-
-
-@ti.func
-def potential_energy(m: float, x, gravity: float):
-    """E_p = m g y (zero at the ground, y = 0)."""
-    return m * gravity * x.y
 
 
 @ti.func
