@@ -3,7 +3,10 @@
 Symplectic Euler is stable for dt·ω <= √(4 - 2γ dt) on the stiffest mode, whose ω the scene bounds
 by ω² <= (4 (k_s + k_bend) + P + k_contact)/m (see Pressure.stability_limit). A bound, not an
 equality: the cases sit clearly on one side of it. The crush presses a balloon flat between plates,
-where only the gas, P = nRT/A, keeps the area from vanishing.
+where only the gas, P = nRT/A, keeps the area from vanishing; slammed shut at 5 m/s the points
+sink v √(m/k_contact) = 0.8 cm into the plates, less than an edge (2.7 cm), and the shell neither
+folds nor nears the floor of P. (Faster still it folds: at 8 m/s for a moment, at 12 m/s it turns
+inside out, A falls to the floor and the gas blows it up — the guard stops that run on NaN.)
 """
 import sandbox
 from sandbox.report import HardCase
@@ -28,9 +31,16 @@ def cases(quick=False):
         HardCase("symplectic_euler", "hard at dt = 1/6000 s, dt·ω = 1.67", "hard",
                  dict(dt=1 / 6000, substeps=100), frames, "stable", "dt·ω <= √(4 - 2γdt) = 1.97",
                  error=_energy_growth, error_name="energy growth / E_scale", bound=0.01),
+        HardCase("symplectic_euler", "hard just below the limit: dt = 1/5400 s, dt·ω = 1.86", "hard",
+                 dict(dt=1 / 5400, substeps=90), frames, "stable", "dt·ω <= √(4 - 2γdt) = 1.96",
+                 error=_energy_growth, error_name="energy growth / E_scale", bound=0.01),
         HardCase("symplectic_euler", "contact 50× stiffer: k_contact = 1e5 N/m, dt·ω = 3.9 on landing",
                  "default", dict(k_contact=1e5), frames, "stopped", "dt·ω <= √(4 - 2γdt) = 1.83"),
         HardCase("symplectic_euler", "crush: plates closed to a zero gap", "crush", {},
                  60 if quick else 120, "stable", "P = nRT/A grows as A falls: A stays > 0",
                  error=_area_shrink, error_name="A0 / area.min", bound=1e3),
+        HardCase("symplectic_euler", "plates slam shut at 5 m/s, 17× the crush",
+                 "crush", dict(plate_speed=5.0), frames, "stable",
+                 "dt·ω = 1.18 <= 1.83: the limit does not depend on speed", error=_area_shrink,
+                 error_name="A0 / area.min", bound=1e3),
     ]
