@@ -19,27 +19,36 @@ def cell_of(x, x0: float, y0: float, h: float, nx: int, ny: int):
     return i, j
 
 
+@ti.func
+def cell_index(x, birth: ti.template(), pouring: ti.template(), t: float, i, x0: float, y0: float,
+               h: float, nx: int, ny: int):
+    """c = i_cell ny + j_cell for a particle in the beer; nx ny (the parking cell) before it is poured."""
+    c = nx * ny
+    if not ti.static(pouring) or birth[i] <= t:
+        ci, cj = cell_of(x, x0, y0, h, nx, ny)
+        c = ci * ny + cj
+    return c
+
+
 @ti.kernel
 def build_grid(x: ti.types.ndarray(), birth: ti.types.ndarray(), pouring: ti.template(), t: float,
                cell_count: ti.types.ndarray(), cell_start: ti.types.ndarray(),
                order: ti.types.ndarray(), x0: float, y0: float, h: float, nx: int, ny: int):
-    """Counting sort of the active particles into cells: cell c holds order[cell_start[c] :
-    cell_start[c + 1]], ascending particle indices."""
+    """Counting sort of the particles into cells: cell c holds order[cell_start[c] :
+    cell_start[c + 1]], ascending particle indices. Particles not yet poured go to an extra last
+    cell that no neighbour window visits, so ``order`` is a permutation of all particles: the
+    kernels loop over it, and particles of one cell, sharing their neighbours, run together."""
     for c in cell_count:
         cell_count[c] = 0
     for i in x:
-        if not ti.static(pouring) or birth[i] <= t:
-            ci, cj = cell_of(x[i], x0, y0, h, nx, ny)
-            ti.atomic_add(cell_count[ci * ny + cj], 1)
+        ti.atomic_add(cell_count[cell_index(x[i], birth, pouring, t, i, x0, y0, h, nx, ny)], 1)
     ti.loop_config(serialize=True)
-    for c in range(nx * ny):
+    for c in range(nx * ny + 1):
         cell_start[c + 1] = cell_start[c] + cell_count[c]
         cell_count[c] = 0  # becomes the fill cursor of the scatter
     for i in x:
-        if not ti.static(pouring) or birth[i] <= t:
-            ci, cj = cell_of(x[i], x0, y0, h, nx, ny)
-            c = ci * ny + cj
-            order[cell_start[c] + ti.atomic_add(cell_count[c], 1)] = i
+        c = cell_index(x[i], birth, pouring, t, i, x0, y0, h, nx, ny)
+        order[cell_start[c] + ti.atomic_add(cell_count[c], 1)] = i
     for c in cell_count:
         # Insertion sort of the cell's slice: the scatter's order depends on thread timing.
         first, last = cell_start[c], cell_start[c + 1]

@@ -205,8 +205,9 @@ class BeerGlass(sandbox.Scene):
         self.grid_origin = (-0.5 * reach - self.support, -self.support)
         self.nx = int(math.ceil(reach / self.support)) + 3
         self.ny = int(math.ceil(p.glass_height / self.support)) + 3
-        self.cell_count = self.array("cell_count", self.nx * self.ny, "int")
-        self.cell_start = self.array("cell_start", self.nx * self.ny + 1, "int")
+        # One more cell than the grid: where particles wait before they are poured.
+        self.cell_count = self.array("cell_count", self.nx * self.ny + 1, "int")
+        self.cell_start = self.array("cell_start", self.nx * self.ny + 2, "int")
         self.order = self.array("order", n, "int")
         self.terms = self.array("terms", (n, 7))
         if p.bubbles:

@@ -138,7 +138,8 @@ def wcsph_density(x: ti.types.ndarray(), birth: ti.types.ndarray(), pouring: ti.
                   rho: ti.types.ndarray(), pressure: ti.types.ndarray(), stats: ti.types.ndarray(),
                   m: float, h: float, rho0: float, sound_speed: float,
                   walls: ti.template(), hb: float, slope: float, height: float):
-    for i in x:
+    for s in order:  # cell by cell: neighbours shared by consecutive particles stay in cache
+        i = order[s]
         if i == 0:  # the force kernel after this one takes the maxima of |v|, |a| and ρ anew
             stats[0], stats[1], stats[2] = 0.0, 0.0, 0.0
         if is_active(birth, pouring, i, t):
@@ -165,7 +166,8 @@ def wcsph_forces(x: ti.types.ndarray(), v: ti.types.ndarray(), kind: ti.types.nd
                  dt: float, gx: float, gy: float, foam_weight: float, m: float, h: float, rho0: float,
                  mu: float, margin: float, walls: ti.template(), hb: float, slope: float, height: float,
                  drag_index: int, drag_x: float, drag_y: float):
-    for i in x:
+    for s in order:  # cell by cell: neighbours shared by consecutive particles stay in cache
+        i = order[s]
         xi, vi = x[i], v[i]
         if is_active(birth, pouring, i, t):
             p_i, rho_i = pressure[i], rho[i]
@@ -274,7 +276,8 @@ def pbf_lambda(x_pred: ti.types.ndarray(), birth: ti.types.ndarray(), pouring: t
                m: float, h: float, rho0: float, relaxation: float,
                walls: ti.template(), hb: float, slope: float, height: float):
     """λ_i = -C_i / (Σ_k |∇_k C_i|² + ε/h²), C_i = max(ρ_i/ρ0 - 1, 0) (Macklin & Müller, eq. 11)."""
-    for i in x_pred:
+    for s in order:  # cell by cell: neighbours shared by consecutive particles stay in cache
+        i = order[s]
         if is_active(birth, pouring, i, t):
             xi = x_pred[i]
             rho_i = wall_density(xi, h, rho0, walls, hb, slope, height)
@@ -303,7 +306,8 @@ def pbf_project(x_pred: ti.types.ndarray(), birth: ti.types.ndarray(), pouring: 
                 walls: ti.template(), hb: float, slope: float, height: float):
     """Δx_i = ω ((m/ρ0) Σ_j (λ_i + λ_j) ∇W_spiky(x_i - x_j) + λ_i ∇ρ_wall/ρ0), kept in the glass;
     ω < 1 under-relaxes the Jacobi sweep, which with ~15 neighbours per particle overshoots."""
-    for i in x_pred:
+    for s in order:  # cell by cell: neighbours shared by consecutive particles stay in cache
+        i = order[s]
         xi = x_pred[i]
         if is_active(birth, pouring, i, t):
             lam_i = lam[i]
@@ -428,7 +432,8 @@ def measure_terms(x: ti.types.ndarray(), v: ti.types.ndarray(),
                   walls: ti.template(), hb: float, slope: float, height: float):
     """Per particle: kinetic ½ m v², potential -m g·x, internal m e(ρ), compression
     max(ρ/ρ0 - 1, 0), neighbour count, outside the glass (1/0), active (1/0)."""
-    for i in x:
+    for s in order:  # cell by cell: neighbours shared by consecutive particles stay in cache
+        i = order[s]
         for q in ti.static(range(7)):
             out[i, q] = 0.0
         if is_active(birth, pouring, i, t):
