@@ -104,8 +104,9 @@ def _unit(name, arg_names, shape, patterns):
         wrong = bad | ~_close(np.where(np.isfinite(got), got, 0.0), want)
         if not wrong.any():
             return 1.0, f"{name}: all {len(got)} cases match, the degenerate ones too"
-        named = [k for k in labels[name] if wrong[k]]
-        k = named[0] if named else int(np.argmax(np.abs(np.nan_to_num(got - want, nan=np.inf)).reshape(len(got), -1).max(axis=1)))
+        named = [k for k in labels[name] if wrong[k]]  # a degenerate case says most
+        err = np.abs(np.nan_to_num(got - want, nan=np.inf)).reshape(len(got), -1).max(axis=1)
+        k = named[0] if named else int(np.argmax(err))
         where = f" ({labels[name][k]})" if k in labels[name] else ""
         text = (f"{name}: {int(wrong.sum())} of {len(got)} cases are wrong"
                 + (f", {int(bad.sum())} of them NaN or infinite" if bad.any() else "")
@@ -118,9 +119,9 @@ def _unit(name, arg_names, shape, patterns):
 
 
 def _undamped(args, want):
-    """The lesson's spring force with k_d = 0."""
+    """The lesson's spring force with k_d (its last argument) = 0."""
     args = list(args)
-    args[6] = np.zeros_like(args[6])
+    args[-1] = np.zeros_like(args[-1])
     return map_function(REFERENCE["spring_force"], args, [(2,)])[0]
 
 
@@ -181,19 +182,22 @@ def _breathing(sub, seconds=1.5, kick=0.05):
     scene.v.from_numpy(kick * x0 / np.linalg.norm(x0, axis=1, keepdims=True))
     scene.state_changed()
     seen_area = float(scene.area.to_numpy()[0])  # the student's shoelace, on the regular N-gon
-    t, radius, area = [0.0], [float(np.linalg.norm(x0, axis=1).mean())], [ring_area(x0)]
+    t, radius, spread, area = [0.0], [float(np.linalg.norm(x0, axis=1).mean())], [0.0], [ring_area(x0)]
     for _ in range(round(seconds / p.dt)):
         scene.time += scene.advance()
         x = scene.x.to_numpy().astype(np.float64)
         if not np.all(np.isfinite(x)):
             break
         t.append(scene.time)
-        radius.append(float(np.linalg.norm(x - x.mean(axis=0), axis=1).mean()))
-        area.append(ring_area(x))
+        with np.errstate(over="ignore", invalid="ignore"):  # a balloon blowing up, before it is NaN
+            distance = np.linalg.norm(x - x.mean(axis=0), axis=1)
+            radius.append(float(distance.mean()))
+            spread.append(float(distance.std() / distance.mean()))
+            area.append(ring_area(x))
     r_eq = lesson.equilibrium_radius(p.nRT, p.radius, p.n_points, p.k_s)
-    run = dict(scene=scene, t=np.array(t), r=np.array(radius), area=np.array(area), finite=len(t) > round(seconds / p.dt),
-               r_eq=r_eq, a_eq=lesson.regular_polygon_area(r_eq, p.n_points), seen_ratio=seen_area / ring_area(x0),
-               s1=math.sin(math.pi / p.n_points))
+    run = dict(scene=scene, t=np.array(t), r=np.array(radius), spread=np.array(spread), area=np.array(area),
+               finite=len(t) > round(seconds / p.dt), r_eq=r_eq, a_eq=lesson.regular_polygon_area(r_eq, p.n_points),
+               seen_ratio=seen_area / ring_area(x0), s1=math.sin(math.pi / p.n_points))
     _breathing_runs[id(sub)] = run
     return run
 
@@ -208,12 +212,12 @@ def _broken_breathing(run):
                 f"ring, so P = nRT / A_floor blows the balloon apart{ended} — is the shoelace area's orientation wrong?")
     if a.min() < 0.5:
         k = int(np.argmax(run["area"] < 0.5 * run["a_eq"]))
-        if run["r"][k] < 0.85 * run["r_eq"]:  # round, and shrinking as a whole
+        if run["spread"][k] < 0.1:  # still round: shrinking as a whole
             return (f"the balloon collapses inwards: its area fell below A_eq / 2 after {run['t'][k]:.3f} s{ended} — "
                     "the gas must push outwards (is the pressure force's sign flipped?)")
-        return (f"the shell crumples: its area fell below A_eq / 2 after {run['t'][k]:.3f} s while its mean radius "
-                f"stayed {run['r'][k] / run['r_eq']:.2f} R_eq{ended} — neighbouring points zig-zag apart: do the "
-                "springs pull stretched points together (the sign of the spring force)?")
+        return (f"the shell crumples: its area fell below A_eq / 2 after {run['t'][k]:.3f} s, its points' distances "
+                f"from the centre spread by {100 * run['spread'][k]:.0f}%{ended} — neighbouring points zig-zag "
+                "apart: does the spring pull stretched points together, and its damping oppose (v_i - v_j)·d̂?")
     if a.max() > 2.0:
         return (f"the balloon flies apart: its area grew to {a.max():.3g} A_eq{ended} — do the springs pull "
                 "stretched points together?")
