@@ -647,7 +647,7 @@ class Springs(sandbox.Scene):
         return 2.0 * math.sqrt(p.k_s / p.mass) * math.sin(p.mode * math.pi / (2 * steps))
 
     def initialize(self):
-        self._cg_iterations, self._cg_residuals, self._dragged = [], [], False
+        self._cg_iterations, self._cg_residuals = [], []
         self.set_state(self.initial_positions(), np.zeros((self.n_points, 2)))
 
     def set_state(self, x, v):
@@ -661,9 +661,7 @@ class Springs(sandbox.Scene):
         if self.p.integrator == "verlet":
             accelerations(self.x, self.v, self.a, self.kinematic, *self.adjacency, self.coefficients(self.time),
                           self.drag_index)
-        self._metrics = None
-        self._reference_energy = None
-        self._reference_energy = self.metrics()["energy.total"]
+        self.state_changed()
 
     # -- time stepping --------------------------------------------------------------------------
     def coefficients(self, t):
@@ -691,10 +689,7 @@ class Springs(sandbox.Scene):
     def advance(self):
         p = self.p
         frame_time = p.substeps * p.dt
-        # The mouse does work on the body: the guard measures growth from the energy after a frame
-        # in which a point was dragged (see measure).
-        self._dragged = self.drag_index >= 0
-        if self._dragged:  # the grabbed point moves to the target in a straight line this frame
+        if self.drag_index >= 0:  # the grabbed point moves to the target in a straight line this frame
             x = self.x.to_numpy()[self.drag_index]
             vx, vy = (np.asarray(self.drag_target) - x) / frame_time
             set_velocity(self.v, self.drag_index, float(vx), float(vy))
@@ -773,8 +768,6 @@ class Springs(sandbox.Scene):
             "constraint.max_rel_error": springs[:, 1].max(),
             "elements.inverted": float(np.count_nonzero(self.cell_area_values() < 0.0)),
         }
-        if self._dragged:
-            self._reference_energy = out["energy.total"]
         if p.integrator == "implicit_euler":
             out["cg.iterations"] = float(np.mean(self._cg_iterations)) if self._cg_iterations else 0.0
             out["cg.residual"] = float(np.max(self._cg_residuals)) if self._cg_residuals else 0.0
