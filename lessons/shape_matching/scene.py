@@ -37,10 +37,6 @@ LAYOUTS = ("drop", "row", "plate", "pile", "scrambled")
 DET_MIN = 0.1
 #: Height of the plate when there is none.
 NO_PLATE = 1e30
-#: Under-relaxation ω of the body-body pushes: a point's contacts overlap in what they correct (two
-#: points below it both push it up), so their Jacobi sum over-corrects and piles jitter; ω = 0.7
-#: calms a 200-body pile about threefold (kinetic energy) without letting it sink deeper.
-CONTACT_RELAXATION = 0.7
 
 
 # -- formulas -----------------------------------------------------------------------------------
@@ -203,11 +199,12 @@ def boundary_penetration(x, radius: float, half_width: float, plate_y: float,
 
 @ti.func
 def contact_response(xi, vi, xj, vj, mi: float, mj: float, side: float, radius: float, friction: float,
-                     dt: float):
+                     relaxation: float, dt: float):
     """Points i and j of different bodies closer than 2r, d = |x_i - x_j|, n = (x_i - x_j)/d: i
-    takes its mass share m_j/(m_i + m_j) of the overlap, Δx_i = ω share (2r - d) n with the
-    under-relaxation ω = CONTACT_RELAXATION (j takes the rest when it gathers i: Jacobi, no
-    atomics), and its velocity follows, Δv_i = Δx_i/dt, as in position-based dynamics. Friction: the tangential relative velocity loses at most μ |Δv_i|.
+    takes its mass share m_j/(m_i + m_j) of the overlap, Δx_i = ω share (2r - d) n (j takes the
+    rest when it gathers i: Jacobi, no atomics), and its velocity follows, Δv_i = Δx_i/dt, as in
+    position-based dynamics. ω <= 1 under-relaxes: a point's contacts overlap in what they correct
+    (two points below it both push it up), so in a deep pile their sum over-corrects and jitters. Friction: the tangential relative velocity loses at most μ |Δv_i|.
     Coincident points (d = 0, e.g. two points clamped into the same corner) are parted vertically,
     n = (0, side) with side = ±1 by the order of i and j, so that they never stick together."""
     dx, dv = vec2(0.0), vec2(0.0)
@@ -219,7 +216,7 @@ def contact_response(xi, vi, xj, vj, mi: float, mj: float, side: float, radius: 
         if d > 0.0:
             n = offset / d
         share = mj / (mi + mj)
-        dx = CONTACT_RELAXATION * share * (2.0 * radius - d) * n
+        dx = relaxation * share * (2.0 * radius - d) * n
         dv = dx / dt
         rel = vi - vj
         tangential = rel - rel.dot(n) * n
@@ -444,7 +441,7 @@ def collide_bodies(x_pred: ti.types.ndarray(), v_pred: ti.types.ndarray(), x: ti
                    cell_first: ti.types.ndarray(), cell_count: ti.types.ndarray(),
                    sorted_points: ti.types.ndarray(), ground: ti.template(), walls: ti.template(),
                    dt: float, radius: float, half_width: float, plate_y: float, plate_vy: float,
-                   friction: float, origin_x: float, cell: float, nx: int, ny: int):
+                   friction: float, relaxation: float, origin_x: float, cell: float, nx: int, ny: int):
     """Per point, gathered from the 3 × 3 cells around it: the contact responses with the points of
     other bodies, added to the predicted state (Jacobi: read x_pred, write x); then the boundaries.
     The pushes are summed, so stacks hold, but capped at the point's radius per substep, so a
@@ -460,7 +457,7 @@ def collide_bodies(x_pred: ti.types.ndarray(), v_pred: ti.types.ndarray(), x: ti
                     j = sorted_points[k]
                     if body[j] != body[i]:
                         ddx, ddv = contact_response(xi, vi, x_pred[j], v_pred[j], m[i], m[j],
-                                                    1.0 if i > j else -1.0, radius, friction, dt)
+                                                    1.0 if i > j else -1.0, radius, friction, relaxation, dt)
                         dx += ddx
                         dv += ddv
         push = dx.norm()
@@ -537,6 +534,8 @@ class ShapeMatching(sandbox.Scene):
         Param("ground", True, "collide with the ground y = 0"),
         Param("walls", True, "collide with walls at x = ±box_width/2"),
         Param("collisions", True, "collisions between bodies (points of different bodies, uniform grid)"),
+        Param("contact_relaxation", 1.0, "ω: the share of each body-body overlap a substep removes (< 1 "
+              "calms deep piles)", low=0.0, high=1.0, low_open=True),
         Param("box_width", 3.0, "distance between the walls", "m", low=0.0, high=1e4, low_open=True),
         Param("box_height", 3.0, "height of the box: the view and the collision grid", "m", low=0.0,
               high=1e4, low_open=True),
@@ -552,7 +551,7 @@ class ShapeMatching(sandbox.Scene):
         "squash": dict(layout="plate", bodies=1, body_size=0.8, collisions=False, alpha=0.5, beta=0.3,
                        damping=20.0, box_height=1.5),
         "pile": dict(layout="pile", bodies=200, body_size=0.32, radius=0.02, box_width=6.0, box_height=8.0,
-                     dt=1 / 600, alpha=0.3, beta=0.3, substeps=20),
+                     dt=1 / 600, alpha=0.3, beta=0.3, substeps=20, contact_relaxation=0.7),
         "extreme": dict(layout="scrambled", bodies=12, mode="all", alpha=1.0, dt=0.05, substeps=1,
                         beta=0.5, preserve_area=False),
         "plastic": dict(layout="plate", bodies=1, body_size=0.8, collisions=False, alpha=0.5, beta=0.3,
@@ -770,7 +769,8 @@ class ShapeMatching(sandbox.Scene):
         plate_y, plate_vy = self.plate(t)
         collide_bodies(self.x_pred, self.v_pred, self.x, self.v, self.m, self.body, self.cell_first,
                        self.cell_count, self.sorted_points, p.ground, p.walls, p.dt, p.radius, p.box_width / 2,
-                       plate_y, plate_vy, p.friction, -p.box_width / 2, self.cell, self.nx, self.ny)
+                       plate_y, plate_vy, p.friction, p.contact_relaxation, -p.box_width / 2, self.cell, self.nx,
+                       self.ny)
 
     def substep_with_contacts(self, s, t):
         """Substep s of the frame (at time t) with body-body contacts: three launches."""
