@@ -4,7 +4,6 @@ import math
 
 import numpy as np
 import pytest
-from scipy.spatial import cKDTree
 
 import sandbox
 from helpers import numerical_gradient, run_cli, state_digest

@@ -2,7 +2,6 @@
 references timed in the same run — a vectorised NumPy WCSPH substep (SciPy's cKDTree for the
 neighbours) and Taichi's own ``pbf2d.py`` example in a subprocess."""
 import math
-import os
 import subprocess
 import sys
 
@@ -92,6 +91,8 @@ def wall_fraction(d, h):
 _PBF2D = r"""
 import importlib.util, os, sys, time
 import taichi as ti
+_init = ti.init  # the example asks for a GPU; this machine has none (falling back crashes here)
+ti.init = lambda *args, **kwargs: _init(*args, **dict(kwargs, arch=ti.cpu))
 path = os.path.join(os.path.dirname(ti.__file__), "examples", "simulation", "pbf2d.py")
 spec = importlib.util.spec_from_file_location("pbf2d", path)
 pbf = importlib.util.module_from_spec(spec)
@@ -115,9 +116,8 @@ print(times[1], pbf.time_delta, pbf.num_particles)
 
 def pbf2d_reference(steps):
     """(seconds per step, simulated seconds per step, particles) of Taichi's pbf2d.py on the CPU."""
-    env = dict(os.environ, TI_ARCH="cpu")
     out = subprocess.run([sys.executable, "-c", _PBF2D, str(steps)], capture_output=True, text=True,
-                         env=env, timeout=600)
+                         timeout=600)
     if out.returncode != 0:
         return None
     seconds, dt, n = out.stdout.split()[-3:]

@@ -286,7 +286,7 @@ class BeerGlass(sandbox.Scene):
                            rng.uniform(0.0, 1.0, m) * top + 2 * self.p.bubble_radius], axis=1)
             self.bubble_x.from_numpy(bx.astype(f))
             self.bubble_size.from_numpy((self.p.bubble_radius * rng.uniform(1.0, 2.0, m)).astype(f))
-            self.bubble_spawn.from_numpy(np.arange(m, dtype=np.int32) * 0)
+            self.bubble_spawn.from_numpy(np.zeros(m, dtype=np.int32))
         # The first substep's limits: the initial speeds and densities (a compressed start is stiff).
         self.measure()
         speed = np.linalg.norm(v, axis=1).max() if len(v) else 0.0
