@@ -174,6 +174,19 @@ def contacts(x, v, t, ground: ti.template(), obstacle: ti.template(), c: ti.temp
 
 # -- the integrators, one point at a time ------------------------------------------------------------
 @ti.func
+def explicit_euler_step(x, v, a, dt: float):
+    """x' = x + dt v,   v' = v + dt a: both from the old state."""
+    return x + dt * v, v + dt * a
+
+
+@ti.func
+def symplectic_euler_step(x, v, a, dt: float):
+    """v' = v + dt a,   x' = x + dt v': the new velocity moves the point."""
+    v_new = v + dt * a
+    return x + dt * v_new, v_new
+
+
+@ti.func
 def euler_point(i, x: ti.template(), v: ti.template(), kinematic: ti.template(), adj_start: ti.template(),
                 adj_other: ti.template(), adj_rest: ti.template(), c: ti.template(), drag_index: int, t,
                 symplectic: ti.template(), ground: ti.template(), obstacle: ti.template()):
@@ -186,11 +199,9 @@ def euler_point(i, x: ti.template(), v: ti.template(), kinematic: ti.template(),
     else:
         a = acceleration(i, x, v, kinematic, adj_start, adj_other, adj_rest, c, drag_index)
         if ti.static(symplectic):
-            vi += dt * a
-            xi += dt * vi
+            xi, vi = symplectic_euler_step(xi, vi, a, dt)
         else:
-            xi += dt * vi
-            vi += dt * a
+            xi, vi = explicit_euler_step(xi, vi, a, dt)
         xi, vi = contacts(xi, vi, t + dt, ground, obstacle, c)
     return xi, vi
 
