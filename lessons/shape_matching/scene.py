@@ -204,9 +204,10 @@ def contact_response(xi, vi, xj, vj, mi: float, mj: float, side: float, radius: 
     takes its mass share m_j/(m_i + m_j) of the overlap, Δx_i = ω share (2r - d) n (j takes the
     rest when it gathers i: Jacobi, no atomics), and its velocity follows, Δv_i = Δx_i/dt, as in
     position-based dynamics. ω <= 1 under-relaxes: a point's contacts overlap in what they correct
-    (two points below it both push it up), so in a deep pile their sum over-corrects and jitters. Friction: the tangential relative velocity loses at most μ |Δv_i|.
-    Coincident points (d = 0, e.g. two points clamped into the same corner) are parted vertically,
-    n = (0, side) with side = ±1 by the order of i and j, so that they never stick together."""
+    (two points below it both push it up), so in a deep pile their sum over-corrects and jitters.
+    Friction: the tangential relative velocity loses at most μ |Δv_i|. Coincident points (d = 0,
+    e.g. two points clamped into the same corner) are parted vertically, n = (0, side) with
+    side = ±1 by the order of i and j, so that they never stick together."""
     dx, dv = vec2(0.0), vec2(0.0)
     offset = xi - xj
     d2 = offset.dot(offset)
@@ -769,8 +770,8 @@ class ShapeMatching(sandbox.Scene):
         plate_y, plate_vy = self.plate(t)
         collide_bodies(self.x_pred, self.v_pred, self.x, self.v, self.m, self.body, self.cell_first,
                        self.cell_count, self.sorted_points, p.ground, p.walls, p.dt, p.radius, p.box_width / 2,
-                       plate_y, plate_vy, p.friction, p.contact_relaxation, -p.box_width / 2, self.cell, self.nx,
-                       self.ny)
+                       plate_y, plate_vy, p.friction, p.contact_relaxation, -p.box_width / 2, self.cell,
+                       self.nx, self.ny)
 
     def substep_with_contacts(self, s, t):
         """Substep s of the frame (at time t) with body-body contacts: three launches."""
