@@ -630,11 +630,12 @@ class Ragdoll(sandbox.Scene):
         start_verlet(self.x, self.v0, self.x_prev, self.p.dt, self.p.gravity)
 
     def load_state(self, x, x_prev=None):
-        """Put the particles at ``x`` (N, 2), with previous positions ``x_prev`` (default: at rest)."""
+        """Put the particles at ``x`` (N, 2), with previous positions ``x_prev`` (default: at rest);
+        the guard then measures energy growth from this state."""
         x = np.asarray(x, dtype=self.np_float)
         self.x.from_numpy(x)
         self.x_prev.from_numpy(x if x_prev is None else np.asarray(x_prev, dtype=self.np_float))
-        self._metrics = None
+        self.state_changed()
 
     # -- stepping --
     def _stand_in(self, name, fallback):
