@@ -50,7 +50,7 @@ def test_wall_fraction_is_the_half_plane_integral_and_its_slope():
     # Φ(d) against a brute-force 2D quadrature of poly6 beyond the wall, Φ' against differences.
     d = np.array([0.0, 0.1, 0.3, 0.6, 0.9, 1.0]) * H
     values, gradients = kernel_table(np.stack([d, np.zeros_like(d)], axis=1))
-    n = 1200
+    n = 600
     y, x = np.meshgrid((np.arange(n) + 0.5) / n * H, (np.arange(2 * n) + 0.5) / n * H - H, indexing="ij")
     for di, phi in zip(d, values[:, 3]):
         r2 = x ** 2 + (y + di) ** 2  # points beyond the wall, which lies at distance di

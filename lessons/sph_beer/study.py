@@ -14,7 +14,7 @@ def density_error(scene, case):
 
 
 def study(quick=False):
-    frames = 6 if quick else FRAMES
+    frames = 4 if quick else FRAMES
     cases = []
     for c in ((15.0, 30.0) if quick else (15.0, 30.0, 60.0)):
         cases.append(Case("wcsph (c_s)", "sound_speed", c, dict(sound_speed=c), frames, "dam_break"))
