@@ -145,6 +145,12 @@ class Scene:
         self._metrics = None
         guard.check(self, self.metrics(), None if self.drag_index >= 0 else self._reference_energy)
 
+    @property
+    def reference_energy(self):
+        """The energy.total that the guard measures growth from (the start, or the last
+        :meth:`state_changed`); None where the lesson reports no total energy."""
+        return self._reference_energy
+
     def state_changed(self, rebase_energy=True):
         """Call after writing the state from outside the integrator (a test, a lesson's
         ``set_state``): forgets the cached metrics and, with ``rebase_energy``, makes the guard

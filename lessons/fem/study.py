@@ -38,7 +38,7 @@ def deflection_error(scene):
 def energy_drift(scene):
     """|E(T) − E(0)| / (M g L): the change of the total energy in units of the beam's weight times its length."""
     weight_length = scene.mass_np.sum() * scene.p.gravity * scene.p.length
-    return abs(scene.metrics()["energy.total"] - scene._reference_energy) / weight_length
+    return abs(scene.metrics()["energy.total"] - scene.reference_energy) / weight_length
 
 
 def error(scene, case):

@@ -428,7 +428,7 @@ class Pregenerated(sandbox.Scene):
         hits = np.zeros((self.p.cars, 4), dtype=np.int32)
         hits[:, wall] = 1
         self.blend(self.time, hits)
-        self._metrics = None
+        self.state_changed(rebase_energy=False)
 
     #: The keys :meth:`key` answers: c crashes the car(s) nose first into the wall ahead.
     KEYS = "c: crash into the wall ahead"

@@ -858,8 +858,7 @@ class ShapeMatching(sandbox.Scene):
         fl = sandbox.runtime.np_float()
         self.x.from_numpy(np.asarray(x, dtype=fl))
         self.v.from_numpy(np.zeros((self.n_points, 2), fl) if v is None else np.asarray(v, dtype=fl))
-        self._metrics = None
-        self._reference_energy = self.metrics().get("energy.total")
+        self.state_changed()
 
     def state(self):
         s = {"x": self.x.to_numpy(), "v": self.v.to_numpy()}

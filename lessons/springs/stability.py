@@ -16,7 +16,7 @@ OMEGA_ONE = math.sqrt(100.0 * 2 / 0.01)  # one spring of the chain preset betwee
 
 def _energy_ratio(scene):
     """energy.total at the end over its first value: bounded for a stable method."""
-    return scene.metrics()["energy.total"] / scene._reference_energy
+    return scene.metrics()["energy.total"] / scene.reference_energy
 
 
 def _max_strain(scene):
@@ -47,7 +47,7 @@ def cases(quick=False):
                             "stopped", "dt·ω < 2 (2.83 for RK4)", error=_max_strain, error_name="max strain",
                             bound=1.0))
     out.append(HardCase("implicit_euler", "stiff cloth, dt·ω ≈ 10", "stiff",
-                        dict(integrator="implicit_euler", nx=16, ny=16, spacing=1 / 15, mass=0.008),
+                        dict(integrator="implicit_euler", nx=16, ny=16, spacing=1 / 15),  # same k_s/m: same dt·ω
                         5 if quick else 10, "stable", "every dt", error=_max_strain, error_name="max strain",
                         bound=0.5))
     out.append(HardCase("symplectic_euler", "jelly crushed flat (cells invert)", "inversion", {},
