@@ -66,7 +66,7 @@ class BeerGlass(sandbox.Scene):
               low=1, high=10_000),
         Param("iterations", 2, "position-based solvers: constraint iterations (sweeps) per substep", low=1,
               high=1000),
-        Param("omega", 0.5, "position-based solvers: Jacobi under-relaxation ω of the corrections",
+        Param("omega", 0.5, "pbf: Jacobi under-relaxation ω of the corrections",
               low=0.0, high=2.0, low_open=True),
         Param("relaxation", 1.0, "PBF constraint relaxation ε (in units of 1/h²)", low=0.0, high=1e6,
               low_open=True),
@@ -378,7 +378,7 @@ class BeerGlass(sandbox.Scene):
                                   self.grid_origin[0], self.grid_origin[1], self.nx, self.ny, self.rho,
                                   self.mass, self.support, p.rest_density, p.relaxation, self.margin, *walls)
         solvers.finish_step(self.x, self.v, self.kind, *self.active(), *self.grid(), pred, spare, self.stats,
-                            self.decay_at, self.submerged, self.has_foam, self.kind, dt, self.mass, self.support,
+                            self.decay_at, self.submerged, self.has_foam, dt, self.mass, self.support,
                             p.rest_density, p.xsph)
         self.x_next, self.v_next = pred, spare
 

@@ -233,7 +233,7 @@ def finish_step(x: ti.types.ndarray(), v: ti.types.ndarray(), kind: ti.types.nda
                 x0: float, y0: float, nx: int, ny: int,
                 x_pred: ti.types.ndarray(), v_tmp: ti.types.ndarray(), stats: ti.types.ndarray(),
                 decay_at: ti.types.ndarray(), submerged: ti.types.ndarray(), foam: ti.template(),
-                kind_of: ti.types.ndarray(), dt: float, m: float, h: float, rho0: float, xsph: float):
+                dt: float, m: float, h: float, rho0: float, xsph: float):
     """v = (x* - x)/dt, smoothed by XSPH; x = x*."""
     for i in x:
         if i == 0:
@@ -241,6 +241,10 @@ def finish_step(x: ti.types.ndarray(), v: ti.types.ndarray(), kind: ti.types.nda
         v_tmp[i] = v[i]
         if is_active(birth, pouring, i, t):
             v_tmp[i] = (x_pred[i] - x[i]) / dt
+            if ti.static(foam):
+                # Here, not below, where the other particles read the kinds of their neighbours.
+                if kind[i] == FOAM and t + dt >= decay_at[i]:
+                    kind[i] = BEER
     for i in x:
         if is_active(birth, pouring, i, t):
             vi = v_tmp[i]
@@ -255,16 +259,13 @@ def finish_step(x: ti.types.ndarray(), v: ti.types.ndarray(), kind: ti.types.nda
                         r = x_pred[i] - x_pred[j]
                         dv += xsph_velocity(xsph, m, rho0, vi, v_tmp[j], r.dot(r), h)
                         if ti.static(foam):
-                            if kind_of[j] == BEER:
+                            if kind[j] == BEER:
                                 beer += m / rho0 * poly6(r.dot(r), h)
             if ti.static(foam):
                 submerged[i] = beer
             v[i] = vi + dv
             x[i] = x_pred[i]
             ti.atomic_max(stats[0], v[i].norm())
-            if ti.static(foam):
-                if kind[i] == FOAM and t + dt >= decay_at[i]:
-                    kind[i] = BEER
 
 
 # -- PBF ---------------------------------------------------------------------------------------------
