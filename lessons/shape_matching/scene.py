@@ -41,6 +41,33 @@ NO_PLATE = 1e30
 
 # -- formulas -----------------------------------------------------------------------------------
 @ti.func
+def centre_of_mass(first, count, members: ti.template(), m: ti.template(), shares: ti.template(),
+                   x: ti.template()):
+    """x_cm = Σ w_i x_i / Σ w_i over the points i = members[k], k = first .. first + count - 1, of
+    one cluster, with w_i = m_i / n_i (n_i = shares[i], the number of clusters point i is in). With
+    velocities for x it is the cluster's v_cm."""
+    mass, x_sum = 0.0, vec2(0.0)
+    for k in range(first, first + count):
+        i = members[k]
+        w = m[i] / shares[i]
+        mass += w
+        x_sum += w * x[i]
+    return x_sum / mass
+
+
+@ti.func
+def moment_matrix(first, count, members: ti.template(), m: ti.template(), shares: ti.template(),
+                  x: ti.template(), x_cm, x0: ti.template(), rest_cm):
+    """A_pq = Σ w_i p_i q_iᵀ over the cluster's points (as in centre_of_mass), with the current
+    offsets p_i = x_i − x_cm and the rest offsets q_i = x0_i − x0_cm (x0_cm = rest_cm)."""
+    a_pq = mat2(0.0)
+    for k in range(first, first + count):
+        i = members[k]
+        a_pq += m[i] / shares[i] * (x[i] - x_cm).outer_product(x0[i] - rest_cm)
+    return a_pq
+
+
+@ti.func
 def optimal_rotation(a_pq):
     """R = [[c, -s], [s, c]] with (c, s) ∝ (A00 + A11, A10 - A01): the rotation that maximises
     tr(Rᵀ A_pq), i.e. the rotation factor of the polar decomposition A_pq = R S whenever det A_pq > 0.
@@ -56,6 +83,13 @@ def optimal_rotation(a_pq):
         c, s = c / n, s / n
         r = mat2([[c, -s], [s, c]])
     return r
+
+
+@ti.func
+def goal_position(t, q, x_cm):
+    """g = T q + x_cm: the rest offset q mapped by the goal matrix T (R, or the linear blend) and
+    placed at the cluster's centre of mass."""
+    return t @ q + x_cm
 
 
 @ti.func
@@ -241,7 +275,7 @@ def cell_of(x, origin_x: float, cell: float, nx: int, ny: int):
 def cluster_goal(c, q, cm: ti.template(), linear: ti.template(), quad: ti.template(),
                  q2_mean: ti.template(), quadratic: ti.template()):
     """g = T q + x_cm for rest offset q in cluster c; quadratic: g = T q + T_2 q̂ + x_cm."""
-    g = linear[c] @ q + cm[c]
+    g = goal_position(linear[c], q, cm[c])
     if ti.static(quadratic):
         q_hat = centred_quadratic_terms(q, q2_mean, c)
         for row in ti.static(range(2)):
@@ -283,15 +317,9 @@ def match_cluster(c, x: ti.template(), v: ti.template(), x0: ti.template(), m: t
     the rigid motion v_cm, ω = Σ w p × (v - v_cm) / Σ w |p|² for the damping. A point in n clusters
     weighs w = m/n in each, which makes the averaged goals keep momentum exactly."""
     first, count = member_first[c], member_count[c]
-    mass, x_sum, v_sum = 0.0, vec2(0.0), vec2(0.0)
-    for k in range(first, first + count):
-        i = members[k]
-        w = m[i] / shares[i]
-        mass += w
-        x_sum += w * x[i]
-        v_sum += w * v[i]
-    x_cm, v_cm = x_sum / mass, v_sum / mass
-    a_pq = mat2(0.0)
+    x_cm = centre_of_mass(first, count, members, m, shares, x)
+    v_cm = centre_of_mass(first, count, members, m, shares, v)
+    a_pq = moment_matrix(first, count, members, m, shares, x, x_cm, x0, rest_cm[c])
     a_p2 = ti.Matrix.zero(float, 2, 3)
     spin, inertia = 0.0, 0.0
     for k in range(first, first + count):
@@ -299,7 +327,6 @@ def match_cluster(c, x: ti.template(), v: ti.template(), x0: ti.template(), m: t
         w = m[i] / shares[i]
         p = x[i] - x_cm
         q = x0[i] - rest_cm[c]
-        a_pq += w * p.outer_product(q)
         if ti.static(quadratic):
             a_p2 += w * p.outer_product(centred_quadratic_terms(q, q2_mean, c))
         spin += w * cross(p, v[i] - v_cm)
