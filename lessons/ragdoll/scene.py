@@ -708,7 +708,7 @@ class Ragdoll(sandbox.Scene):
         step = float(np.linalg.norm(x - x_prev, axis=1).max())
         r = float(self.bodies.radius.min())
         return (f"largest move per substep |x - x*| = {step:.3g} m against the smallest particle radius "
-                f"{r:.3g} m ({'above' if step > r else 'below'}: thin surfaces could be stepped through)")
+                f"{r:.3g} m ({'below' if step <= r else 'above'}: thin surfaces could be stepped through)")
 
     def state(self):
         x, x_prev = self.x.to_numpy(), self.x_prev.to_numpy()
