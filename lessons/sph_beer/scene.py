@@ -196,7 +196,7 @@ class BeerGlass(sandbox.Scene):
         position_based_foam = self.has_foam and p.solver != "wcsph"
         self.submerged = self.array("submerged", n if position_based_foam else 1)
         if p.solver == "wcsph":
-            self.pressure = self.array("pressure", n)
+            self.pressure = self.array("pressure_over_rho2", n)  # q = p/ρ², what the force needs
         elif p.solver == "pbf":
             self.lam = self.array("lambda", n)
         self.stats = self.array("stats", 3)  # max |v|, max |a|, max ρ of the last substep

@@ -94,13 +94,14 @@ def buoyant_gravity(gx: float, gy: float, foam_weight: float, submerged: float):
 
 
 @ti.func
-def pressure_acceleration(m: float, p_i: float, rho_i: float, p_j: float, rho_j: float, r, h: float):
-    """a_ij = -m (p_i/ρ_i² + p_j/ρ_j²) ∇W_poly6(x_i - x_j): symmetric in i, j, so a_ij = -a_ji and
+def pressure_acceleration(m: float, q_i: float, q_j: float, r, h: float):
+    """a_ij = -m (q_i + q_j) ∇W_poly6(x_i - x_j), q = p/ρ² (kept per particle: no division per
+    pair): a_ij = -m (p_i/ρ_i² + p_j/ρ_j²) ∇W, symmetric in i, j, so a_ij = -a_ji and
     the pressure forces conserve momentum exactly. With the density's own kernel it is exactly
     -∇ Σ_k m e(ρ_k) / m, so the pressure forces conserve energy too; Müller's spiky gradient here
     would pump energy into the beer (the two kernels disagree) and, at h = 2.2 Δx, makes the
     discrete gradient 11% too weak."""
-    return -m * (p_i / rho_i ** 2 + p_j / rho_j ** 2) * poly6_gradient(r, h)
+    return -m * (q_i + q_j) * poly6_gradient(r, h)
 
 
 @ti.func
@@ -111,10 +112,10 @@ def viscous_acceleration(m: float, mu: float, v_i, rho_i: float, v_j, rho_j: flo
 
 
 @ti.func
-def wall_pressure_acceleration(p_i: float, rho_i: float, grad_wall):
-    """a_wall = -p_i/ρ_i² ∇ρ_wall: the glass's share of the density pushes back, the force of the
-    internal energy m e(ρ_i) through the wall term of ρ_i (de/dρ = p/ρ²)."""
-    return -p_i / rho_i ** 2 * grad_wall
+def wall_pressure_acceleration(q_i: float, grad_wall):
+    """a_wall = -p_i/ρ_i² ∇ρ_wall (q_i = p_i/ρ_i²): the glass's share of the density pushes back,
+    the force of the internal energy m e(ρ_i) through the wall term of ρ_i (de/dρ = p/ρ²)."""
+    return -q_i * grad_wall
 
 
 @ti.func
@@ -152,7 +153,7 @@ def wcsph_density(x: ti.types.ndarray(), birth: ti.types.ndarray(), pouring: ti.
                         r = x[i] - x[order[k]]
                         rho_i += m * poly6(r.dot(r), h)
             rho[i] = rho_i
-            pressure[i] = tait_pressure(rho_i, rho0, sound_speed)
+            pressure[i] = tait_pressure(rho_i, rho0, sound_speed) / rho_i ** 2  # q_i = p_i/ρ_i²
 
 
 @ti.kernel
@@ -170,9 +171,9 @@ def wcsph_forces(x: ti.types.ndarray(), v: ti.types.ndarray(), kind: ti.types.nd
         i = order[s]
         xi, vi = x[i], v[i]
         if is_active(birth, pouring, i, t):
-            p_i, rho_i = pressure[i], rho[i]
+            q_i, rho_i = pressure[i], rho[i]
             acc = gravity_on(kind[i], gx, gy, foam_weight)
-            acc += wall_pressure_acceleration(p_i, rho_i,
+            acc += wall_pressure_acceleration(q_i,
                                               wall_density_gradient(xi, h, rho0, walls, hb, slope, height))
             a0, a1, b0, b1 = cell_window(xi, x0, y0, h, nx, ny)
             for a in range(a0, a1):
@@ -183,7 +184,7 @@ def wcsph_forces(x: ti.types.ndarray(), v: ti.types.ndarray(), kind: ti.types.nd
                         r = xi - x[j]
                         r2 = r.dot(r)
                         if j != i and r2 < h * h:
-                            acc += pressure_acceleration(m, p_i, rho_i, pressure[j], rho[j], r, h)
+                            acc += pressure_acceleration(m, q_i, pressure[j], r, h)
                             acc += viscous_acceleration(m, mu, vi, rho_i, v[j], rho[j], r2, h)
             vi = vi + dt * acc
             xi = xi + dt * vi
