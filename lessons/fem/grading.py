@@ -89,14 +89,11 @@ def check_deformation_gradient(sub):
     got, = map_function(sub.deformation_gradient, [x[:, 0], x[:, 1], x[:, 2], Dm_inv], [(2, 2)])
     want, = map_function(REFERENCE["deformation_gradient"], [x[:, 0], x[:, 1], x[:, 2], Dm_inv], [(2, 2)])
     Ds = np.stack([x[:, 1] - x[:, 0], x[:, 2] - x[:, 0]], axis=2)
-    score, text = _explain("deformation_gradient F", got, want, [
+    return _explain("deformation_gradient F", got, want, [
         (Ds.transpose(0, 2, 1) @ Dm_inv, "D_s holds the edges as rows: they are its columns, D_s = [x₁ − x₀, x₂ − x₀]"),
         (Dm_inv @ Ds, "the product is the wrong way round: F = D_s D_m⁻¹"),
         (-want, "F has the wrong sign: the edges are x₁ − x₀ and x₂ − x₀"),
         (Ds @ Dm_inv.transpose(0, 2, 1), "D_m⁻¹ is transposed: F = D_s D_m⁻¹")])
-    if score == 1 and not np.allclose(got[2], np.eye(2)):
-        return 0.0, "at rest F must be the identity"
-    return score, text
 
 
 def _material(func, material):
@@ -107,43 +104,32 @@ def _material(func, material):
     return stress
 
 
-def _check_stress(material, alternatives):
+def _check_stress(material, mistakes=lambda F, mu, lam: []):
+    """The unit check of piola_stress for one material; ``mistakes`` gives (stress, meaning) pairs
+    of typical wrong formulas."""
     def run(sub):
         F, mu, lam = _deformations()
         name = f"piola_stress ({materials.MATERIALS[material]})"
         got, = map_function(_material(sub.piola_stress, material), [F, mu, lam], [(2, 2)])
         want, = map_function(_material(REFERENCE["piola_stress"], material), [F, mu, lam], [(2, 2)])
         swapped, = map_function(_material(REFERENCE["piola_stress"], material), [F, lam, mu], [(2, 2)])
-        known = [(-want, "P has the wrong sign: P = +∂Ψ/∂F, which pulls a stretched triangle back"),
-                 (swapped, "μ and λ are swapped in P")]
-        score, text = _explain(name, got, want, known + alternatives(F, mu, lam, want))
-        if score == 1 and np.abs(got[:2]).max() > 1e-12:
-            return 0.0, "P is not zero at rest or under a rotation"
+        score, text = _explain(name, got, want, [
+            (-want, "P has the wrong sign: P = +∂Ψ/∂F, which pulls a stretched triangle back"),
+            (swapped, "μ and λ are swapped in P")] + mistakes(F, mu, lam))
+        above = np.linalg.det(F) >= materials.J_EXTEND
+        if score == 0 and material == materials.NEO_HOOKEAN and compare("", got[above], want[above])[0] == 1:
+            text += (f" — right for J >= J_EXTEND = {materials.J_EXTEND}, wrong below it (flat, near-singular "
+                     "and inverted triangles): write P = μF + h'(J) C(F) with h' from neo_hookean_volume, which "
+                     "continues ln J past J = 0")
         return score, text
     return run
 
 
-def _stvk_mistakes(F, mu, lam, want):
+def _stvk_mistakes(F, mu, lam):
     E = 0.5 * (F.transpose(0, 2, 1) @ F - np.eye(2))
     S = 2 * mu[:, None, None] * E + lam[:, None, None] * np.trace(E, axis1=1, axis2=2)[:, None, None] * np.eye(2)
     return [(S @ F, "the product is the wrong way round: P = F S with S = 2μE + λ tr(E) I"),
             (S, "that is the second Piola–Kirchhoff stress S: P = F S")]
-
-
-def check_neo_hookean_extension(sub):
-    """The neo-Hookean stress must agree with the lesson's on both sides of J_EXTEND."""
-    score, text = _check_stress(materials.NEO_HOOKEAN, lambda *_: [])(sub)
-    if score == 1:
-        return score, text
-    F, mu, lam = _deformations()
-    got, = map_function(_material(sub.piola_stress, materials.NEO_HOOKEAN), [F, mu, lam], [(2, 2)])
-    want, = map_function(_material(REFERENCE["piola_stress"], materials.NEO_HOOKEAN), [F, mu, lam], [(2, 2)])
-    above = np.linalg.det(F) >= materials.J_EXTEND
-    if compare("", got[above], want[above])[0] == 1:
-        return 0.0, (f"{text} — right for J >= J_EXTEND = {materials.J_EXTEND}, wrong below it (flat, "
-                     "near-singular and inverted triangles): write P = μF + h'(J) C(F) with h' from "
-                     "neo_hookean_volume, which continues ln J past J = 0")
-    return score, text
 
 
 def _corners(func):
@@ -166,14 +152,11 @@ def check_corner_force(sub):
     want = np.stack(map_function(_corners(REFERENCE["corner_force"]), [P, Dm_inv, W], [(2,)] * 3), axis=1)
     H = -W[:, None, None] * P @ Dm_inv                   # without the transpose
     untransposed = np.stack([-H[:, :, 0] - H[:, :, 1], H[:, :, 0], H[:, :, 1]], axis=1)
-    score, text = _explain("corner_force f₀, f₁, f₂", got, want, [
+    return _explain("corner_force f₀, f₁, f₂", got, want, [
         (untransposed, "D_m⁻¹ is used where H = −W P D_m⁻ᵀ needs its transpose"),
         (-want, "the forces have the wrong sign: H = −W P D_m⁻ᵀ"),
         (np.stack([want[:, 1] + want[:, 2], want[:, 1], want[:, 2]], axis=1),
          "f₀ has the wrong sign: f₀ = −f₁ − f₂, so that the three forces sum to zero")])
-    if score == 1 and np.abs(got.sum(axis=1)).max() > 1e-9 * max(np.abs(got).max(), 1.0):
-        return 0.0, "the three corner forces do not sum to zero"
-    return score, text
 
 
 # -- scene checks --------------------------------------------------------------------------------
@@ -337,7 +320,7 @@ def checks():
         Check("piola_stress, stvk: P = F(2μE + λ tr(E) I)", 1,
               _check_stress(materials.STVK, _stvk_mistakes), exercises=["piola_stress"]),
         Check("piola_stress, neo_hookean: P = μ(F − F⁻ᵀ) + λ ln(J) F⁻ᵀ, extended", 1,
-              check_neo_hookean_extension, exercises=["piola_stress"]),
+              _check_stress(materials.NEO_HOOKEAN), exercises=["piola_stress"]),
         Check("corner_force: H = −W P D_m⁻ᵀ", 1, check_corner_force, exercises=["corner_force"]),
         Check("scene: forces are −∂E/∂x, zero at rest", 2, check_forces, "scene"),
         Check("scene: the cantilever sags as Euler–Bernoulli says", 2, check_cantilever, "scene"),
