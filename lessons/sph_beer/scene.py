@@ -214,6 +214,7 @@ class BeerGlass(sandbox.Scene):
             self.bubble_x = self.array("bubble_x", p.bubbles, "vec2")
             self.bubble_size = self.array("bubble_size", p.bubbles)
             self.bubble_spawn = self.array("bubble_spawn", p.bubbles, "int")
+            self.bubble_target = self.array("bubble_target", p.bubbles, "int")
 
     def initial_conditions(self):
         """Positions, velocities, kinds, pour times and foam decay times, as NumPy arrays."""
@@ -401,9 +402,10 @@ class BeerGlass(sandbox.Scene):
         if p.bubbles:
             gx, gy = self.gravity_vector(self.time)
             _, hb, slope, height = self.glass()
-            solvers.advance_bubbles(self.bubble_x, self.bubble_size, self.bubble_spawn, self.x, self.v,
-                                    self.kind, *self.active(), *self.grid(), p.frame_time, gx, gy,
-                                    self.mass, self.support, p.rest_density, p.bubble_rise,
+            solvers.advance_bubbles(self.bubble_x, self.bubble_size, self.bubble_spawn, self.bubble_target,
+                                    self.x, self.v, self.kind, self.decay_at, self.has_foam,
+                                    *self.active(), self.frame, *self.grid(), p.frame_time, gx, gy,
+                                    self.mass, self.support, p.rest_density, p.foam_life, p.bubble_rise,
                                     p.bubble_growth, p.bubble_radius, hb, slope, height)
         self.time = start  # the base class adds the frame's time
         return p.frame_time
