@@ -31,6 +31,11 @@ EXERCISES = [Exercise(name, "lessons.ragdoll.scene") for name in REFERENCE]
 
 
 # -- unit checks: random and degenerate inputs ----------------------------------------------------
+def perp_np(u):
+    """u rotated by +90°, in NumPy."""
+    return np.array([-u[1], u[0]])
+
+
 def _unit_cases(n=64, seed=5):
     """Random arguments of each exercise, and {row: what is degenerate about it} for the first rows."""
     rng = np.random.default_rng(seed)
@@ -102,10 +107,6 @@ def _unit_cases(n=64, seed=5):
     contact = {0: "depth < 0 (no contact)", 1: "depth = 0", 2: "friction = 0", 3: "at rest (p* = p)",
                4: "a small tangential move: static friction stops it", 5: "a long slide: kinetic friction"}
     return c, dict(verlet_step=verlet, stick_correction=stick, angle_correction=angle, contact_response=contact)
-
-
-def perp_np(u):
-    return np.array([-u[1], u[0]])
 
 
 def _close(got, want, rtol=1e-9, atol=1e-12):
@@ -219,7 +220,8 @@ def _sweep_kernel(func):
 
 def _sweep_setups():
     """Two stretched ragdolls: (rigid sticks, all free) and (min/max distances, the shoulder
-    pinned, a hand held by the mouse, the knee on top of its foot). Returns (what, arrays, drag)."""
+    pinned, a hand held by the mouse, the knee on top of its foot). Returns (what, arrays, drag
+    index, masses) for each."""
     body = sandbox.load("ragdoll", "limp", tilt=0.3).bodies
     rng = np.random.default_rng(3)
     out = []
