@@ -2,8 +2,11 @@
 
 One undamped spring on both sides of each integrator's limit dt·ω (2 for symplectic Euler and
 Verlet, 2√2 for RK4, none for implicit Euler, never stable for explicit Euler); the stiff cloth
-(dt·ω ≈ 10), which every explicit method must be stopped on and implicit Euler must carry; and the
-crushed jelly, whose cells invert but whose springs must stay finite.
+(dt·ω ≈ 10), which every explicit method must be stopped on and implicit Euler must carry; a spring
+of near-zero rest length (10⁻⁶ m) stretched 10⁴-fold, whose ends pass through each other (d = 0)
+every half period; and the jelly crushed flat, slowly and by a disc slamming down at 20 m/s, whose
+cells invert but whose springs must stay finite. (The lesson has one mass for all points, so
+there is no mass-ratio case beyond the pins, which are infinitely heavy.)
 """
 import math
 
@@ -50,7 +53,15 @@ def cases(quick=False):
                         dict(integrator="implicit_euler", nx=16, ny=16, spacing=1 / 15),  # same k_s/m: same dt·ω
                         5 if quick else 10, "stable", "every dt", error=_max_strain, error_name="max strain",
                         bound=0.5))
-    out.append(HardCase("symplectic_euler", "jelly crushed flat (cells invert)", "inversion", {},
-                        40 if quick else 90, "stable", "dt·ω ≈ 0.9 < 2", error=_largest_displacement,
-                        error_name="largest displacement (m)", bound=5.0))
+    for method in ("explicit_euler", "symplectic_euler", "verlet", "rk4", "implicit_euler"):
+        out.append(HardCase(method, "rest length 10⁻⁶ m, ends pass through d = 0", "chain",
+                            dict(nx=2, pin="none", spacing=1e-6, amplitude=0.01, integrator=method), frames,
+                            "stopped" if method == "explicit_euler" else "stable",
+                            "none: energy × (1 + z²) a step" if method == "explicit_euler" else "dt·ω = 0.14 < 2",
+                            error=_energy_ratio, error_name="E / E0", bound=60.0))
+    for method, speed in (("symplectic_euler", 1.0), ("symplectic_euler", 20.0), ("verlet", 20.0)):
+        out.append(HardCase(method, f"jelly crushed flat by a disc at {speed:g} m/s (cells invert)", "inversion",
+                            dict(integrator=method, obstacle_speed=speed), 40 if quick else 90, "stable",
+                            "dt·ω ≈ 0.9 < 2", error=_largest_displacement, error_name="largest displacement (m)",
+                            bound=5.0))
     return out
