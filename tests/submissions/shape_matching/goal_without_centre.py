@@ -1,0 +1,9 @@
+"""The goal without the centre of mass: g = T q."""
+import taichi as ti
+
+from lessons.shape_matching.scene import centre_of_mass, goal_pull_velocity, moment_matrix, optimal_rotation  # noqa: F401
+
+
+@ti.func
+def goal_position(t, q, x_cm):
+    return t @ q

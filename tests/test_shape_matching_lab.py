@@ -1,0 +1,66 @@
+"""The shape_matching lab: the grader gives the lesson's own functions full marks and the stubs
+zero with their hints; each broken submission loses exactly the checks its mistake breaks, with
+feedback naming the symptom; the hard cases are stable or stopped as theory says, and never slip
+past the guard."""
+import os
+
+import pytest
+
+from helpers import REPO
+from lessons.shape_matching import stability
+from sandbox.grade import grade
+from sandbox.report import judge
+
+LESSON = "shape_matching"
+SUBMISSIONS = os.path.join(REPO, "tests", "submissions", LESSON)
+STUBS = os.path.join(REPO, "lessons", LESSON, "exercise.py")
+
+ROTATION = "optimal_rotation: R of A_pq, always a rotation"
+GOAL = "goal_position: g = T q + x_cm"
+PULL = "goal_pull_velocity: v' = v + α (g − x)/dt + dt g"
+ONE_STEP = "scene: one step from rest goes α of the way to the goals"
+MOMENTUM = "scene: free bodies keep their momentum"
+MIRRORED = "scene: a mirrored body turns back, R a rotation"
+SQUASH = "scene: squash: the box recovers within 1 %"
+
+
+def marks(report):
+    return {t["name"]: (t["score"], t["max_score"], t["output"]) for t in report["tests"]}
+
+
+def test_the_lessons_own_functions_get_full_marks():
+    report = grade(LESSON, os.path.join(SUBMISSIONS, "reference.py"), stream=None)
+    assert report["score"] == report["max_score"] == 13, marks(report)
+    assert len(report["tests"]) == 9
+
+
+def test_untouched_stubs_get_zero_with_their_hints():
+    report = grade(LESSON, STUBS, stream=None)
+    assert report["score"] == 0
+    assert all(t["output"].startswith("not implemented yet") for t in report["tests"]), marks(report)
+    assert "divided by dt" in marks(report)[PULL][2]
+    assert "p first, then q" in marks(report)["moment_matrix: A_pq = Σ w p qᵀ"][2]
+
+
+@pytest.mark.parametrize("name, lost, symptoms", [
+    ("reflected_rotation", {ROTATION: 0, MIRRORED: 0},
+     {ROTATION: "R has det −1", MIRRORED: "R has det −1 (8 of 8 bodies at the end"}),
+    ("pull_without_dt", {PULL: 0, ONE_STEP: 0, SQUASH: 0},
+     {PULL: "not divided by dt", ONE_STEP: "the points barely move", SQUASH: "slumps before the plate"}),
+    ("goal_without_centre", {GOAL: 0, ONE_STEP: 0, MOMENTUM: 0, SQUASH: 0},
+     {GOAL: "lacks the centre of mass", ONE_STEP: "placed at the origin", MOMENTUM: "pushes the bodies as a whole"}),
+])
+def test_broken_submissions_lose_what_their_mistake_breaks(name, lost, symptoms):
+    report = grade(LESSON, os.path.join(SUBMISSIONS, f"{name}.py"), stream=None)
+    got = marks(report)
+    assert {n: s for n, (s, m, _) in got.items() if s < m} == lost, got
+    for check, symptom in symptoms.items():
+        assert symptom in got[check][2], got[check][2]
+
+
+@pytest.mark.parametrize("case", stability.cases(quick=True), ids=lambda c: f"{c.method}: {c.case}")
+def test_the_hard_cases_are_stable_or_stopped_by_the_energy_guard(case):
+    outcome = judge(LESSON, case)
+    assert outcome.verdict == case.expect, outcome.detail
+    if outcome.verdict == "stopped":
+        assert "energy.total" in outcome.detail, outcome.detail
