@@ -181,7 +181,7 @@ def _elastic_energy(scene, x):
 
 
 def _energy_gradient(scene, x, eps=1e-7):
-    """∂E/∂x of the lesson's own energy (never swapped) by central differences."""
+    """∂E/∂x by central differences of the lesson's own energy Ψ (not an exercise: the student's μ, λ)."""
     grad = np.zeros_like(x)
     for i in np.ndindex(*x.shape):
         up, down = x.copy(), x.copy()
