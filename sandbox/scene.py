@@ -98,8 +98,8 @@ class Scene:
         return None
 
     def key(self, key):
-        """A key pressed in the window that the window does not use itself (one character, lower
-        case); return True if the lesson acted on it."""
+        """A key pressed in the window that the window does not use itself: one character in lower
+        case, or "left", "right", "up", "down" for the arrows; return True if the lesson acted."""
         return False
 
     def positions(self):

@@ -37,6 +37,7 @@ FONT, LINE = 15, 18                    # overlay font size and line spacing, pix
 TEXT, ALERT = 0x202020, 0xB00020       # overlay colours: metrics, messages
 SLIDER_SPAN = 4.0                      # slider half-span, in units of max(|value|, 1)
 CHAR_WIDTH = 8                         # about the width of a character of the overlay, pixels
+ARROWS = (ti.GUI.LEFT, ti.GUI.RIGHT, ti.GUI.UP, ti.GUI.DOWN)  # passed on as "left", "right", ...
 KEYS_HELP = "drag: mouse   space: pause   s: step   r: reset   q: quit"
 # ti.GUI's font has ASCII only: what messages write otherwise, spelled out.
 ASCII = str.maketrans({"·": "*", "×": "x", "²": "^2", "³": "^3", "≤": "<=", "≥": ">=", "≈": "~",
@@ -154,8 +155,8 @@ class Window:
                 elif key == ti.GUI.LMB and not self.in_panel(e.pos):
                     self.dragging = self.scene.grab(self.world(e.pos)) is not None
                     self.release_pending = False
-                elif len(key) == 1:
-                    self.scene.key(key)
+                elif len(key) == 1 or key in ARROWS:
+                    self.scene.key(key.lower())
             elif e.type == ti.GUI.MOTION and self.dragging:
                 self.scene.drag(self.world(e.pos))
             elif e.type == ti.GUI.RELEASE and key == ti.GUI.LMB and self.dragging:
