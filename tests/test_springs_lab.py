@@ -14,6 +14,7 @@ SUBMISSIONS = os.path.join(REPO, "tests", "submissions", "springs")
 STUBS = os.path.join(REPO, "lessons", "springs", "exercise.py")
 ONE_SPRING = {"scene: one spring rings at √(2 k_s/m)", "scene: one spring's damping decays as exp(-k_d t/m)"}
 CLOTH = "scene: the default cloth hangs"
+IMPLICIT = {"scene: implicit Euler carries the stiff cloth", "scene: implicit Euler crushes the jelly"}
 
 
 def lost(report):
@@ -28,8 +29,8 @@ def feedback(report, name):
 
 def test_the_lessons_own_functions_get_full_marks():
     report = grade("springs", os.path.join(SUBMISSIONS, "reference.py"), stream=None)
-    assert report["score"] == report["max_score"] == 11, [t["output"] for t in report["tests"]]
-    assert len(report["tests"]) == 10
+    assert report["score"] == report["max_score"] == 12, [t["output"] for t in report["tests"]]
+    assert len(report["tests"]) == 11
 
 
 def test_untouched_stubs_get_zero_with_their_hints():
@@ -42,8 +43,7 @@ def test_untouched_stubs_get_zero_with_their_hints():
 
 @pytest.mark.parametrize("name, expected_lost, symptoms", [
     # The springs push: every scene with springs explodes, and each says why.
-    ("flipped_force", {"spring_force", "scene: the chain keeps its energy", CLOTH,
-                       "scene: implicit Euler carries the stiff cloth"} | ONE_SPRING,
+    ("flipped_force", {"spring_force", "scene: the chain keeps its energy", CLOTH} | ONE_SPRING | IMPLICIT,
      {"spring_force": "opposite sign", CLOTH: "the cloth explodes", "scene: one spring rings": "flies apart"}),
     # x' = x + v': the free fall is 1/dt too fast and the cloth explodes, though its springs pull.
     ("missing_dt", {"symplectic_euler_step", "scene: free fall follows symplectic Euler", CLOTH},

@@ -8,8 +8,8 @@ wrong answer. Scene checks run the lesson with the student's functions in place,
 the guard so that a wrong formula is diagnosed rather than just stopped: one spring must ring at
 ω = √(2 k_s/m) and decay as exp(-k_d t/m); the chain must keep its energy; a free fall must follow
 symplectic Euler's recurrence exactly; the default cloth must hang; implicit Euler must carry
-the stiff cloth. Energies and strains are measured in NumPy from the positions, never with the
-student's functions.
+the stiff cloth, and crush the jelly with its springs compressed (CG needs the clamped stiffness).
+Energies and strains are measured in NumPy from the positions, never with the student's functions.
 """
 import math
 
@@ -399,6 +399,29 @@ def check_implicit_stiff(sub):
                  f"{start - _energy(scene):.3g} J")
 
 
+def check_implicit_crush(sub):
+    """Implicit Euler crushes the jelly under the disc (preset ``inversion``, k_s 10× larger, dt·ω ≈ 12):
+    with the springs compressed, CG converges only if S stays positive semi-definite (the clamp)."""
+    _install(sub)
+    scene = sandbox.load("springs", "inversion", integrator="implicit_euler", k_s=20_000.0, dt=1 / 600, substeps=10)
+    tolerance, worst = scene.p.cg_tolerance, 0.0
+    for frame in range(1, 41):
+        scene.time += scene.advance()
+        scene.state_changed(rebase_energy=False)
+        residual = scene.metrics()["cg.residual"]
+        worst = max(worst, residual if math.isfinite(residual) else math.inf)
+        strain = _max_strain(scene)
+        if worst > tolerance or not strain < 5.0:
+            what = (f"conjugate gradients did not converge (relative residual {worst:.3g} > {tolerance:g})"
+                    if worst > tolerance else f"the springs stretched to {strain + 1:.3g}× their rest length")
+            return 0.0, (f"implicit Euler fails on the crushed jelly (dt·ω = {scene.dt_omega():.3g}): after {frame} "
+                         f"frames {what}" + (_spring_direction(sub) or
+                                             " — is spring_stiffness clamped, max(0, 1 - r/|d|)? Without the clamp "
+                                             "a compressed spring makes the matrix indefinite"))
+    return 1.0, (f"implicit Euler crushes the jelly at dt·ω = {scene.dt_omega():.3g} for {scene.time:.2f} s: CG "
+                 f"residual ≤ {worst:.1e}, largest strain {100 * _max_strain(scene):.0f}%")
+
+
 def checks():
     return [
         Check("spring_force: f = -(k_s (|d| - r) + k_d (v_p - v_q)·d̂) d̂", 1,
@@ -418,4 +441,5 @@ def checks():
         Check("scene: free fall follows symplectic Euler", 1, check_free_fall, "scene"),
         Check("scene: the default cloth hangs", 2, check_default_cloth, "scene"),
         Check("scene: implicit Euler carries the stiff cloth", 1, check_implicit_stiff, "scene"),
+        Check("scene: implicit Euler crushes the jelly", 1, check_implicit_crush, "scene"),
     ]
