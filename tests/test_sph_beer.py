@@ -159,7 +159,7 @@ def test_pressure_forces_conserve_momentum_without_gravity_and_walls():
     scene.v.from_numpy(v - v.mean(axis=0))
     for _ in range(3):  # not run(): the guard's energy scale is M g H, and g = 0 here
         scene.time += scene.advance()
-    scene._metrics = None
+    scene.state_changed(rebase_energy=False)
     v = scene.state()["v"]
     assert scene.metrics()["energy.kinetic"] > 10 * 0.5 * scene.mass * 0.01 * len(v)  # it did push
     momentum = scene.mass * v.sum(axis=0)
@@ -249,6 +249,19 @@ def test_deterministic_across_runs_and_threads():
     two = state_digest("sph_beer", "default", overrides, frames=3, threads=2)
     again = state_digest("sph_beer", "default", overrides, frames=3, threads=2)
     assert one == two == again
+
+
+def test_arrow_keys_tilt_the_glass_within_its_range():
+    scene = sandbox.load("sph_beer", "still", n_particles=400)
+    assert scene.key("left") and scene.p.tilt == pytest.approx(-math.radians(5))
+    gx, _ = scene.gravity_vector(scene.time)
+    assert gx < 0  # ← sends the beer left
+    assert scene.key("right") and scene.key("right") and scene.p.tilt == pytest.approx(math.radians(5))
+    for _ in range(40):
+        scene.key("right")
+    assert scene.p.tilt == 1.6  # the tilt's upper bound
+    assert not scene.key("x")
+    scene.run(1)  # the guard measures from the new tilt: no false alarm
 
 
 def test_render_smoke(tmp_path):

@@ -27,6 +27,9 @@ DENSITY_ERROR = "max(ρ/ρ0 - 1, 0), ρ by poly6 summation including the glass's
 #: Courant number above which WCSPH is unstable (Becker & Teschner: dt <= 0.4 h / c_s).
 CFL_LIMIT = 0.4
 
+#: How far one press of an arrow key tilts the glass (5°).
+TILT_STEP = math.radians(5.0)
+
 #: Colours of the picture.
 AMBER = ((1.00, 0.80, 0.28), (0.96, 0.62, 0.12), (0.82, 0.42, 0.05), (0.55, 0.22, 0.02))
 FOAM_WHITE = ((0.93, 0.90, 0.82), (1.0, 0.99, 0.96))
@@ -140,6 +143,12 @@ class BeerGlass(sandbox.Scene):
         "neighbours.mean": "mean number of neighbours within h",
     }
     energy_growth = 3.0
+    KEYS = "←/→: tilt the glass"
+    #: Far too heavy for the quick report's 24 frames: the compressed start's CFL step is ~1/800 of a
+    #: frame (c = c_s (ρ/ρ0)³), and the large glass has 80,000 particles.
+    REPORT_QUICK_SKIP = {"compressed", "large"}
+    #: The gallery's frames for those two, ~30 s each: the compressed beer has relaxed after four.
+    GALLERY_FRAMES = {"compressed": 12, "large": 6}
 
     # -- parameters ---------------------------------------------------------------------------
     def validate(self, p):
@@ -409,6 +418,18 @@ class BeerGlass(sandbox.Scene):
                                     p.bubble_growth, p.bubble_radius, hb, slope, height)
         self.time = start  # the base class adds the frame's time
         return p.frame_time
+
+    def key(self, key):
+        """The arrow keys tilt the phone by TILT_STEP, within the tilt's range: ← turns gravity
+        towards -x (the beer runs left), → towards +x. Turning gravity moves the potential
+        energy's zero, so the guard measures energy growth from the new tilt."""
+        if key not in ("left", "right"):
+            return False
+        spec = next(q for q in self.PARAMS if q.name == "tilt")
+        step = -TILT_STEP if key == "left" else TILT_STEP
+        self.set_param("tilt", min(max(self.p.tilt + step, spec.low), spec.high))
+        self.state_changed()
+        return True
 
     # -- what is measured and shown ------------------------------------------------------------------
     def measure(self):
