@@ -48,7 +48,7 @@ def test_untouched_stubs_get_zero_with_their_hints():
     ("pull_without_dt", {PULL: 0, ONE_STEP: 0, SQUASH: 0},
      {PULL: "not divided by dt", ONE_STEP: "the points barely move", SQUASH: "slumps before the plate"}),
     ("goal_without_centre", {GOAL: 0, ONE_STEP: 0, MOMENTUM: 0, SQUASH: 0},
-     {GOAL: "lacks the centre of mass", ONE_STEP: "placed at the origin", MOMENTUM: "pushes the bodies as a whole"}),
+     {GOAL: "lacks the centre of mass", ONE_STEP: "placed at the origin (0, 0)", MOMENTUM: "pushes the bodies as a whole"}),
 ])
 def test_broken_submissions_lose_what_their_mistake_breaks(name, lost, symptoms):
     report = grade(LESSON, os.path.join(SUBMISSIONS, f"{name}.py"), stream=None)

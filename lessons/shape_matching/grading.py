@@ -224,7 +224,8 @@ def check_goal_pull_velocity(sub):
     fall = dt[:, None] * np.stack([np.zeros(n), -gravity], axis=1)
     return _explain("goal_pull_velocity v'", got, want, [
         (v + pull + fall, "the pull is not divided by dt: v' = v + α (g − x)/dt + dt g"),
-        (v + pull * dt[:, None] + fall, "the pull is multiplied by dt where it is divided: v' = v + α (g − x)/dt + dt g"),
+        (v + pull * dt[:, None] + fall, "the pull is multiplied by dt where it is divided: "
+         "v' = v + α (g − x)/dt + dt g"),
         (v + pull / dt[:, None] ** 2 + fall, "the pull is divided by dt²: v' = v + α (g − x)/dt + dt g"),
         (v - pull / dt[:, None] + fall, "the pull points away from the goal: g − x, not x − g"),
         (v + pull / dt[:, None] - fall, "gravity points up: dt (0, −gravity)"),
@@ -264,16 +265,18 @@ def _deformed(scene, rng, amount=0.3):
 
 
 def _rigid_goals(scene, x):
-    """The rigid goals R q + x_cm of every body (one cluster, equal masses), in NumPy."""
+    """The rigid goals R q + x_cm of every body (one cluster, equal masses), in NumPy, and every
+    point's x_cm."""
     rest = scene.x0.to_numpy().astype(np.float64)
-    g = np.empty_like(x)
+    g, x_cm = np.empty_like(x), np.empty_like(x)
     for b in _bodies(scene, x):
         p, q = x[b] - x[b].mean(axis=0), rest[b] - rest[b].mean(axis=0)
         a = p.T @ q
         c, s = a[0, 0] + a[1, 1], a[1, 0] - a[0, 1]
         r = np.array([[c, -s], [s, c]]) / np.hypot(c, s)
-        g[b] = q @ r.T + x[b].mean(axis=0)
-    return g
+        x_cm[b] = x[b].mean(axis=0)
+        g[b] = q @ r.T + x_cm[b]
+    return g, x_cm
 
 
 def check_one_step(sub):
@@ -283,35 +286,27 @@ def check_one_step(sub):
     scene.set_state(x)
     _advance(scene)
     moved = scene.state()["x"].astype(np.float64) - x
-    g = _rigid_goals(scene, x)
-    want = scene.p.alpha * (g - x)
+    g, x_cm = _rigid_goals(scene, x)
+    alpha, dt = scene.p.alpha, scene.p.dt
+    want = alpha * (g - x)
     if not np.all(np.isfinite(moved)):
         return 0.0, "the points' positions became NaN after one step"
     err = np.abs(moved - want).max() / np.abs(want).max()
     if err < 1e-9:
         return 1.0, f"one step from rest moves every point α (g − x) (largest error {err:.1e} of the step)"
+    towards_origin = alpha * (g - x_cm - x)
+    if np.abs(moved - towards_origin).max() < 1e-9 * np.abs(towards_origin).max():
+        return 0.0, ("one step from rest pulls every point towards the rest shape placed at the origin (0, 0), "
+                     "not on the body — the goal lacks the centre of mass, g = R q + x_cm")
     ratio = float(np.sum(moved * want) / np.sum(want * want))
-    dt = scene.p.dt
     said = f"one step from rest should move every point α (g − x); it moved {ratio:.3g}× that on average"
     if abs(ratio - dt) < 1e-3 * dt:
         return 0.0, (f"{said} = dt: the points barely move, the bodies are dt = 1/{1 / dt:.0f} × too soft — "
                      "is the pull v += α (g − x) not divided by dt?")
     if abs(ratio - dt * dt) < 1e-3 * dt * dt:
         return 0.0, f"{said} = dt²: the pull is multiplied by dt where it must be divided, v += α (g − x)/dt"
-    towards_origin = scene.p.alpha * (g - np.repeat(_centres(scene, x), _sizes(scene, x), axis=0) - x)
-    if np.abs(moved - towards_origin).max() < 1e-9 * np.abs(towards_origin).max():
-        return 0.0, (f"{said}: every point is pulled towards the rest shape placed at the origin (0, 0), "
-                     "not on the body — the goal lacks the centre of mass, g = R q + x_cm")
     return 0.0, (f"{said} (the steps are {100 * err:.3g} % off): the goals are not R q + x_cm — check "
                  "x_cm, A_pq (p qᵀ, not q pᵀ) and R")
-
-
-def _centres(scene, x):
-    return np.array([x[b].mean(axis=0) for b in _bodies(scene, x)])
-
-
-def _sizes(scene, x):
-    return [b.stop - b.start for b in _bodies(scene, x)]
 
 
 def check_momentum(sub):

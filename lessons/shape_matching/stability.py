@@ -45,7 +45,10 @@ def cases(quick=False):
     for method, mode in MODES.items():
         for alpha in (0.1, 1.0):
             for dt in (1e-4, 1e-2, 1.0):
-                out.append(HardCase(method, f"drop: α = {alpha:g}, dt = {dt:g} s", "default",
+                # At dt = 1 s the bodies land flattened (they sag g dt²/α, far more than their size): stable,
+                # not accurate.
+                case = f"drop: α = {alpha:g}, dt = {dt:g} s" + (", lands flat" if dt == 1.0 else "")
+                out.append(HardCase(method, case, "default",
                                     dict(mode, **contacts, alpha=alpha, dt=dt, substeps=100 if dt < 1e-3 else 10,
                                          preserve_area=False),
                                     frames, "stable", "none: |λ| = 1 for α <= 4, whatever dt", bound=1.0, **SHAPE))
@@ -58,10 +61,11 @@ def cases(quick=False):
                  "none: |λ| = 1 for α <= 4, whatever dt", bound=1.0, **SHAPE),
         HardCase("linear (β = 0.3)", "squash: pressed to 40 %, released", "squash", {}, 150, "stable",
                  "none; recovers to within 1 % RMS", bound=0.01, **SHAPE),
-        HardCase("linear, area kept", "scrambled, Â = A/√det A, α = 1, β = 0.9", "default",
-                 dict(FREE, mode="linear", preserve_area=True, alpha=1.0, beta=0.9, substeps=30), frames, "stopped",
+        HardCase("linear, area kept", "scrambled, area kept: Â = A/√det A is no least-squares fit; α = 1, β = 0.9",
+                 "default", dict(FREE, mode="linear", preserve_area=True, alpha=1.0, beta=0.9, substeps=30), frames,
+                 "stopped",
                  "no guarantee: Â is no least-squares fit, the goal of a shrinking body swells", bound=1.0, **SHAPE),
-        HardCase("rigid", "scrambled, undamped, α = 1, dt = 1e-4 s", "default",
+        HardCase("rigid", "scrambled, undamped, α = 1, dt = 1e-4 s: R jumps where A_pq ≈ 0", "default",
                  dict(FREE, mode="rigid", alpha=1.0, dt=1e-4, substeps=100, damping=0.0), frames, "stopped",
                  "the guarantee holds the goals fixed; R jumps where A_pq ≈ 0 (collapsed, mirrored), and without "
                  "damping the kicks add up", bound=1.0, **SHAPE),
