@@ -10,8 +10,9 @@ Two cases lie outside the guarantee, and the guard stops them: area-preserving g
 is no least-squares fit: a shrinking body's goal swells), and undamped degenerate starts. The
 analysis holds the goals fixed, but a cloud collapsed onto a point or mirrored passes through
 A_pq ≈ 0, where R jumps; each jump kicks the points, and without damping nothing takes that energy
-out again (at α = 1, dt = 10⁻⁴ s the collapsed and mirrored bodies grow to 20× their size within
-seconds). With the default damping the same starts settle (the `extreme` rows).
+out again (at α = 1, dt = 10⁻⁴ s the collapsed and mirrored bodies stray 5–25× their size from their
+rest shapes within 1–6 s). The `extreme` rows start the same way but in the box, whose inelastic
+contacts take that energy out, damped or not.
 """
 import math
 
