@@ -203,3 +203,21 @@ def test_slider_ranges_are_finite_and_inside_the_declared_range():
     assert low == step > 0 and high == 0.1
     iterations = Param("iterations", 8, "", low=1, high=10_000, interactive=True)
     assert slider_range(iterations, 8) == (1, 40, 1)
+
+
+def test_keys_the_window_does_not_use_reach_the_lesson():
+    # No X needed: a stand-in for ti.GUI's event queue. The pregenerated car crashes on c.
+    import taichi as ti
+    from types import SimpleNamespace
+
+    from sandbox.window import Window
+
+    scene = sandbox.load("pregenerated")
+    pressed = []
+    scene.key = lambda key: pressed.append(key) or True
+    events = [SimpleNamespace(type=ti.GUI.PRESS, key=k, pos=(0.5, 0.5)) for k in ("c", "C", ti.GUI.LEFT, "x")]
+    gui = SimpleNamespace(get_events=lambda: events, slider=lambda *a: SimpleNamespace(value=0.0))
+    window = Window(scene, gui, canvas=None)
+    window.handle_events()
+    assert pressed == ["c", "c", "left", "x"]
+    assert "c: crash" in type(scene).KEYS
