@@ -16,6 +16,7 @@ import sandbox
 from sandbox.exercise import Check, Exercise, compare, map_function
 
 from . import solvers
+from .kernels import TINY
 
 NAMES = ("poly6", "poly6_gradient", "spiky_gradient", "tait_pressure", "pressure_acceleration")
 # The lesson's own functions, kept before any submission is installed in their place.
@@ -87,6 +88,9 @@ def _kernel_hint(got, want, c):
         if c["length"][bad].min() < 1e-12 * c["h"][bad].max():
             return " — at r = 0 it is NaN: r̂ = r/|r| has no direction there, return 0"
         return ""
+    wrong = np.abs(got - want).reshape(len(got), -1).max(axis=1) > 1e-9 * np.abs(want).max()
+    if wrong.any() and c["length"][wrong].max() < TINY:
+        return " — only where |r| < TINY = 1e-12 m, whose direction is round-off: return 0 there (test r² > TINY²)"
     outside = c["length"] >= c["h"]
     if np.any(got.reshape(len(got), -1)[outside] != 0):
         return " — it is not 0 for r >= h: the kernel's support ends at h"
@@ -106,7 +110,7 @@ def _pressure_hint(got, want, c):
     ok = np.abs(want).max(axis=1) > 0
     if ok.any() and np.allclose(got[ok], -want[ok], rtol=1e-9):
         return " — every result has the wrong sign: pressure would pull the particles together, not push them apart"
-    return " (it calls your poly6_gradient: check that first)"
+    return " (it uses your poly6_gradient: if that check fails, fix it first)"
 
 
 # -- scene checks ----------------------------------------------------------------------------------
@@ -246,7 +250,13 @@ def check_position_based(sub):
         wrong = _density_at_rest(scene)
         if wrong:
             return 0.0, wrong
-        rec = scene.run(20)
+        try:
+            rec = scene.run(20)
+        except sandbox.InstabilityError as e:
+            if "nan" not in str(e):
+                raise
+            return 0.0, (f"{solver}: the column became NaN at frame {e.frame} — one NaN spreads to every "
+                         "neighbour: does a kernel gradient divide by |r| = 0?")
         rho = _reference_density(scene) / scene.p.rest_density
         dense = float(np.quantile(rho, 0.95))
         if rec["particles.escaped"].max() > 0:
