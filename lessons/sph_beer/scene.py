@@ -147,8 +147,9 @@ class BeerGlass(sandbox.Scene):
     #: Far too heavy for the quick report's 24 frames: the compressed start's CFL step is ~1/800 of a
     #: frame (c = c_s (ρ/ρ0)³), and the large glass has 80,000 particles.
     REPORT_QUICK_SKIP = {"compressed", "large"}
-    #: The gallery's frames for those two, ~30 s each: the compressed beer has relaxed after four.
-    GALLERY_FRAMES = {"compressed": 12, "large": 6}
+    #: The gallery's frames for those two, 20-30 s each (measured 1.7 and 1.9 s a frame at 320 px on
+    #: the shared 2 cores): the compressed beer has relaxed after four frames.
+    GALLERY_FRAMES = {"compressed": 12, "large": 8}
 
     # -- parameters ---------------------------------------------------------------------------
     def validate(self, p):

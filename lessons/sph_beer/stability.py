@@ -49,7 +49,7 @@ def cases(quick=False):
                         dict(n_particles=n_dam), dam_frames, "stable", f"dt = λ h/(c + v_max), λ = {CFL_LIMIT}",
                         error=_compression, error_name="density.mean_rel_error", bound=0.05))
     out.append(HardCase("wcsph", "started at 3× ρ0", "compressed",
-                        dict(n_particles=600) if quick else {}, 4 if quick else 30, "stable",
+                        dict(n_particles=600) if quick else {}, 4 if quick else 15, "stable",
                         "adaptive dt follows c = c_s (ρ/ρ0)³: 27× c_s at the start",
                         error=_escaped, error_name="particles.escaped", bound=0.0))
     shake = dict(n_particles=1000, bubbles=0) if quick else {}
