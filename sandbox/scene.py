@@ -136,14 +136,16 @@ class Scene:
         self.initialize()
         self.state_changed()
 
-    def step(self):
+    def step(self, checked=True):
         """Advance one frame and run the instability guard on it. While the mouse drags, the
         mouse does work on the scene: only finiteness is checked then, and the energy growth is
-        measured afresh from the moment of release."""
+        measured afresh from the moment of release. ``checked=False`` skips the guard (graders
+        diagnose a wrong formula rather than just stop it)."""
         self.time += self.advance()
         self.frame += 1
         self._metrics = None
-        guard.check(self, self.metrics(), None if self.drag_index >= 0 else self._reference_energy)
+        if checked:
+            guard.check(self, self.metrics(), None if self.drag_index >= 0 else self._reference_energy)
 
     @property
     def reference_energy(self):
@@ -178,9 +180,7 @@ class Scene:
         """Advance ``frames`` frames without per-frame metrics (for timing); the guard checks the
         last frame only."""
         for _ in range(frames):
-            self.time += self.advance()
-            self.frame += 1
-        self._metrics = None
+            self.step(checked=False)
         guard.check(self, self.metrics(), self._reference_energy)
 
     def metrics(self):

@@ -168,9 +168,7 @@ def _load(sub, preset="default", **overrides):
 
 def _advance(scene):
     """One frame without the guard: a wrong formula should be diagnosed, not just stopped."""
-    scene.time += scene.advance()
-    scene.frame += 1
-    scene.state_changed(rebase_energy=False)
+    scene.step(checked=False)
     return scene.metrics()
 
 

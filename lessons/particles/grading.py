@@ -54,7 +54,7 @@ def _projectile(sub, integrator, damping=0.0):
     scene = sandbox.load("particles", "projectile", integrator=integrator, damping=damping)
     x0, v0, _, _ = scene.initial_conditions()
     for _ in range(30):  # no guard: a wrong formula should be diagnosed, not just stopped
-        scene.time += scene.advance()
+        scene.step(checked=False)
     exact = analytic_position(x0, v0, scene.time, scene.p.gravity, damping)
     fall = abs(exact[:, 1] - (x0 + v0 * scene.time)[:, 1]).max()
     return scene, exact, fall
@@ -111,7 +111,7 @@ def check_drag_second_order(sub):
         scene = sandbox.load("particles", "projectile", integrator="verlet", damping=0.5,
                              dt=1.0 / (10 * n), substeps=n)
         for _ in range(10):
-            scene.time += scene.advance()
+            scene.step(checked=False)
         errors.append(position_error(scene, None))
     slope = np.log2(errors[0] / errors[1]), np.log2(errors[1] / errors[2])
     if not np.all(np.isfinite(slope)):

@@ -114,7 +114,7 @@ def check_hits(sub):
                          f"should dent {dent}, but dented {hit if weights[hit] > 0 else 'nothing'}")
     scene = _load(sub, "same_dent")
     for _ in range(90):
-        scene.time += scene.advance()
+        scene.step(checked=False)
     x = scene.x_local.to_numpy()
     if not np.array_equal(x[0], x[1]):
         return 0.0, "same_dent: the fast and the slow car end with different shapes"

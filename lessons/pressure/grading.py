@@ -184,7 +184,7 @@ def _breathing(sub, seconds=1.5, kick=0.05):
     seen_area = float(scene.area.to_numpy()[0])  # the student's shoelace, on the regular N-gon
     t, radius, spread, area = [0.0], [float(np.linalg.norm(x0, axis=1).mean())], [0.0], [ring_area(x0)]
     for _ in range(round(seconds / p.dt)):
-        scene.time += scene.advance()
+        scene.step(checked=False)
         x = scene.x.to_numpy().astype(np.float64)
         if not np.all(np.isfinite(x)):
             break
@@ -306,7 +306,7 @@ def check_momentum(sub):
     scene.state_changed()
     p0 = scene.p.mass * scene.v.to_numpy().sum(axis=0)
     for _ in range(6):
-        scene.time += scene.advance()
+        scene.step(checked=False)
     v_end = scene.v.to_numpy()
     if not np.all(np.isfinite(v_end)) or not np.abs(scene.x.to_numpy()).max() < 100:
         return 0.0, ("the jostled free balloon blew up within 0.1 s (positions NaN or beyond 100 m), so its momentum "

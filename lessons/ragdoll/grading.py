@@ -301,9 +301,7 @@ def _advance(scene, frames):
     """Unguarded frames (a wrong formula should be diagnosed, not just stopped); False if the
     positions became NaN or infinite."""
     for _ in range(frames):
-        scene.time += scene.advance()
-        scene.frame += 1
-    scene.state_changed(rebase_energy=False)
+        scene.step(checked=False)
     return bool(np.isfinite(scene.x.to_numpy()).all())
 
 

@@ -123,8 +123,7 @@ def _load(sub, preset, **overrides):
 def _advance(scene, frames):
     """Frames without the guard: a wrong formula should be diagnosed, not just stopped."""
     for _ in range(frames):
-        scene.time += scene.advance()
-    scene.state_changed(rebase_energy=False)
+        scene.step(checked=False)
 
 
 def _reference_density(scene):

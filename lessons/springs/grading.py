@@ -210,7 +210,7 @@ def _one_spring(sub, seconds=1.0):
     p = scene.p
     t, s = [0.0], [float(np.linalg.norm(np.subtract(*scene.state()["x"]))) - p.spacing]
     for _ in range(round(seconds / p.dt)):
-        scene.time += scene.advance()
+        scene.step(checked=False)
         x = scene.state()["x"].astype(np.float64)
         if not np.all(np.isfinite(x)) or abs(s[-1]) > 1e3 * p.spacing:
             break
@@ -285,8 +285,7 @@ def check_chain_energy(sub):
     scene = sandbox.load("springs", "chain")
     measured, true = [scene.metrics()["energy.total"]], [_energy(scene)]
     for _ in range(30):  # 0.3 s, about one period of the mode
-        scene.time += scene.advance()
-        scene.state_changed(rebase_energy=False)
+        scene.step(checked=False)
         measured.append(scene.metrics()["energy.total"])
         true.append(_energy(scene))
     measured, true = np.array(measured), np.array(true)
@@ -322,7 +321,7 @@ def check_free_fall(sub):
     scene.set_state(x0, v0)
     frames = 10
     for _ in range(frames):
-        scene.time += scene.advance()
+        scene.step(checked=False)
     got = scene.state()["x"].astype(np.float64)
     n = frames * p.substeps
 
@@ -358,7 +357,7 @@ def check_default_cloth(sub):
     scene = sandbox.load("springs")
     start, scale = _energy(scene), scene.energy_scale()
     for frame in range(1, 31):
-        scene.time += scene.advance()
+        scene.step(checked=False)
         energy, strain = _energy(scene), _max_strain(scene)
         if not (math.isfinite(energy) and strain < 0.5 and energy < start + 0.05 * scale):
             what = (f"its springs stretched to {strain + 1:.3g}× their rest length" if strain >= 0.5 else
@@ -379,8 +378,7 @@ def check_implicit_stiff(sub):
     start, tolerance = _energy(scene), scene.p.cg_tolerance
     worst = 0.0
     for frame in range(1, 6):
-        scene.time += scene.advance()
-        scene.state_changed(rebase_energy=False)
+        scene.step(checked=False)
         residual = scene.metrics()["cg.residual"]
         worst = max(worst, residual if math.isfinite(residual) else math.inf)
         energy, strain = _energy(scene), _max_strain(scene)
@@ -406,8 +404,7 @@ def check_implicit_crush(sub):
     scene = sandbox.load("springs", "inversion", integrator="implicit_euler", k_s=20_000.0, dt=1 / 600, substeps=10)
     tolerance, worst = scene.p.cg_tolerance, 0.0
     for frame in range(1, 41):
-        scene.time += scene.advance()
-        scene.state_changed(rebase_energy=False)
+        scene.step(checked=False)
         residual = scene.metrics()["cg.residual"]
         worst = max(worst, residual if math.isfinite(residual) else math.inf)
         strain = _max_strain(scene)
