@@ -1,22 +1,13 @@
-"""sandbox.cg: the matrix-free preconditioned conjugate-gradient solver, against numpy.linalg.solve."""
+"""sandbox.cg: the block-sparse Jacobi-preconditioned conjugate-gradient solver, against numpy.linalg.solve,
+on both of its paths (the CPU's one serial launch and the GPU's parallel launches, run here on the CPU)."""
 import numpy as np
 import pytest
 import taichi as ti
 
 import sandbox
-from sandbox.cg import ConjugateGradient
+from sandbox.cg import BlockSparseMatrix, ConjugateGradient
 
 N = 40  # points, so 80 scalar unknowns
-
-
-@ti.kernel
-def dense_matvec(a: ti.types.ndarray(), p: ti.types.ndarray(), out: ti.types.ndarray()):
-    """out = A p with A a dense (2n, 2n) matrix and p, out n vec2 (component c of point i is 2i + c)."""
-    for row in range(a.shape[0]):
-        acc = 0.0
-        for col in range(a.shape[1]):
-            acc += a[row, col] * p[col // 2][col % 2]
-        out[row // 2][row % 2] = acc
 
 
 def spd_system(seed=1, condition=1e2):
@@ -53,33 +44,56 @@ def vec2_array(values):
     return arr
 
 
-def solve(a, b, guess, tolerance, max_iterations=500):
-    a_ti = ti.ndarray(dtype=float, shape=a.shape)
-    a_ti.from_numpy(a)
-    diagonal = vec2_array(np.diag(a))
+def block_matrix(a):
+    """A dense (2N, 2N) matrix as a BlockSparseMatrix with every block stored (diagonal first)."""
+    neighbours = [j for i in range(N) for j in range(N) if j != i]
+    matrix = BlockSparseMatrix.from_neighbours(np.arange(N + 1) * (N - 1), neighbours)
+    columns = matrix.columns.to_numpy()
+    rows = np.repeat(np.arange(N), N)
+    blocks = a.reshape(N, 2, N, 2).transpose(0, 2, 1, 3)[rows, columns]
+    matrix.blocks.from_numpy(blocks)
+    return matrix
+
+
+@pytest.fixture(params=[True, False], ids=["serial", "parallel"])
+def serial(request):
+    return request.param
+
+
+def solve(a, b, guess, tolerance, serial, max_iterations=500):
     x = vec2_array(guess)
-    cg = ConjugateGradient(N)
-    iterations, residual = cg.solve(lambda p, out: dense_matvec(a_ti, p, out), diagonal, vec2_array(b), x,
-                                    tolerance=tolerance, max_iterations=max_iterations)
+    cg = ConjugateGradient(N, serial=serial)
+    iterations, residual = cg.solve(block_matrix(a), vec2_array(b), x, tolerance=tolerance,
+                                    max_iterations=max_iterations)
     return x.to_numpy().reshape(-1), iterations, residual
 
 
-def test_solution_matches_numpy_and_the_residual_is_honest():
+def test_the_block_matrix_holds_the_dense_one():
+    a, _ = spd_system()
+    assert np.array_equal(block_matrix(a).to_numpy(), a)
+
+
+def test_a_pattern_must_start_each_row_with_its_diagonal():
+    with pytest.raises(ValueError, match="diagonal"):
+        BlockSparseMatrix([0, 2, 3], [1, 0, 1])
+
+
+def test_solution_matches_numpy_and_the_residual_is_honest(serial):
     a, b = spd_system()
     exact = np.linalg.solve(a, b)
-    x, iterations, residual = solve(a, b, np.zeros(2 * N), tolerance=1e-10)
+    x, iterations, residual = solve(a, b, np.zeros(2 * N), tolerance=1e-10, serial=serial)
     assert residual <= 1e-10
     assert abs(iterations - textbook_pcg_iterations(a, b, 1e-10)) <= 2
     assert np.linalg.norm(b - a @ x) / np.linalg.norm(b) < 1e-8  # the recurrence residual is true
     assert np.linalg.norm(x - exact) / np.linalg.norm(exact) < 1e-6
 
 
-def test_looser_tolerance_stops_earlier_with_a_larger_error():
+def test_looser_tolerance_stops_earlier_with_a_larger_error(serial):
     a, b = spd_system()
     exact = np.linalg.solve(a, b)
     errors, counts = [], []
     for tol in (1e-2, 1e-5, 1e-9):
-        x, iterations, residual = solve(a, b, np.zeros(2 * N), tolerance=tol)
+        x, iterations, residual = solve(a, b, np.zeros(2 * N), tolerance=tol, serial=serial)
         assert residual <= tol
         counts.append(iterations)
         errors.append(np.linalg.norm(x - exact))
@@ -87,27 +101,27 @@ def test_looser_tolerance_stops_earlier_with_a_larger_error():
     assert errors[0] > errors[1] > errors[2]
 
 
-def test_warm_start_takes_fewer_iterations_and_an_exact_guess_none():
+def test_warm_start_takes_fewer_iterations_and_an_exact_guess_none(serial):
     a, b = spd_system()
     exact = np.linalg.solve(a, b)
-    _, cold, _ = solve(a, b, np.zeros(2 * N), tolerance=1e-8)
+    _, cold, _ = solve(a, b, np.zeros(2 * N), tolerance=1e-8, serial=serial)
     rng = np.random.default_rng(2)
-    _, warm, residual = solve(a, b, exact + 1e-4 * rng.normal(size=2 * N) * np.abs(exact).max(), tolerance=1e-8)
+    _, warm, residual = solve(a, b, exact + 1e-4 * rng.normal(size=2 * N) * np.abs(exact).max(), tolerance=1e-8, serial=serial)
     assert residual <= 1e-8
     assert warm < cold
-    _, none, residual = solve(a, b, exact, tolerance=1e-8)
+    _, none, residual = solve(a, b, exact, tolerance=1e-8, serial=serial)
     assert none == 0 and residual <= 1e-8
 
 
-def test_max_iterations_is_respected_and_reports_the_residual():
+def test_max_iterations_is_respected_and_reports_the_residual(serial):
     a, b = spd_system()
-    x, iterations, residual = solve(a, b, np.zeros(2 * N), tolerance=1e-12, max_iterations=3)
+    x, iterations, residual = solve(a, b, np.zeros(2 * N), tolerance=1e-12, serial=serial, max_iterations=3)
     assert iterations == 3
     true = np.linalg.norm(b - a @ x) / np.linalg.norm(b)
     assert residual == pytest.approx(true, rel=1e-6) and residual > 1e-12
 
 
-def test_zero_right_hand_side_gives_zero():
+def test_zero_right_hand_side_gives_zero(serial):
     a, _ = spd_system()
-    x, iterations, residual = solve(a, np.zeros(2 * N), np.zeros(2 * N), tolerance=1e-8)
+    x, iterations, residual = solve(a, np.zeros(2 * N), np.zeros(2 * N), tolerance=1e-8, serial=serial)
     assert iterations == 0 and residual == 0.0 and not x.any()

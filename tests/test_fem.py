@@ -210,6 +210,34 @@ def test_symplectic_euler_keeps_energy_bounded_and_implicit_euler_decays_it():
     assert total[-1] < total[0] - 0.1 * swing
 
 
+def test_implicit_matrix_is_mass_minus_dt_squared_stiffness_by_central_differences():
+    """A = M (1 + c dt) - dt² ∂f/∂x (linear elasticity: the definite ∂P/∂F is exact), assembled
+    from the triangles' blocks; identity rows for the pinned vertices, their columns dropped."""
+    scene = sandbox.load("fem", "beam", nx=3, ny=2, material="linear", integrator="implicit_euler", dt=1e-3,
+                         damping=0.5)
+    rng = np.random.default_rng(4)
+    x0 = scene.X + 0.01 * rng.standard_normal(scene.X.shape)
+    n, p = len(x0), scene.p
+
+    def force_of(x):
+        scene.x.from_numpy(x)
+        return scene.elastic_forces().reshape(-1)
+
+    ddx = np.zeros((2 * n, 2 * n))
+    for k in range(2 * n):
+        step = np.zeros(2 * n)
+        step[k] = 1e-6
+        ddx[:, k] = (force_of(x0 + step.reshape(n, 2)) - force_of(x0 - step.reshape(n, 2))) / 2e-6
+    expected = np.repeat(scene.mass_np, 2) * (1 + p.damping * p.dt) * np.eye(2 * n) - p.dt ** 2 * ddx
+    held = np.repeat(scene.pinned_np, 2)
+    expected[held, :], expected[:, held] = 0.0, 0.0
+    expected[held, held] = 1.0
+    scene.x.from_numpy(x0)
+    scene.assemble_system()
+    assert 0 < held.sum() < 2 * n
+    np.testing.assert_allclose(scene.matrix.to_numpy(), expected, atol=1e-7 * np.abs(expected).max())
+
+
 def test_implicit_euler_is_stable_where_symplectic_euler_is_not():
     with pytest.raises(sandbox.InstabilityError) as err:
         sandbox.load("fem", "stiff", nx=8, ny=2).run(30)

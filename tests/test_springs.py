@@ -201,8 +201,40 @@ def test_implicit_cg_meets_its_tolerance_and_warm_start_saves_iterations():
         assert rec["cg.residual"][1:].max() <= 1e-6
         iterations[warm] = rec["cg.iterations"][1:].mean()
     assert 0 < iterations[True] < iterations[False]
-    assert "coupling" in [f["name"] for f in scene.fields]
-    assert "coupling" not in [f["name"] for f in sandbox.load("springs", "cloth").fields]
+    assert "matrix.blocks" in [f["name"] for f in scene.fields]
+    assert "matrix.blocks" not in [f["name"] for f in sandbox.load("springs", "cloth").fields]
+
+
+def test_implicit_matrix_is_mass_minus_dt_damping_minus_dt_squared_stiffness_by_central_differences():
+    """A = M (1 + dt c) - dt ∂f/∂v - dt² ∂f/∂x on the free points (all springs stretched, where the
+    clamped Jacobian is exact; at rest, where the damping force's ∂/∂x that Baraff & Witkin leave
+    out vanishes), identity rows for the pinned ones, their columns dropped."""
+    scene = sandbox.load("springs", "cloth", nx=4, ny=4, spacing=0.1, integrator="implicit_euler", dt=0.01,
+                         k_d=0.3, drag=0.2)
+    rng = np.random.default_rng(3)
+    x0 = 1.1 * scene.network.points + rng.normal(scale=0.001, size=scene.network.points.shape)
+    v0 = np.zeros_like(x0)
+
+    def force_of(x, v):
+        scene.set_state(x, v)
+        return scene.forces().reshape(-1)
+
+    n, p = len(x0), scene.p
+    ddx, ddv = np.zeros((2 * n, 2 * n)), np.zeros((2 * n, 2 * n))
+    for k in range(2 * n):
+        step = np.zeros(2 * n)
+        step[k] = 1e-6
+        step = step.reshape(n, 2)
+        ddx[:, k] = (force_of(x0 + step, v0) - force_of(x0 - step, v0)) / 2e-6
+        ddv[:, k] = (force_of(x0, v0 + step) - force_of(x0, v0 - step)) / 2e-6
+    expected = p.mass * (1 + p.dt * p.drag) * np.eye(2 * n) - p.dt * ddv - p.dt ** 2 * ddx
+    held = np.repeat(np.isin(np.arange(n), scene.network.pinned), 2)
+    expected[held, :], expected[:, held] = 0.0, 0.0
+    expected[held, held] = 1.0
+    scene.set_state(x0, v0)
+    scene.assemble_system(scene.coefficients(scene.time))
+    assert held.sum() == 4
+    np.testing.assert_allclose(scene.matrix.to_numpy(), expected, atol=1e-7 * np.abs(expected).max())
 
 
 # -- topology ----------------------------------------------------------------------------------

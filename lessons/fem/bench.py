@@ -70,7 +70,7 @@ def implicit_figures(tolerance, repeats):
     return [figure(f"implicit Euler, 128×32 beam, dt = 1/60 s, CG tolerance {tolerance:g}", 1 / seconds, "steps/s",
                    f"median {median_iterations} CG iterations per step; target ≥ 30"),
             figure(f"  time per CG iteration at tolerance {tolerance:g}", seconds / max(median_iterations, 1) * 1e6,
-                   "µs", "one product launch + one sandbox/cg.py launch for the dots and updates")]
+                   "µs", "the step's assembly included; the whole CG solve is one serial launch")]
 
 
 def bench(quick=False):

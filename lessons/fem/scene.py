@@ -13,7 +13,7 @@ Per triangle (rest positions X, current positions x, corners 0, 1, 2):
 The forces of the triangles are gathered at each vertex through a vertex → (triangle, corner) list
 (no atomic scatter, so a run is bit-identical for any thread count). Two integrators: symplectic
 Euler (explicit, stable for dt·ω_max < 2) and implicit Euler with one Newton step per time step,
-its linear system solved by the shared matrix-free conjugate-gradient solver (sandbox/cg.py).
+its linear system assembled in 2×2 blocks and solved by the shared conjugate-gradient solver (sandbox/cg.py).
 """
 import math
 
@@ -23,7 +23,7 @@ import taichi as ti
 import sandbox
 from sandbox import Param, ParamError
 from sandbox.mechanics import kinetic_energy, potential_energy
-from sandbox.cg import ConjugateGradient
+from sandbox.cg import BlockSparseMatrix, ConjugateGradient
 
 from . import mesh as meshes
 from .materials import (MATERIALS, definite_stress_differential, energy_density, lame, piola_stress)
@@ -151,6 +151,12 @@ def contacts(x, v, ground: ti.template(), obstacle: ti.template(), plate: ti.tem
 
 
 @ti.func
+def is_held(i, pinned: ti.template(), drag_index: int):
+    """Pinned vertices and the one the mouse drags move as they are told, not by the forces."""
+    return pinned[i] != 0 or i == drag_index
+
+
+@ti.func
 def external_acceleration(v, gravity: float, damping: float):
     """a_ext = (0, −g) − c v: gravity and mass-proportional drag of rate c."""
     return vec2(0.0, -gravity) - damping * v
@@ -163,7 +169,7 @@ def symplectic_euler_step(x, v, f, m: float, dt: float, gravity: float, damping:
     return x + dt * v_new, v_new
 
 
-# -- kernels: one parallel loop per substep and per CG product (a loop costs ~50 µs to launch) ----
+# -- kernels: one parallel loop per substep (a launch costs ~75 µs to wake the threads) ------------
 @ti.kernel
 def symplectic_substep(x: ti.types.ndarray(), v: ti.types.ndarray(), x_next: ti.types.ndarray(),
                        v_next: ti.types.ndarray(), triangles: ti.types.ndarray(),
@@ -193,40 +199,37 @@ def symplectic_substep(x: ti.types.ndarray(), v: ti.types.ndarray(), x_next: ti.
 def implicit_system(x: ti.types.ndarray(), v: ti.types.ndarray(), triangles: ti.types.ndarray(),
                     rest_inverse: ti.types.ndarray(), rest_area: ti.types.ndarray(),
                     stiffness: ti.types.ndarray(), adjacency_start: ti.types.ndarray(),
-                    adjacency: ti.types.ndarray(), mass: ti.types.ndarray(), pinned: ti.types.ndarray(),
-                    stiffness_diagonal: ti.types.ndarray(), rhs: ti.types.ndarray(),
-                    diagonal: ti.types.ndarray(), dv: ti.types.ndarray(), material: ti.template(),
+                    adjacency: ti.types.ndarray(), corner_blocks: ti.types.ndarray(), mass: ti.types.ndarray(),
+                    pinned: ti.types.ndarray(), row_start: ti.types.ndarray(), blocks: ti.types.ndarray(),
+                    rhs: ti.types.ndarray(), dv: ti.types.ndarray(), material: ti.template(),
                     mu: float, lam: float, dt: float, gravity: float, damping: float, drag_index: int):
     """The Newton step of implicit Euler, linearised at (x, v) (Baraff & Witkin 1998):
     (M (1 + c dt) − dt² K) Δv = dt (f + M a_ext(v) + dt K v),  K = ∂f/∂x assembled from each
-    triangle's 6×6 stiffness (from the definite ∂P/∂F, stored here as 3×3 blocks for the CG
-    products); rhs and the Jacobi diagonal. Pinned and dragged vertices keep Δv = 0."""
+    triangle's 6×6 stiffness (from the definite ∂P/∂F, kept as 3×3 blocks K_ab): row i of the
+    matrix gathers −dt² K_cb of every triangle at i (corner c) into the block of its vertex b
+    (``corner_blocks``), in the adjacency's order. Pinned and dragged vertices keep Δv = 0: their
+    rows are the identity and the other rows drop their columns."""
     for e in triangles:
         tri = triangles[e]
         F = deformation_gradient(x[tri[0]], x[tri[1]], x[tri[2]], rest_inverse[e])
         store_element_stiffness(stiffness, e, F, rest_inverse[e], rest_area[e], material, mu, lam)
     for i in x:
-        if pinned[i] != 0 or i == drag_index:
-            rhs[i], diagonal[i], dv[i] = vec2(0.0), vec2(1.0), vec2(0.0)
+        for k in range(row_start[i], row_start[i + 1]):
+            blocks[k] = mat2(0.0)
+        if is_held(i, pinned, drag_index):
+            rhs[i], dv[i] = vec2(0.0), vec2(0.0)
+            blocks[row_start[i]] = mat2([[1.0, 0.0], [0.0, 1.0]])
         else:
+            for k in range(adjacency_start[i], adjacency_start[i + 1]):
+                e, c = adjacency[k] // 3, adjacency[k] % 3
+                for b in ti.static(range(3)):
+                    if not is_held(triangles[e][b], pinned, drag_index):
+                        slot = corner_blocks[k, b]  # (a plain store: only this row's thread writes it)
+                        blocks[slot] = blocks[slot] - dt * dt * stiffness[e, c, b]
+            blocks[row_start[i]] += mass[i] * (1.0 + damping * dt) * mat2([[1.0, 0.0], [0.0, 1.0]])
             f = vertex_force(x, triangles, rest_inverse, rest_area, adjacency_start, adjacency, i, material, mu, lam)
             kv = vertex_stiffness_product(v, triangles, stiffness, adjacency_start, adjacency, i)
             rhs[i] = dt * (f + mass[i] * external_acceleration(v[i], gravity, damping) + dt * kv)
-            diagonal[i] = mass[i] * (1.0 + damping * dt) + dt * dt * stiffness_diagonal[i]
-
-
-@ti.kernel
-def implicit_product(p: ti.types.ndarray(), out: ti.types.ndarray(), triangles: ti.types.ndarray(),
-                     stiffness: ti.types.ndarray(), adjacency_start: ti.types.ndarray(),
-                     adjacency: ti.types.ndarray(), mass: ti.types.ndarray(), pinned: ti.types.ndarray(),
-                     dt: float, damping: float, drag_index: int):
-    """out = (M (1 + c dt) − dt² K) p, matrix-free."""
-    for i in p:
-        if pinned[i] != 0 or i == drag_index:
-            out[i] = p[i]
-        else:
-            kp = vertex_stiffness_product(p, triangles, stiffness, adjacency_start, adjacency, i)
-            out[i] = mass[i] * (1.0 + damping * dt) * p[i] - dt * dt * kp
 
 
 @ti.kernel
@@ -300,7 +303,7 @@ def shape_gradients(Dm_inv):
 
 
 def linear_stiffness_product(u, triangles, grads, area, mu, lam):
-    """K u of linear elasticity at rest (NumPy, for the stability limit and the Jacobi diagonal):
+    """K u of linear elasticity at rest (NumPy, for the stability limit):
     f_a = −W P(ε) ∇N_a with ε the small strain of the displacements u."""
     G = np.einsum("tai,taj->tij", u[triangles], grads)
     eps = 0.5 * (G + G.transpose(0, 2, 1))
@@ -311,13 +314,25 @@ def linear_stiffness_product(u, triangles, grads, area, mu, lam):
     return out
 
 
-def linear_stiffness_diagonal(n, triangles, grads, area, mu, lam):
-    """diag(−K) of linear elasticity at rest: W (μ (|∇N_a|² + (∇N_a)_k²) + λ (∇N_a)_k²) summed."""
-    g2 = grads ** 2
-    d = area[:, None, None] * (mu * (g2.sum(axis=2, keepdims=True) + g2) + lam * g2)
-    out = np.zeros((n, 2))
-    np.add.at(out, triangles.reshape(-1), d.reshape(-1, 2))
-    return out
+def vertex_neighbours(n, triangles):
+    """CSR lists of the vertices that share a triangle with each vertex, sorted: start (n + 1,) and
+    neighbours; the pattern of the implicit step's matrix (sandbox.cg.BlockSparseMatrix)."""
+    edges = triangles[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2)
+    pairs = np.unique(np.concatenate([edges, edges[:, ::-1]]), axis=0)  # sorted by row, then column
+    return np.searchsorted(pairs[:, 0], np.arange(n + 1)).astype(np.int32), pairs[:, 1].astype(np.int32)
+
+
+def corner_blocks(triangles, adjacency_start, codes, neighbour_start, neighbours):
+    """For adjacency entry k of vertex i (triangle e, corner c) and each corner b of e: the block
+    of row i, column triangles[e, b] in the from_neighbours pattern (its diagonal when b = c)."""
+    n = len(neighbour_start) - 1
+    row = np.repeat(np.arange(n), np.diff(adjacency_start))  # the vertex of each adjacency entry
+    column = triangles[codes // 3]  # (3T, 3): the vertices of each entry's triangle
+    keys = np.repeat(np.arange(n), np.diff(neighbour_start)) * n + neighbours  # sorted: rows, then columns
+    entry = np.searchsorted(keys, row[:, None] * n + column)
+    blocks = np.where(column == row[:, None], neighbour_start[row][:, None] + row[:, None],
+                      entry + row[:, None] + 1)
+    return blocks.astype(np.int32)
 
 
 @sandbox.register("fem")
@@ -463,8 +478,11 @@ class Fem(sandbox.Scene):
             self.x_next, self.v_next = self.array("x_next", n, "vec2"), self.array("v_next", n, "vec2")
         else:
             self.stiffness = self.array("stiffness", (t, 3, 3), "mat2")
-            self.rhs, self.diagonal, self.dv = (self.array(name, n, "vec2") for name in ("rhs", "diagonal", "dv"))
-            self.stiffness_diagonal = self.array("stiffness_diagonal", n, "vec2")
+            self.rhs, self.dv = self.array("rhs", n, "vec2"), self.array("dv", n, "vec2")
+            neighbour_start, neighbours = vertex_neighbours(n, triangles)
+            self.matrix = BlockSparseMatrix.from_neighbours(neighbour_start, neighbours, self.array)
+            self.corner_blocks = self.array("corner_blocks", (3 * t, 3), "int")
+            self.corner_blocks.from_numpy(corner_blocks(triangles, start, codes, neighbour_start, neighbours))
             self.solver = ConjugateGradient(n, self.array)
         self.tip = self.tip_vertex()
         self._omega_max = None
@@ -485,14 +503,6 @@ class Fem(sandbox.Scene):
         self.iterations = 0
         if self.p.integrator == "implicit_euler":
             self.dv.from_numpy(np.zeros_like(self.X, dtype=f))
-            self.update_stiffness_diagonal()
-
-    def update_stiffness_diagonal(self):
-        """The Jacobi diagonal's stiffness part: linear elasticity at rest (μ, λ may change)."""
-        mu, lam = lame(self.p.youngs, self.p.poisson)
-        d = linear_stiffness_diagonal(len(self.X), self.triangles, self.grads, self.rest_area_np, mu, lam)
-        self.stiffness_diagonal.from_numpy(d.astype(sandbox.runtime.np_float()))
-        self._diagonal_for = (mu, lam)
 
     def set_param(self, name, value):
         super().set_param(name, value)
@@ -538,29 +548,25 @@ class Fem(sandbox.Scene):
 
     def implicit_step(self, t):
         p = self.p
-        mu, lam = lame(p.youngs, p.poisson)
-        if self._diagonal_for != (mu, lam):
-            self.update_stiffness_diagonal()
-        material = MATERIALS.index(p.material)
         if self.drag_index >= 0:  # the dragged vertex moves to the mouse in this step
             v = self.v.to_numpy()
             v[self.drag_index] = (self.drag_target - self.x.to_numpy()[self.drag_index]) / p.dt
             self.v.from_numpy(v)
-        implicit_system(self.x, self.v, self.tri, self.rest_inverse, self.rest_area, self.stiffness,
-                        self.adjacency_start, self.adjacency, self.mass, self.pinned,
-                        self.stiffness_diagonal, self.rhs, self.diagonal, self.dv, material, mu, lam, p.dt,
-                        p.gravity, p.damping, self.drag_index)
-
-        def product(u, out):
-            implicit_product(u, out, self.tri, self.stiffness,
-                             self.adjacency_start, self.adjacency, self.mass, self.pinned, p.dt, p.damping,
-                             self.drag_index)
-
+        self.assemble_system()
         # Warm start from the last step's Δv: in a steady motion it changes little.
-        self.iterations, self.residual = self.solver.solve(product, self.diagonal, self.rhs, self.dv,
-                                                           p.tolerance, p.iterations)
+        self.iterations, self.residual = self.solver.solve(self.matrix, self.rhs, self.dv, p.tolerance,
+                                                           p.iterations)
         implicit_finish(self.x, self.v, self.dv, self.pinned, p.ground, p.obstacle, p.plate, p.dt,
                         *self.contact_args(t), self.drag_index)
+
+    def assemble_system(self):
+        """The implicit step's matrix (self.matrix) and right-hand side (self.rhs) at the current state."""
+        p = self.p
+        mu, lam = lame(p.youngs, p.poisson)
+        implicit_system(self.x, self.v, self.tri, self.rest_inverse, self.rest_area, self.stiffness,
+                        self.adjacency_start, self.adjacency, self.corner_blocks, self.mass, self.pinned,
+                        self.matrix.row_start, self.matrix.blocks, self.rhs, self.dv, MATERIALS.index(p.material),
+                        mu, lam, p.dt, p.gravity, p.damping, self.drag_index)
 
     # -- measuring ---------------------------------------------------------------------------------
     def measure(self):

@@ -19,7 +19,7 @@ import taichi as ti
 
 import sandbox
 from sandbox import Param, ParamError
-from sandbox.cg import ConjugateGradient
+from sandbox.cg import BlockSparseMatrix, ConjugateGradient, diagonal_block, neighbour_block
 from sandbox.runtime import np_float
 
 from . import network as topology
@@ -371,57 +371,38 @@ def rk4_frame(x: ti.types.ndarray(), v: ti.types.ndarray(), xa: ti.types.ndarray
 # Implicit Euler (Baraff & Witkin): with K = ∂f/∂x and D = ∂f/∂v, one Newton step of backward Euler,
 #     (M - dt D - dt² K) Δv = dt (f0 + dt K v0),   v' = v0 + Δv,   x' = x0 + dt v'.
 # A spring s = (i, j) couples i and j through the block C_s = dt² S_s + dt D_s (S = -∂f/∂p):
-#     (A p)_i = m (1 + dt c) p_i + Σ_s C_s (p_i - p_j)
-# Kinematic points keep Δv = 0: their rows are the identity and the free rows drop their p_j, so
-# A stays symmetric positive definite on the free points. C_s is stored per adjacency entry (each
-# spring twice), so the product reads it in order.
+#     (A p)_i = m (1 + dt c) p_i + Σ_s C_s (p_i - p_j),
+# so A's diagonal block of i is m (1 + dt c) I + Σ_s C_s and its block (i, j) is -C_s: the matrix
+# sandbox/cg.py solves, one block per spring end. Kinematic points keep Δv = 0: their rows are the
+# identity and the free rows drop their columns, so A stays symmetric positive definite.
 @ti.kernel
 def implicit_assemble(x: ti.types.ndarray(), v: ti.types.ndarray(), kinematic: ti.types.ndarray(),
                       adj_start: ti.types.ndarray(), adj_other: ti.types.ndarray(), adj_rest: ti.types.ndarray(),
-                      coupling: ti.types.ndarray(), b: ti.types.ndarray(), diagonal: ti.types.ndarray(),
-                      c: ti.types.ndarray(), drag_index: int):
-    """Per point: the blocks C_s of its springs, b = dt (f0 + dt K v0) and diag(A)."""
+                      blocks: ti.types.ndarray(), b: ti.types.ndarray(), c: ti.types.ndarray(), drag_index: int):
+    """Per point: its row of A (the blocks C_s of its springs) and b = dt (f0 + dt K v0)."""
     dt, k_s, k_d, mass = c[DT], c[K_S], c[K_D], c[MASS]
     for i in x:
         xi, vi = x[i], v[i]
         f = mass * external_acceleration(vi, c[GRAVITY], c[DRAG])
         k_v = vec2(0.0, 0.0)
-        diag = vec2(1.0, 1.0) * mass * (1.0 + dt * c[DRAG])
+        diagonal = mass * (1.0 + dt * c[DRAG]) * mat2([[1.0, 0.0], [0.0, 1.0]])
+        free = not is_kinematic(i, kinematic, drag_index)
         for e in range(adj_start[i], adj_start[i + 1]):
             j = adj_other[e]
             d = xi - x[j]
             f += spring_force(d, vi - v[j], adj_rest[e], k_s, k_d)
             stiffness = spring_stiffness(d, adj_rest[e], k_s)
             k_v -= stiffness @ (vi - v[j])
-            block = dt * dt * stiffness + dt * spring_damping(d, k_d)
-            coupling[e] = block
-            diag += vec2(block[0, 0], block[1, 1])
-        if is_kinematic(i, kinematic, drag_index):
-            b[i] = vec2(0.0, 0.0)
-            diagonal[i] = vec2(1.0, 1.0)
-        else:
+            coupling = dt * dt * stiffness + dt * spring_damping(d, k_d)
+            diagonal += coupling
+            couples = free and not is_kinematic(j, kinematic, drag_index)
+            blocks[neighbour_block(e, i)] = -coupling if couples else mat2(0.0)
+        if free:
             b[i] = dt * (f + dt * k_v)
-            diagonal[i] = diag
-
-
-@ti.kernel
-def implicit_product(p: ti.types.ndarray(), out: ti.types.ndarray(), kinematic: ti.types.ndarray(),
-                     adj_start: ti.types.ndarray(), adj_other: ti.types.ndarray(), coupling: ti.types.ndarray(),
-                     c: ti.types.ndarray(), drag_index: int):
-    """out = A p:  (A p)_i = m (1 + dt c) p_i + Σ_s C_s (p_i - p_j), identity rows for kinematic points."""
-    for i in p:
-        if is_kinematic(i, kinematic, drag_index):
-            out[i] = p[i]
+            blocks[diagonal_block(adj_start, i)] = diagonal
         else:
-            pi = p[i]
-            y = c[MASS] * (1.0 + c[DT] * c[DRAG]) * pi
-            for e in range(adj_start[i], adj_start[i + 1]):
-                j = adj_other[e]
-                pj = p[j]
-                if is_kinematic(j, kinematic, drag_index):
-                    pj = vec2(0.0, 0.0)
-                y += coupling[e] @ (pi - pj)
-            out[i] = y
+            b[i] = vec2(0.0, 0.0)
+            blocks[diagonal_block(adj_start, i)] = mat2([[1.0, 0.0], [0.0, 1.0]])
 
 
 @ti.kernel
@@ -616,9 +597,8 @@ class Springs(sandbox.Scene):
         elif integrator == "rk4":
             self.rk4_buffers = [self.array(name, n, "vec2") for name in ("xa", "va", "xb", "vb", "kx", "kv")]
         else:
-            self.coupling = self.array("coupling", 2 * m, "mat2")
+            self.matrix = BlockSparseMatrix.from_neighbours(start, other, self.array)
             self.b = self.array("b", n, "vec2")
-            self.diagonal = self.array("diagonal", n, "vec2")
             self.dv = self.array("dv", n, "vec2")
             self.cg = ConjugateGradient(n, self.array)
         self.spring_terms = self.array("spring_terms", (m, 2))
@@ -741,20 +721,19 @@ class Springs(sandbox.Scene):
     def implicit_substep(self, c):
         """One Baraff–Witkin step: assemble, solve A Δv = b by CG from the last Δv, move."""
         p = self.p
-        implicit_assemble(self.x, self.v, self.kinematic, *self.adjacency, self.coupling, self.b, self.diagonal, c,
-                          self.drag_index)
+        self.assemble_system(c)
         if not p.cg_warm_start:
             self.dv.fill(0.0)
-
-        def product(vector, out):
-            implicit_product(vector, out, self.kinematic, self.adj_start, self.adj_other, self.coupling, c,
-                             self.drag_index)
-
-        iterations, residual = self.cg.solve(product, self.diagonal, self.b, self.dv, p.cg_tolerance,
-                                             p.cg_max_iterations)
+        iterations, residual = self.cg.solve(self.matrix, self.b, self.dv, p.cg_tolerance, p.cg_max_iterations)
         self._cg_iterations.append(iterations)
         self._cg_residuals.append(residual)
         implicit_finish(self.x, self.v, self.dv, self.kinematic, c, self.drag_index, p.ground, p.obstacle)
+
+    def assemble_system(self, c):
+        """The implicit step's matrix (self.matrix) and right-hand side (self.b) at the current state;
+        c: the coefficients (``coefficients``)."""
+        implicit_assemble(self.x, self.v, self.kinematic, *self.adjacency, self.matrix.blocks, self.b, c,
+                          self.drag_index)
 
     def release(self):
         """Let go of the dragged point; a pinned one stays where the mouse left it."""
