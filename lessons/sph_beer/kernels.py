@@ -168,15 +168,36 @@ def glass_distance(x, half_bottom: float, slope: float, height: float):
 
 
 @ti.func
-def keep_in_glass(x, v, margin: float, half_bottom: float, slope: float, height: float):
-    """Project x onto the glass shrunk by ``margin`` (cyclic projection onto the four half-planes,
-    twice for the corners; the cup is convex, so it converges) and drop the velocity into the wall:
-    v -= min(v·n, 0) n (an inelastic, frictionless contact)."""
-    for _ in ti.static(range(2)):
-        for k in ti.static(range(4)):
-            n, c = wall_plane(k, half_bottom, slope, height)
-            d = n.dot(x) - c - margin
-            if d < 0.0:
-                x -= d * n
-                v -= ti.min(v.dot(n), 0.0) * n
+def glass_planes(half_bottom: float, slope: float, height: float):
+    """The four walls (wall_plane) at once: unit inward normals as the rows of a 4 x 2 matrix and
+    the offsets c_k, for loops that keep many points in the glass (computed once, not per point)."""
+    normals = ti.Matrix.zero(float, 4, 2)
+    offsets = ti.Vector([0.0, 0.0, 0.0, 0.0], dt=float)
+    for k in ti.static(range(4)):
+        n, c = wall_plane(k, half_bottom, slope, height)
+        normals[k, 0], normals[k, 1], offsets[k] = n[0], n[1], c
+    return normals, offsets
+
+
+@ti.func
+def keep_in_planes(x, v, margin: float, normals, offsets):
+    """Project x onto the glass shrunk by ``margin`` (cyclic projection onto the four half-planes
+    n_k·x >= c_k + margin, twice for the corners; the cup is convex, so it converges) and drop the
+    velocity into the wall: v -= min(v·n, 0) n (an inelastic, frictionless contact). One test
+    first, min_k (n_k·x - c_k) < margin, passes a point away from the glass straight through."""
+    if (normals @ x - offsets).min() < margin:
+        for _ in ti.static(range(2)):
+            for k in ti.static(range(4)):
+                n = vec2(normals[k, 0], normals[k, 1])
+                d = n.dot(x) - offsets[k] - margin
+                if d < 0.0:
+                    x -= d * n
+                    v -= ti.min(v.dot(n), 0.0) * n
     return x, v
+
+
+@ti.func
+def keep_in_glass(x, v, margin: float, half_bottom: float, slope: float, height: float):
+    """keep_in_planes for the glass of wall_plane."""
+    normals, offsets = glass_planes(half_bottom, slope, height)
+    return keep_in_planes(x, v, margin, normals, offsets)

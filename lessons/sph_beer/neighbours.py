@@ -67,19 +67,22 @@ def list_neighbours(x: ti.types.ndarray(), birth: ti.types.ndarray(), pouring: t
                     x0: float, y0: float, h: float, nx: int, ny: int,
                     out: ti.types.ndarray(), count: ti.types.ndarray()):
     """For each active particle i, the particles j != i with |x_i - x_j| < h, in gather order
-    (out[i, :count[i]], at most out.shape[1]; count may exceed it): what every solver loops over."""
-    for i in x:
+    (out[i, :count[i]], at most out.shape[1]; count may exceed it): what the position-based
+    solvers loop over, listed once a substep as Macklin & Müller do. The 3 cells of a column
+    in the window are contiguous in the sort, so a column of the window is one loop."""
+    for s in order:  # cell by cell: neighbours shared by consecutive particles stay in cache
+        i = order[s]
         n = 0
         if not ti.static(pouring) or birth[i] <= t:
-            ci, cj = cell_of(x[i], x0, y0, h, nx, ny)
+            xi = x[i]
+            ci, cj = cell_of(xi, x0, y0, h, nx, ny)
+            b0, b1 = ti.max(cj - 1, 0), ti.min(cj + 2, ny)
             for a in range(ti.max(ci - 1, 0), ti.min(ci + 2, nx)):
-                for b in range(ti.max(cj - 1, 0), ti.min(cj + 2, ny)):
-                    c = a * ny + b
-                    for k in range(cell_start[c], cell_start[c + 1]):
-                        j = order[k]
-                        r = x[i] - x[j]
-                        if j != i and r.dot(r) < h * h:
-                            if n < out.shape[1]:
-                                out[i, n] = j
-                            n += 1
+                for k in range(cell_start[a * ny + b0], cell_start[a * ny + b1]):
+                    j = order[k]
+                    r = xi - x[j]
+                    if j != i and r.dot(r) < h * h:
+                        if n < out.shape[1]:
+                            out[i, n] = j
+                        n += 1
         count[i] = n

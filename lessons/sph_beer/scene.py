@@ -209,6 +209,12 @@ class BeerGlass(sandbox.Scene):
             self.pressure = self.array("pressure_over_rho2", n)  # q = p/ρ², what the force needs
         elif p.solver == "pbf":
             self.lam = self.array("lambda", n)
+        if p.solver != "wcsph":
+            # The neighbours of each particle within h, listed once a substep: room for three times
+            # the π (h/Δx)² of the rest spacing (grows if a particle has more, list_neighbours).
+            room = int(3 * math.pi * p.h ** 2 * p.compression) + 8
+            self.neighbour_list = self.array("neighbour_list", (n, room), "int")
+            self.neighbour_count = self.array("neighbour_count", n, "int")
         self.stats = self.array("stats", 3)  # max |v|, max |a|, max ρ of the last substep
         # The grid covers the glass and one cell around it; cells of size h.
         reach = max(p.glass_bottom, p.glass_top)
@@ -367,6 +373,20 @@ class BeerGlass(sandbox.Scene):
         self.x, self.x_next = self.x_next, self.x
         self.v, self.v_next = self.v_next, self.v
 
+    def list_neighbours(self, x):
+        """Each particle's neighbours within h, into self.neighbour_list / neighbour_count: the
+        position-based solvers list them once a substep and every iteration loops over the list.
+        The list grows (and is made again) if a particle has more neighbours than it holds."""
+        while True:
+            neighbours.list_neighbours(x, *self.active(), self.cell_start, self.order, self.grid_origin[0],
+                                       self.grid_origin[1], self.support, self.nx, self.ny,
+                                       self.neighbour_list, self.neighbour_count)
+            most = int(self.neighbour_count.to_numpy().max())
+            if most <= self.neighbour_list.shape[1]:
+                return
+            self.fields = [f for f in self.fields if f["name"] != "neighbour_list"]
+            self.neighbour_list = self.array("neighbour_list", (self.p.n_particles, 2 * most), "int")
+
     def position_based_substep(self, dt):
         p = self.p
         gx, gy = self.gravity_vector(self.time)
@@ -375,20 +395,22 @@ class BeerGlass(sandbox.Scene):
                         dt, gx, gy, p.foam_weight,
                         self.margin, *walls, *self.drag())
         self.rebuild_grid(self.x_next)
+        self.list_neighbours(self.x_next)
+        lists = (self.neighbour_list, self.neighbour_count)
         # x_next holds x*; each iteration reads it and writes the corrected x* into the spare buffer.
         pred, spare = self.x_next, self.v_next
         for sweep in range(p.iterations):
             if p.solver == "pbf":
-                solvers.pbf_lambda(pred, *self.active(), *self.grid(), self.rho, self.lam, self.mass,
+                solvers.pbf_lambda(pred, *self.active(), *lists, self.rho, self.lam, self.mass,
                                    self.support, p.rest_density, p.relaxation, *walls)
-                solvers.pbf_project(pred, *self.active(), *self.grid(), self.lam, spare, self.mass,
+                solvers.pbf_project(pred, *self.active(), *lists, self.lam, spare, self.mass,
                                     self.support, p.rest_density, p.omega, self.margin, *walls)
                 pred, spare = spare, pred
             else:
-                solvers.pbf_sweep(pred, self.cell_start, self.order, self.active_count(), sweep % 2,
-                                  self.grid_origin[0], self.grid_origin[1], self.nx, self.ny, self.rho,
-                                  self.mass, self.support, p.rest_density, p.relaxation, self.margin, *walls)
-        solvers.finish_step(self.x, self.v, self.kind, *self.active(), *self.grid(), pred, spare, self.stats,
+                solvers.pbf_sweep(pred, self.cell_start, self.order, *lists, sweep % 2, self.nx, self.ny,
+                                  self.rho, self.mass, self.support, p.rest_density, p.relaxation,
+                                  self.margin, *walls)
+        solvers.finish_step(self.x, self.v, self.kind, *self.active(), *lists, pred, spare, self.stats,
                             self.decay_at, self.submerged, self.has_foam, dt, self.mass, self.support,
                             p.rest_density, p.xsph)
         self.x_next, self.v_next = pred, spare

@@ -12,7 +12,7 @@ one sequential kernel, the Gauss-Seidel sweep of pbf_gs, runs on one thread in a
 import taichi as ti
 
 import sandbox
-from .kernels import (glass_distance, keep_in_glass, poly6, poly6_gradient, spiky, spiky_gradient,
+from .kernels import (glass_distance, glass_planes, keep_in_glass, keep_in_planes, poly6, poly6_gradient, spiky, spiky_gradient,
                       tait_energy, tait_pressure, viscosity_gradient, viscosity_kernel,
                       viscosity_laplacian, wall_fraction, wall_fraction_slope, wall_plane)
 from .neighbours import cell_of
@@ -39,39 +39,53 @@ def cell_window(x, x0: float, y0: float, h: float, nx: int, ny: int):
 
 
 @ti.func
-def wall_density(x, h: float, rho0: float, walls: ti.template(), hb: float, slope: float, height: float):
+def wall_shares(x, h: float, hb: float, slope: float, height: float):
+    """Φ(d_k) and Φ'(d_k) n_k for the four walls at distances d_k = n_k·x - c_k; both are 0 for
+    d_k >= h (most particles: a wall beyond the kernel's reach costs no asin or sine)."""
+    phi = ti.Vector([0.0, 0.0, 0.0, 0.0], dt=float)
+    dphi = ti.Matrix.zero(float, 4, 2)
+    for k in ti.static(range(4)):
+        n, c = wall_plane(k, hb, slope, height)
+        d = n.dot(x) - c
+        if d < h:
+            phi[k] = wall_fraction(d, h)
+            slope_k = wall_fraction_slope(d, h) * n
+            dphi[k, 0], dphi[k, 1] = slope_k[0], slope_k[1]
+    return phi, dphi
+
+
+@ti.func
+def wall_density_and_gradient(x, h: float, rho0: float, walls: ti.template(), hb: float, slope: float,
+                              height: float):
     """ρ_wall = ρ0 (Σ_k Φ(d_k) - Σ_corners Φ(d_a) Φ(d_b)): the kernel mass the glass adds at
     distances d_k from its walls, less the corner quadrants beyond two walls that the sum counts
-    twice (Φ(d_a) Φ(d_b) is exact at the corner, 1/4, and vanishes with either factor)."""
+    twice (Φ(d_a) Φ(d_b) is exact at the corner, 1/4, and vanishes with either factor); and
+    ∇ρ_wall = ρ0 (Σ_k Φ'(d_k) n_k - Σ_corners (Φ'(d_a) Φ(d_b) n_a + Φ(d_a) Φ'(d_b) n_b)), pointing
+    out of the fluid, towards the glass. The corners are the pairs (bottom or rim) x (a side)."""
     rho = 0.0
+    g = vec2(0.0, 0.0)
     if ti.static(walls):
-        phi = ti.Vector([0.0, 0.0, 0.0, 0.0], dt=float)
-        for k in ti.static(range(4)):
-            n, c = wall_plane(k, hb, slope, height)
-            phi[k] = wall_fraction(n.dot(x) - c, h)
+        phi, dphi = wall_shares(x, h, hb, slope, height)
         rho = rho0 * (phi.sum() - (phi[0] + phi[1]) * (phi[2] + phi[3]))
+        for k in ti.static(range(4)):
+            # d(Φa Φb) = Φa' Φb + Φa Φb'
+            other = (phi[2] + phi[3]) if ti.static(k < 2) else (phi[0] + phi[1])
+            g += rho0 * (1.0 - other) * vec2(dphi[k, 0], dphi[k, 1])
+    return rho, g
+
+
+@ti.func
+def wall_density(x, h: float, rho0: float, walls: ti.template(), hb: float, slope: float, height: float):
+    """ρ_wall alone (see wall_density_and_gradient)."""
+    rho, _ = wall_density_and_gradient(x, h, rho0, walls, hb, slope, height)
     return rho
 
 
 @ti.func
 def wall_density_gradient(x, h: float, rho0: float, walls: ti.template(), hb: float, slope: float,
                           height: float):
-    """∇ρ_wall = ρ0 (Σ_k Φ'(d_k) n_k - Σ_corners (Φ'(d_a) Φ(d_b) n_a + Φ(d_a) Φ'(d_b) n_b)), pointing
-    out of the fluid, towards the glass."""
-    g = vec2(0.0, 0.0)
-    if ti.static(walls):
-        phi = ti.Vector([0.0, 0.0, 0.0, 0.0], dt=float)
-        dphi = ti.Matrix.zero(float, 4, 2)
-        for k in ti.static(range(4)):
-            n, c = wall_plane(k, hb, slope, height)
-            d = n.dot(x) - c
-            phi[k] = wall_fraction(d, h)
-            slope_k = wall_fraction_slope(d, h) * n
-            dphi[k, 0], dphi[k, 1] = slope_k[0], slope_k[1]
-        for k in ti.static(range(4)):
-            # the corners are the pairs (bottom or rim) x (a side): d(Φa Φb) = Φa' Φb + Φa Φb'
-            other = (phi[2] + phi[3]) if ti.static(k < 2) else (phi[0] + phi[1])
-            g += rho0 * (1.0 - other) * vec2(dphi[k, 0], dphi[k, 1])
+    """∇ρ_wall alone (see wall_density_and_gradient)."""
+    _, g = wall_density_and_gradient(x, h, rho0, walls, hb, slope, height)
     return g
 
 
@@ -230,12 +244,11 @@ def predict(x: ti.types.ndarray(), v: ti.types.ndarray(), kind: ti.types.ndarray
 @ti.kernel
 def finish_step(x: ti.types.ndarray(), v: ti.types.ndarray(), kind: ti.types.ndarray(),
                 birth: ti.types.ndarray(), pouring: ti.template(), t: float,
-                cell_start: ti.types.ndarray(), order: ti.types.ndarray(),
-                x0: float, y0: float, nx: int, ny: int,
+                nbr: ti.types.ndarray(), nbr_count: ti.types.ndarray(),
                 x_pred: ti.types.ndarray(), v_tmp: ti.types.ndarray(), stats: ti.types.ndarray(),
                 decay_at: ti.types.ndarray(), submerged: ti.types.ndarray(), foam: ti.template(),
                 dt: float, m: float, h: float, rho0: float, xsph: float):
-    """v = (x* - x)/dt, smoothed by XSPH; x = x*."""
+    """v = (x* - x)/dt, smoothed by XSPH; x = x*; for foam, the beer fraction c around it."""
     for i in x:
         if i == 0:
             stats[0], stats[1] = 0.0, 0.0
@@ -251,17 +264,16 @@ def finish_step(x: ti.types.ndarray(), v: ti.types.ndarray(), kind: ti.types.nda
             vi = v_tmp[i]
             dv = vec2(0.0, 0.0)
             beer = 0.0
-            a0, a1, b0, b1 = cell_window(x_pred[i], x0, y0, h, nx, ny)
-            for a in range(a0, a1):
-                for b in range(b0, b1):
-                    c = a * ny + b
-                    for k in range(cell_start[c], cell_start[c + 1]):
-                        j = order[k]
-                        r = x_pred[i] - x_pred[j]
-                        dv += xsph_velocity(xsph, m, rho0, vi, v_tmp[j], r.dot(r), h)
-                        if ti.static(foam):
-                            if kind[j] == BEER:
-                                beer += m / rho0 * poly6(r.dot(r), h)
+            if ti.static(foam):
+                if kind[i] == BEER:
+                    beer = m / rho0 * poly6(0.0, h)  # its own share
+            for n in range(ti.min(nbr_count[i], nbr.shape[1])):
+                j = nbr[i, n]
+                r = x_pred[i] - x_pred[j]
+                dv += xsph_velocity(xsph, m, rho0, vi, v_tmp[j], r.dot(r), h)
+                if ti.static(foam):
+                    if kind[j] == BEER:
+                        beer += m / rho0 * poly6(r.dot(r), h)
             if ti.static(foam):
                 submerged[i] = beer
             v[i] = vi + dv
@@ -272,106 +284,111 @@ def finish_step(x: ti.types.ndarray(), v: ti.types.ndarray(), kind: ti.types.nda
 # -- PBF ---------------------------------------------------------------------------------------------
 @ti.kernel
 def pbf_lambda(x_pred: ti.types.ndarray(), birth: ti.types.ndarray(), pouring: ti.template(), t: float,
-               cell_start: ti.types.ndarray(), order: ti.types.ndarray(),
-               x0: float, y0: float, nx: int, ny: int,
+               nbr: ti.types.ndarray(), nbr_count: ti.types.ndarray(),
                rho: ti.types.ndarray(), lam: ti.types.ndarray(),
                m: float, h: float, rho0: float, relaxation: float,
                walls: ti.template(), hb: float, slope: float, height: float):
-    """λ_i = -C_i / (Σ_k |∇_k C_i|² + ε/h²), C_i = max(ρ_i/ρ0 - 1, 0) (Macklin & Müller, eq. 11)."""
-    for s in order:  # cell by cell: neighbours shared by consecutive particles stay in cache
-        i = order[s]
+    """λ_i = -C_i / (Σ_k |∇_k C_i|² + ε/h²), C_i = max(ρ_i/ρ0 - 1, 0) (Macklin & Müller, eq. 11),
+    over the substep's neighbour list (the particle's own share m W(0) added to ρ_i)."""
+    for i in x_pred:
         if is_active(birth, pouring, i, t):
             xi = x_pred[i]
-            rho_i = wall_density(xi, h, rho0, walls, hb, slope, height)
-            grad_i = wall_density_gradient(xi, h, rho0, walls, hb, slope, height) / rho0
+            rho_i, grad_i = wall_density_and_gradient(xi, h, rho0, walls, hb, slope, height)
+            rho_i += m * poly6(0.0, h)
+            grad_i /= rho0
             sum_grad2 = 0.0
-            a0, a1, b0, b1 = cell_window(xi, x0, y0, h, nx, ny)
-            for a in range(a0, a1):
-                for b in range(b0, b1):
-                    c = a * ny + b
-                    for k in range(cell_start[c], cell_start[c + 1]):
-                        r = xi - x_pred[order[k]]
-                        rho_i += m * poly6(r.dot(r), h)
-                        grad_j = m / rho0 * spiky_gradient(r, h)
-                        grad_i += grad_j
-                        sum_grad2 += grad_j.dot(grad_j)
+            for n in range(ti.min(nbr_count[i], nbr.shape[1])):
+                r = xi - x_pred[nbr[i, n]]
+                rho_i += m * poly6(r.dot(r), h)
+                grad_j = m / rho0 * spiky_gradient(r, h)
+                grad_i += grad_j
+                sum_grad2 += grad_j.dot(grad_j)
             rho[i] = rho_i
             lam[i] = -pbf_constraint(rho_i, rho0) / (sum_grad2 + grad_i.dot(grad_i) + relaxation / (h * h))
 
 
 @ti.kernel
 def pbf_project(x_pred: ti.types.ndarray(), birth: ti.types.ndarray(), pouring: ti.template(), t: float,
-                cell_start: ti.types.ndarray(), order: ti.types.ndarray(),
-                x0: float, y0: float, nx: int, ny: int,
+                nbr: ti.types.ndarray(), nbr_count: ti.types.ndarray(),
                 lam: ti.types.ndarray(), x_out: ti.types.ndarray(),
                 m: float, h: float, rho0: float, omega: float, margin: float,
                 walls: ti.template(), hb: float, slope: float, height: float):
     """Δx_i = ω ((m/ρ0) Σ_j (λ_i + λ_j) ∇W_spiky(x_i - x_j) + λ_i ∇ρ_wall/ρ0), kept in the glass;
     ω < 1 under-relaxes the Jacobi sweep, which with ~15 neighbours per particle overshoots."""
-    for s in order:  # cell by cell: neighbours shared by consecutive particles stay in cache
-        i = order[s]
+    for i in x_pred:
         xi = x_pred[i]
         if is_active(birth, pouring, i, t):
             lam_i = lam[i]
             dx = lam_i * wall_density_gradient(xi, h, rho0, walls, hb, slope, height) / rho0
-            a0, a1, b0, b1 = cell_window(xi, x0, y0, h, nx, ny)
-            for a in range(a0, a1):
-                for b in range(b0, b1):
-                    c = a * ny + b
-                    for k in range(cell_start[c], cell_start[c + 1]):
-                        j = order[k]
-                        dx += m / rho0 * (lam_i + lam[j]) * spiky_gradient(xi - x_pred[j], h)
+            for n in range(ti.min(nbr_count[i], nbr.shape[1])):
+                j = nbr[i, n]
+                dx += m / rho0 * (lam_i + lam[j]) * spiky_gradient(xi - x_pred[j], h)
             xi += omega * dx
             if ti.static(walls):
                 xi, _ = keep_in_glass(xi, vec2(0.0, 0.0), margin, hb, slope, height)
         x_out[i] = xi
 
 
+@ti.func
+def gs_project(i, x_pred: ti.template(), nbr: ti.template(), nbr_count: ti.template(), rho: ti.template(),
+               m: float, h: float, rho0: float, relaxation: float, margin: float, walls: ti.template(),
+               hb: float, slope: float, height: float):
+    """Project particle i's density constraint C_i = max(ρ_i/ρ0 - 1, 0) at once:
+    λ = -C_i/(Σ_k |∇_k C_i|² + ε/h²), then x_k += λ ∇_k C_i for i and each neighbour k
+    (∇_j C_i = -(m/ρ0) ∇W_poly6(x_i - x_j)), each kept in the glass. The neighbours are the
+    substep's list, all in the 3 x 3 cells around i's cell of the sort, so a projection touches
+    only the columns of cells next to its own (what lets columns three apart run in parallel)."""
+    xi = x_pred[i]
+    rho_i, grad_i = wall_density_and_gradient(xi, h, rho0, walls, hb, slope, height)
+    rho_i += m * poly6(0.0, h)  # its own share
+    grad_i /= rho0
+    sum_grad2 = 0.0
+    count = ti.min(nbr_count[i], nbr.shape[1])
+    for n in range(count):
+        r = xi - x_pred[nbr[i, n]]
+        rho_i += m * poly6(r.dot(r), h)
+        grad_j = m / rho0 * poly6_gradient(r, h)
+        grad_i += grad_j
+        sum_grad2 += grad_j.dot(grad_j)
+    rho[i] = rho_i
+    lam = -pbf_constraint(rho_i, rho0) / (sum_grad2 + grad_i.dot(grad_i) + relaxation / (h * h))
+    if lam < 0.0:
+        normals, offsets = glass_planes(hb, slope, height)
+        for n in range(count):
+            j = nbr[i, n]
+            r = xi - x_pred[j]
+            if r.dot(r) < h * h:
+                xj = x_pred[j] - lam * m / rho0 * poly6_gradient(r, h)
+                if ti.static(walls):
+                    xj, _ = keep_in_planes(xj, vec2(0.0, 0.0), margin, normals, offsets)
+                x_pred[j] = xj
+        xi += lam * grad_i
+        if ti.static(walls):
+            xi, _ = keep_in_planes(xi, vec2(0.0, 0.0), margin, normals, offsets)
+        x_pred[i] = xi
+
+
 @ti.kernel
 def pbf_sweep(x_pred: ti.types.ndarray(), cell_start: ti.types.ndarray(), order: ti.types.ndarray(),
-              count: int, backwards: int, x0: float, y0: float, nx: int, ny: int, rho: ti.types.ndarray(),
-              m: float, h: float, rho0: float, relaxation: float, margin: float,
+              nbr: ti.types.ndarray(), nbr_count: ti.types.ndarray(), backwards: int, nx: int, ny: int,
+              rho: ti.types.ndarray(), m: float, h: float, rho0: float, relaxation: float, margin: float,
               walls: ti.template(), hb: float, slope: float, height: float):
-    """One Gauss-Seidel sweep over the density constraints C_i = max(ρ_i/ρ0 - 1, 0), particle by
-    particle in the grid's order (column by column, bottom to top): λ = -C_i/(Σ_k |∇_k C_i|² + ε/h²),
-    then x_k += λ ∇_k C_i for i and each neighbour k (∇_j C_i = -(m/ρ0) ∇W_spiky(x_i - x_j)). Each
-    projection sees the ones before it, so one sweep lifts the whole column off the bottom, where
-    a Jacobi sweep moves information one neighbour ring. Every other sweep runs backwards (symmetric
-    Gauss-Seidel). Serial (one thread), hence deterministic."""
-    ti.loop_config(serialize=True)
-    for s in range(count):
-        i = order[count - 1 - s] if backwards else order[s]
-        xi = x_pred[i]
-        rho_i = wall_density(xi, h, rho0, walls, hb, slope, height)
-        grad_i = wall_density_gradient(xi, h, rho0, walls, hb, slope, height) / rho0
-        sum_grad2 = 0.0
-        a0, a1, b0, b1 = cell_window(xi, x0, y0, h, nx, ny)
-        for a in range(a0, a1):
-            for b in range(b0, b1):
-                c = a * ny + b
-                for t in range(cell_start[c], cell_start[c + 1]):
-                    r = xi - x_pred[order[t]]
-                    rho_i += m * poly6(r.dot(r), h)
-                    grad_j = m / rho0 * poly6_gradient(r, h)
-                    grad_i += grad_j
-                    sum_grad2 += grad_j.dot(grad_j)
-        rho[i] = rho_i
-        lam = -pbf_constraint(rho_i, rho0) / (sum_grad2 + grad_i.dot(grad_i) + relaxation / (h * h))
-        if lam < 0.0:
-            for a in range(a0, a1):
-                for b in range(b0, b1):
-                    c = a * ny + b
-                    for t in range(cell_start[c], cell_start[c + 1]):
-                        j = order[t]
-                        if j != i:
-                            xj = x_pred[j] - lam * m / rho0 * poly6_gradient(xi - x_pred[j], h)
-                            if ti.static(walls):
-                                xj, _ = keep_in_glass(xj, vec2(0.0, 0.0), margin, hb, slope, height)
-                            x_pred[j] = xj
-            xi += lam * grad_i
-            if ti.static(walls):
-                xi, _ = keep_in_glass(xi, vec2(0.0, 0.0), margin, hb, slope, height)
-            x_pred[i] = xi
+    """One Gauss-Seidel sweep over the density constraints (gs_project), column of cells by column,
+    each column bottom to top: each projection sees the ones below it, so one sweep lifts the whole
+    column off the bottom, where a Jacobi sweep moves information one neighbour ring. A projection
+    reaches one column either side, so the columns a ≡ 0, 1, 2 (mod 3) are three passes, and within
+    a pass the columns run in parallel, each on one thread: no two touch the same particle, so the
+    result does not depend on the threads. Every other sweep runs backwards (top to bottom, the
+    passes 2, 1, 0: symmetric Gauss-Seidel)."""
+    for p in ti.static(range(3)):
+        ti.loop_config(block_dim=1)
+        for a in range(nx):
+            if a % 3 == (2 - p if backwards else p):
+                first, last = cell_start[a * ny], cell_start[a * ny + ny]  # the column, bottom to top
+                for u in range(last - first):
+                    k = last - 1 - u if backwards else first + u
+                    gs_project(order[k], x_pred, nbr, nbr_count, rho, m, h, rho0, relaxation, margin,
+                               walls, hb, slope, height)
 
 
 # -- bubbles -----------------------------------------------------------------------------------------
