@@ -1,5 +1,6 @@
 """The pressure lesson: balloons as mass-spring shells filled with an ideal gas (f64)."""
 import math
+import re
 
 import numpy as np
 import pytest
@@ -275,6 +276,18 @@ def test_hard_is_stopped_by_the_guard_beyond_the_limit_and_stable_below():
     rec = s.run(45)  # past the landing at 0.5 s
     assert rec["energy.potential"].min() < rec["energy.potential"][0] - 1.0  # it fell onto the ground
     assert rec["energy.total"].max() <= rec["energy.total"][0] + 1e-3 * s.energy_scale()
+
+
+def test_a_shell_slammed_inside_out_is_stopped_and_the_message_names_the_pressure_it_was_under():
+    """At 12 m/s the plates turn the crushed balloon inside out; A falls to the floor, P = nRT/A
+    soars. The limit quoted must use that P (the smallest area of the run), not the starting one."""
+    s = load("crush", plate_speed=12.0)
+    assert "<=" in s.stability_limit()  # at the start the step is well inside the limit
+    with pytest.raises(sandbox.InstabilityError) as caught:
+        s.run(30)
+    z, bound = (float(v) for v in re.search(r"dt·ω = ([\d.e+]+) > ([\d.]+)", str(caught.value)).groups())
+    assert z > 10 * bound
+    assert s.smallest_area < 0.01 * s.rest_area
 
 
 @pytest.mark.parametrize("bad", [dict(n_points=2), dict(nRT=-1.0), dict(k_s=-5.0), dict(k_s=0.0),

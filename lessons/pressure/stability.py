@@ -5,8 +5,9 @@ by ω² <= (4 (k_s + k_bend) + P + k_contact)/m (see Pressure.stability_limit). 
 equality: the cases sit clearly on one side of it. The crush presses a balloon flat between plates,
 where only the gas, P = nRT/A, keeps the area from vanishing; slammed shut at 5 m/s the points
 sink v √(m/k_contact) = 0.8 cm into the plates, less than an edge (2.7 cm), and the shell neither
-folds nor nears the floor of P. (Faster still it folds: at 8 m/s for a moment, at 12 m/s it turns
-inside out, A falls to the floor and the gas blows it up — the guard stops that run on NaN.)
+folds nor nears the floor of P. Faster still it folds: at 8 m/s for a moment, at 12 m/s it turns
+inside out, A falls to the floor, P = nRT/A soars and the run blows up — the guard stops it, and
+its message puts that P (the pressure at the smallest area of the run) into ω: dt·ω ≈ 60.
 """
 import sandbox
 from sandbox.report import HardCase
@@ -43,4 +44,7 @@ def cases(quick=False):
                  "crush", dict(plate_speed=5.0), frames, "stable",
                  "dt·ω = 1.18 <= 1.83: the limit does not depend on speed", error=_area_shrink,
                  error_name="A0 / area.min", bound=1e3),
+        HardCase("symplectic_euler", "plates slam shut at 12 m/s: the shell turns inside out",
+                 "crush", dict(plate_speed=12.0), frames, "stopped",
+                 "dt·ω <= 1.83 with P = nRT/A at the smallest area"),
     ]
