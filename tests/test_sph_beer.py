@@ -282,3 +282,21 @@ def test_numpy_reference_of_the_bench_takes_the_same_wcsph_substep():
     scene.wcsph_substep(dt)
     assert np.allclose(scene.state()["x"], x_ref, rtol=0, atol=1e-12)
     assert np.allclose(scene.state()["v"], v_ref, rtol=1e-9, atol=1e-9)
+
+
+@pytest.mark.parametrize("solver", ["wcsph", "pbf_gs"])
+def test_a_neighbour_list_too_short_takes_the_same_step_and_grows(solver):
+    # WCSPH gathers from the cells where a particle's list is full, PBF lists again with more room:
+    # either way the step is the one a long enough list takes, and the list is longer afterwards.
+    steps = []
+    for room in (None, 2):
+        scene = sandbox.load("sph_beer", "dam_break", n_particles=400, solver=solver)
+        if room:
+            scene.grow_neighbour_list(room // 2)
+        assert scene.neighbour_list.shape[1] == (room or scene.neighbour_list.shape[1])
+        scene.run(2)
+        steps.append(scene.state()["x"])
+        most = scene.neighbour_count.to_numpy().max()
+        assert most > 2 and scene.neighbour_list.shape[1] >= most
+    # to round-off: the two loops compile to different fused multiply-adds
+    assert np.abs(steps[0] - steps[1]).max() <= 1e-12

@@ -30,14 +30,15 @@ def cell_index(x, birth: ti.template(), pouring: ti.template(), t: float, i, x0:
     return c
 
 
-@ti.kernel
-def build_grid(x: ti.types.ndarray(), birth: ti.types.ndarray(), pouring: ti.template(), t: float,
-               cell_count: ti.types.ndarray(), cell_start: ti.types.ndarray(),
-               order: ti.types.ndarray(), x0: float, y0: float, h: float, nx: int, ny: int):
+@ti.func
+def sort_into_cells(x: ti.template(), birth: ti.template(), pouring: ti.template(), t: float,
+                    cell_count: ti.template(), cell_start: ti.template(), order: ti.template(),
+                    x0: float, y0: float, h: float, nx: int, ny: int):
     """Counting sort of the particles into cells: cell c holds order[cell_start[c] :
     cell_start[c + 1]], ascending particle indices. Particles not yet poured go to an extra last
     cell that no neighbour window visits, so ``order`` is a permutation of all particles: the
-    kernels loop over it, and particles of one cell, sharing their neighbours, run together."""
+    kernels loop over it, and particles of one cell, sharing their neighbours, run together.
+    Five loops, to be called at the top level of a kernel (build_grid, or a solver's substep)."""
     for c in cell_count:
         cell_count[c] = 0
     for i in x:
@@ -59,6 +60,14 @@ def build_grid(x: ti.types.ndarray(), birth: ti.types.ndarray(), pouring: ti.tem
                 order[m + 1] = order[m]
                 m -= 1
             order[m + 1] = item
+
+
+@ti.kernel
+def build_grid(x: ti.types.ndarray(), birth: ti.types.ndarray(), pouring: ti.template(), t: float,
+               cell_count: ti.types.ndarray(), cell_start: ti.types.ndarray(),
+               order: ti.types.ndarray(), x0: float, y0: float, h: float, nx: int, ny: int):
+    """The grid of cells for x (sort_into_cells)."""
+    sort_into_cells(x, birth, pouring, t, cell_count, cell_start, order, x0, y0, h, nx, ny)
 
 
 @ti.kernel

@@ -209,13 +209,12 @@ class BeerGlass(sandbox.Scene):
             self.pressure = self.array("pressure_over_rho2", n)  # q = p/ρ², what the force needs
         elif p.solver == "pbf":
             self.lam = self.array("lambda", n)
-        if p.solver != "wcsph":
-            # The neighbours of each particle within h, listed once a substep: room for three times
-            # the π (h/Δx)² of the rest spacing (grows if a particle has more, list_neighbours).
-            room = int(3 * math.pi * p.h ** 2 * p.compression) + 8
-            self.neighbour_list = self.array("neighbour_list", (n, room), "int")
-            self.neighbour_count = self.array("neighbour_count", n, "int")
-        self.stats = self.array("stats", 3)  # max |v|, max |a|, max ρ of the last substep
+        # The neighbours of each particle within h, listed once a substep: room for twice the
+        # π (h/Δx)² of the start's spacing (grow_neighbour_list makes room where a particle has more).
+        room = int(2 * math.pi * p.h ** 2 * p.compression) + 8
+        self.neighbour_list = self.array("neighbour_list", (n, room), "int")
+        self.neighbour_count = self.array("neighbour_count", n, "int")
+        self.stats = self.array("stats", 4)  # max |v|, max |a|, max ρ, max neighbours of the last substep
         # The grid covers the glass and one cell around it; cells of size h.
         reach = max(p.glass_bottom, p.glass_top)
         self.grid_origin = (-0.5 * reach - self.support, -self.support)
@@ -307,7 +306,7 @@ class BeerGlass(sandbox.Scene):
         # The first substep's limits: the initial speeds and densities (a compressed start is stiff).
         self.measure()
         speed = np.linalg.norm(v, axis=1).max() if len(v) else 0.0
-        self.stats.from_numpy(np.array([speed, 0.0, self.rho.to_numpy().max()], f))
+        self.stats.from_numpy(np.array([speed, 0.0, self.rho.to_numpy().max(), 0.0], f))
 
     # -- the pieces of a substep ---------------------------------------------------------------------
     def gravity_vector(self, t):
@@ -346,7 +345,7 @@ class BeerGlass(sandbox.Scene):
         dt = min(λ h/(c + v_max), 0.25 sqrt(h/a_max), 0.125 h² ρ0/μ), where c = c_s (ρ_max/ρ0)³ is
         the Tait sound speed at the densest particle (c² = dp/dρ), c_s at rest."""
         p = self.p
-        v_max, a_max, rho_max = (float(s) for s in self.stats.to_numpy())
+        v_max, a_max, rho_max = (float(s) for s in self.stats.to_numpy()[:3])
         h = self.support
         limit = p.cfl * h / (self.sound_speed_at(rho_max) + v_max)
         if a_max > 0:
@@ -362,16 +361,21 @@ class BeerGlass(sandbox.Scene):
     def wcsph_substep(self, dt):
         p = self.p
         gx, gy = self.gravity_vector(self.time)
-        walls = self.glass()
-        self.rebuild_grid(self.x)
-        solvers.wcsph_density(self.x, *self.active(), *self.grid(), self.rho, self.pressure, self.stats,
-                              self.mass, self.support, p.rest_density, p.sound_speed, *walls)
-        solvers.wcsph_forces(self.x, self.v, self.kind, *self.active(), *self.grid(), self.rho, self.pressure,
-                             self.x_next, self.v_next, self.stats, self.decay_at, self.has_foam,
-                             dt, gx, gy, p.foam_weight, self.mass, self.support, p.rest_density,
-                             p.viscosity, self.margin, *walls, *self.drag())
+        solvers.wcsph_substep(self.x, self.v, self.kind, *self.active(), self.cell_count, *self.grid(),
+                              self.neighbour_list, self.neighbour_count, self.rho, self.pressure,
+                              self.x_next, self.v_next, self.stats, self.decay_at, self.has_foam,
+                              dt, gx, gy, p.foam_weight, self.mass, self.support, p.rest_density,
+                              p.sound_speed, p.viscosity, self.margin, *self.glass(), *self.drag())
         self.x, self.x_next = self.x_next, self.x
         self.v, self.v_next = self.v_next, self.v
+        most = int(self.stats.to_numpy()[3])
+        if most > self.neighbour_list.shape[1]:  # gathered from the cells this time; room for next
+            self.grow_neighbour_list(most)
+
+    def grow_neighbour_list(self, most):
+        """Room for twice ``most`` neighbours a particle."""
+        self.fields = [f for f in self.fields if f["name"] != "neighbour_list"]
+        self.neighbour_list = self.array("neighbour_list", (self.p.n_particles, 2 * most), "int")
 
     def list_neighbours(self, x):
         """Each particle's neighbours within h, into self.neighbour_list / neighbour_count: the
@@ -384,8 +388,7 @@ class BeerGlass(sandbox.Scene):
             most = int(self.neighbour_count.to_numpy().max())
             if most <= self.neighbour_list.shape[1]:
                 return
-            self.fields = [f for f in self.fields if f["name"] != "neighbour_list"]
-            self.neighbour_list = self.array("neighbour_list", (self.p.n_particles, 2 * most), "int")
+            self.grow_neighbour_list(most)
 
     def position_based_substep(self, dt):
         p = self.p
@@ -480,7 +483,7 @@ class BeerGlass(sandbox.Scene):
     def stability_limit(self):
         if self.p.solver != "wcsph":
             return None
-        v_max, _, rho_max = (float(s) for s in self.stats.to_numpy())
+        v_max, _, rho_max = (float(s) for s in self.stats.to_numpy()[:3])
         courant = self.last_dt * (self.sound_speed_at(rho_max) + v_max) / self.support
         sign = ">" if courant > CFL_LIMIT else "<="
         return f"CFL number dt·(c + v_max)/h = {courant:.3g} {sign} {CFL_LIMIT} (Becker & Teschner)"

@@ -15,7 +15,7 @@ import sandbox
 from .kernels import (glass_distance, glass_planes, keep_in_glass, keep_in_planes, poly6, poly6_gradient, spiky, spiky_gradient,
                       tait_energy, tait_pressure, viscosity_gradient, viscosity_kernel,
                       viscosity_laplacian, wall_fraction, wall_fraction_slope, wall_plane)
-from .neighbours import cell_of
+from .neighbours import cell_of, sort_into_cells
 
 vec2 = sandbox.vec2
 
@@ -146,42 +146,64 @@ def pbf_constraint(rho: float, rho0: float):
 
 
 # -- WCSPH ------------------------------------------------------------------------------------------
+@ti.func
+def wcsph_pair_acceleration(m: float, mu: float, q_i: float, q_j: float, v_i, rho_i: float, v_j,
+                            rho_j: float, r, h: float):
+    """What neighbour j does to i: pressure_acceleration + viscous_acceleration (r = x_i - x_j)."""
+    return (pressure_acceleration(m, q_i, q_j, r, h)
+            + viscous_acceleration(m, mu, v_i, rho_i, v_j, rho_j, r.dot(r), h))
+
+
+@ti.func
+def raise_to(stats: ti.template(), k: ti.template(), value: float):
+    """stats[k] = max(stats[k], value); the atomic only where it raises the maximum, so the threads
+    do not fight over one cache line for every particle."""
+    if value > stats[k]:
+        ti.atomic_max(stats[k], value)
+
+
 @ti.kernel
-def wcsph_density(x: ti.types.ndarray(), birth: ti.types.ndarray(), pouring: ti.template(), t: float,
-                  cell_start: ti.types.ndarray(), order: ti.types.ndarray(),
+def wcsph_substep(x: ti.types.ndarray(), v: ti.types.ndarray(), kind: ti.types.ndarray(),
+                  birth: ti.types.ndarray(), pouring: ti.template(), t: float,
+                  cell_count: ti.types.ndarray(), cell_start: ti.types.ndarray(), order: ti.types.ndarray(),
                   x0: float, y0: float, nx: int, ny: int,
-                  rho: ti.types.ndarray(), pressure: ti.types.ndarray(), stats: ti.types.ndarray(),
-                  m: float, h: float, rho0: float, sound_speed: float,
-                  walls: ti.template(), hb: float, slope: float, height: float):
+                  nbr: ti.types.ndarray(), nbr_count: ti.types.ndarray(),
+                  rho: ti.types.ndarray(), pressure: ti.types.ndarray(),
+                  x_out: ti.types.ndarray(), v_out: ti.types.ndarray(), stats: ti.types.ndarray(),
+                  decay_at: ti.types.ndarray(), foam: ti.template(),
+                  dt: float, gx: float, gy: float, foam_weight: float, m: float, h: float, rho0: float,
+                  sound_speed: float, mu: float, margin: float, walls: ti.template(), hb: float,
+                  slope: float, height: float, drag_index: int, drag_x: float, drag_y: float):
+    """One WCSPH substep in one launch: the grid, then per particle (cell by cell) the density
+    ρ_i = ρ_wall + Σ_j m W_poly6 and q_i = p_i/ρ_i² (listing the neighbours within h on the way),
+    then over that list the accelerations and the symplectic Euler step v += dt a, x += dt v, kept
+    in the glass. A particle with more neighbours than the list holds gathers from the cells again
+    (stats[3] reports the most, and the scene makes the list longer)."""
+    sort_into_cells(x, birth, pouring, t, cell_count, cell_start, order, x0, y0, h, nx, ny)
     for s in order:  # cell by cell: neighbours shared by consecutive particles stay in cache
         i = order[s]
-        if i == 0:  # the force kernel after this one takes the maxima of |v|, |a| and ρ anew
-            stats[0], stats[1], stats[2] = 0.0, 0.0, 0.0
+        if s == 0:  # the loop after this one takes the maxima of |v|, |a|, ρ and neighbours anew
+            stats[0], stats[1], stats[2], stats[3] = 0.0, 0.0, 0.0, 0.0
         if is_active(birth, pouring, i, t):
-            rho_i = wall_density(x[i], h, rho0, walls, hb, slope, height)
-            a0, a1, b0, b1 = cell_window(x[i], x0, y0, h, nx, ny)
-            for a in range(a0, a1):
-                for b in range(b0, b1):
-                    c = a * ny + b
-                    for k in range(cell_start[c], cell_start[c + 1]):
-                        r = x[i] - x[order[k]]
-                        rho_i += m * poly6(r.dot(r), h)
+            xi = x[i]
+            rho_i = wall_density(xi, h, rho0, walls, hb, slope, height)
+            n = 0
+            a0, a1, b0, b1 = cell_window(xi, x0, y0, h, nx, ny)
+            for a in range(a0, a1):  # the window's cells of one column are contiguous in the sort
+                for k in range(cell_start[a * ny + b0], cell_start[a * ny + b1]):
+                    j = order[k]
+                    r = xi - x[j]
+                    r2 = r.dot(r)
+                    if r2 < h * h:
+                        rho_i += m * poly6(r2, h)
+                        if j != i:
+                            if n < nbr.shape[1]:
+                                nbr[i, n] = j
+                            n += 1
+            nbr_count[i] = n
             rho[i] = rho_i
             pressure[i] = tait_pressure(rho_i, rho0, sound_speed) / rho_i ** 2  # q_i = p_i/ρ_i²
-
-
-@ti.kernel
-def wcsph_forces(x: ti.types.ndarray(), v: ti.types.ndarray(), kind: ti.types.ndarray(),
-                 birth: ti.types.ndarray(), pouring: ti.template(), t: float,
-                 cell_start: ti.types.ndarray(), order: ti.types.ndarray(),
-                 x0: float, y0: float, nx: int, ny: int,
-                 rho: ti.types.ndarray(), pressure: ti.types.ndarray(),
-                 x_out: ti.types.ndarray(), v_out: ti.types.ndarray(), stats: ti.types.ndarray(),
-                 decay_at: ti.types.ndarray(), foam: ti.template(),
-                 dt: float, gx: float, gy: float, foam_weight: float, m: float, h: float, rho0: float,
-                 mu: float, margin: float, walls: ti.template(), hb: float, slope: float, height: float,
-                 drag_index: int, drag_x: float, drag_y: float):
-    for s in order:  # cell by cell: neighbours shared by consecutive particles stay in cache
+    for s in order:
         i = order[s]
         xi, vi = x[i], v[i]
         if is_active(birth, pouring, i, t):
@@ -189,17 +211,20 @@ def wcsph_forces(x: ti.types.ndarray(), v: ti.types.ndarray(), kind: ti.types.nd
             acc = gravity_on(kind[i], gx, gy, foam_weight)
             acc += wall_pressure_acceleration(q_i,
                                               wall_density_gradient(xi, h, rho0, walls, hb, slope, height))
-            a0, a1, b0, b1 = cell_window(xi, x0, y0, h, nx, ny)
-            for a in range(a0, a1):
-                for b in range(b0, b1):
-                    c = a * ny + b
-                    for k in range(cell_start[c], cell_start[c + 1]):
+            if nbr_count[i] <= nbr.shape[1]:
+                for n in range(nbr_count[i]):
+                    j = nbr[i, n]
+                    acc += wcsph_pair_acceleration(m, mu, q_i, pressure[j], vi, rho_i, v[j], rho[j],
+                                                   xi - x[j], h)
+            else:
+                a0, a1, b0, b1 = cell_window(xi, x0, y0, h, nx, ny)
+                for a in range(a0, a1):
+                    for k in range(cell_start[a * ny + b0], cell_start[a * ny + b1]):
                         j = order[k]
                         r = xi - x[j]
-                        r2 = r.dot(r)
-                        if j != i and r2 < h * h:
-                            acc += pressure_acceleration(m, q_i, pressure[j], r, h)
-                            acc += viscous_acceleration(m, mu, vi, rho_i, v[j], rho[j], r2, h)
+                        if j != i and r.dot(r) < h * h:
+                            acc += wcsph_pair_acceleration(m, mu, q_i, pressure[j], vi, rho_i, v[j],
+                                                           rho[j], r, h)
             vi = vi + dt * acc
             xi = xi + dt * vi
             if i == drag_index:
@@ -207,9 +232,10 @@ def wcsph_forces(x: ti.types.ndarray(), v: ti.types.ndarray(), kind: ti.types.nd
                 xi, vi = target, (target - x[i]) / dt
             if ti.static(walls):
                 xi, vi = keep_in_glass(xi, vi, margin, hb, slope, height)
-            ti.atomic_max(stats[0], vi.norm())
-            ti.atomic_max(stats[1], acc.norm())
-            ti.atomic_max(stats[2], rho_i)
+            raise_to(stats, 0, vi.norm())
+            raise_to(stats, 1, acc.norm())
+            raise_to(stats, 2, rho_i)
+            raise_to(stats, 3, ti.cast(nbr_count[i], float))
             if ti.static(foam):
                 if kind[i] == FOAM and t + dt >= decay_at[i]:
                     kind[i] = BEER  # the foam collapses back into beer
@@ -278,7 +304,7 @@ def finish_step(x: ti.types.ndarray(), v: ti.types.ndarray(), kind: ti.types.nda
                 submerged[i] = beer
             v[i] = vi + dv
             x[i] = x_pred[i]
-            ti.atomic_max(stats[0], v[i].norm())
+            raise_to(stats, 0, v[i].norm())
 
 
 # -- PBF ---------------------------------------------------------------------------------------------
