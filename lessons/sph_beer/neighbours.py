@@ -90,8 +90,9 @@ def list_neighbours(x: ti.types.ndarray(), birth: ti.types.ndarray(), pouring: t
                 for k in range(cell_start[a * ny + b0], cell_start[a * ny + b1]):
                     j = order[k]
                     r = xi - x[j]
-                    if j != i and r.dot(r) < h * h:
-                        if n < out.shape[1]:
-                            out[i, n] = j
-                        n += 1
+                    if r.dot(r) < h * h:
+                        if j != i:
+                            if n < out.shape[1]:
+                                out[i, n] = j
+                            n += 1
         count[i] = n
