@@ -102,7 +102,7 @@ def _coverage(sd):
 
 
 @ti.func
-def _blend(image: ti.template(), i, j, color, alpha):
+def _blend(image: ti.types.ndarray(), i, j, color, alpha):
     """'Over' compositing: c = c_dst + a (c_src - c_dst). Items running in parallel may race on a
     pixel they share: for an image that is acceptable, and within one item every pixel is written
     once, so a single item is exact. (A plain store: `+=` would compile to an atomic add.)"""
@@ -148,13 +148,13 @@ def _span(lo, hi, first, last):
 # kernels skip out-of-range ones (from a ti.ndarray) rather than read outside an array.
 
 @ti.kernel
-def _fill(image: ti.template(), color: _rgb):
+def _fill(image: ti.types.ndarray(), color: _rgb):
     for i, j in image:
         image[i, j] = color
 
 
 @ti.kernel
-def _draw_circles(image: ti.template(), centers: ti.types.ndarray(), radius: ti.types.ndarray(),
+def _draw_circles(image: ti.types.ndarray(), centers: ti.types.ndarray(), radius: ti.types.ndarray(),
                   width: ti.types.ndarray(), colors: ti.types.ndarray(), indices: ti.types.ndarray(),
                   scale: float, ox: float, oy: float, filled: ti.template()):
     for k in range(indices.shape[0]):
@@ -181,7 +181,7 @@ def _draw_circles(image: ti.template(), centers: ti.types.ndarray(), radius: ti.
 
 
 @ti.kernel
-def _draw_capsules(image: ti.template(), tails: ti.types.ndarray(), heads: ti.types.ndarray(),
+def _draw_capsules(image: ti.types.ndarray(), tails: ti.types.ndarray(), heads: ti.types.ndarray(),
                    edges: ti.types.ndarray(), width: ti.types.ndarray(), colors: ti.types.ndarray(),
                    scale: float, ox: float, oy: float):
     for k in range(edges.shape[0]):
@@ -207,7 +207,7 @@ def _draw_capsules(image: ti.template(), tails: ti.types.ndarray(), heads: ti.ty
 
 
 @ti.kernel
-def _draw_polygons(image: ti.template(), points: ti.types.ndarray(), starts: ti.types.ndarray(),
+def _draw_polygons(image: ti.types.ndarray(), points: ti.types.ndarray(), starts: ti.types.ndarray(),
                    counts: ti.types.ndarray(), colors: ti.types.ndarray(),
                    scale: float, ox: float, oy: float):
     for q in range(starts.shape[0]):
@@ -269,7 +269,7 @@ def _colormap(lut: ti.template(), t):
 
 
 @ti.kernel
-def _draw_scalar_field(image: ti.template(), values: ti.types.ndarray(), lut: ti.types.ndarray(),
+def _draw_scalar_field(image: ti.types.ndarray(), values: ti.types.ndarray(), lut: ti.types.ndarray(),
                        x0: float, y0: float, cell: float, vmin: float, vmax: float,
                        iso: float, iso_color: _rgb, iso_half: float,
                        with_iso: ti.template(), clip_below: ti.template()):
@@ -302,7 +302,7 @@ def _draw_scalar_field(image: ti.template(), values: ti.types.ndarray(), lut: ti
 
 
 @ti.kernel
-def _to_rgb8(image: ti.template(), out: ti.types.ndarray()):
+def _to_rgb8(image: ti.types.ndarray(), out: ti.types.ndarray()):
     # out is (height, width, 3) with row 0 at the top: image row j goes to out row height - 1 - j.
     for i, j in image:
         c = ti.math.clamp(image[i, j], 0.0, 1.0) * 255.0 + 0.5
@@ -318,8 +318,9 @@ class Canvas:
     size: an int (square) or (width, height) in pixels.
     view: (xmin, ymin, xmax, ymax) in metres, y up, fitted uniformly (square pixels) and centred.
 
-    ``canvas.image`` is the image, a Taichi vector field of shape (width, height), j = 0 at the
-    bottom, ready for ``ti.GUI.set_image``; ``canvas.scale`` is pixels per metre.
+    ``canvas.image`` is the image, a Taichi ndarray of RGB vectors of shape (width, height), j = 0
+    at the bottom (``canvas.image.to_numpy()`` is ready for ``ti.GUI.set_image``); ``canvas.scale``
+    is pixels per metre.
     """
 
     def __init__(self, size, view):
@@ -332,7 +333,9 @@ class Canvas:
         self._oy = 0.5 * self.height - 0.5 * (ymin + ymax) * self.scale
         # f32 on purpose, even in an f64 runtime: colours end as 8 bits, so f32 loses nothing,
         # halves the memory traffic of every blend and is what ti.GUI copies to the screen anyway.
-        self.image = ti.Vector.field(3, ti.f32, shape=(self.width, self.height))
+        # An ndarray, not a field: kernels take it as an argument and compile once for every canvas
+        # (a field is a compile-time constant: each new canvas would recompile them, ~1.5 s).
+        self.image = ti.ndarray(ti.types.vector(3, ti.f32), shape=(self.width, self.height))
         self.clear()
 
     # -- coordinates --

@@ -118,7 +118,7 @@ class Window:
                 self.release_pending = False
             self.canvas.clear()
             self.scene.draw(self.canvas)
-            self.gui.set_image(self.canvas.image)
+            self.gui.set_image(self.canvas.image.to_numpy())
             self.frame_ms.append(1000.0 * (time.perf_counter() - start))
             self.draw_overlay()
             self.gui.show()

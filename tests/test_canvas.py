@@ -300,7 +300,7 @@ def test_ti_gui_shows_the_same_image():
     c = canvas((64, 48))
     c.discs([[2.0, 8.0]], 1.0, (1.0, 0.0, 0.0))
     gui = ti.GUI("test", res=(64, 48), show_gui=False)
-    gui.set_image(c.image)
+    gui.set_image(c.image.to_numpy())
     shown = np.flipud(gui.get_image()[..., :3].transpose(1, 0, 2))  # [i, j] with j up -> rows
     np.testing.assert_allclose(shown * 255, c.to_numpy(), atol=1)
 
