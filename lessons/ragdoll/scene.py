@@ -226,6 +226,71 @@ def penetration(p, r: float, ground: ti.template(), walls: ti.template(), obstac
     return deepest
 
 
+# -- formulas: contacts between bodies -------------------------------------------------------------
+@ti.func
+def contact_correction(xi, xj, wi: float, wj: float, reach: float):
+    """Particle i's half of the contact between discs of different bodies: a stick that only
+    pushes, d_min = reach = s (r_i + r_j), no d_max. With d = x_i - x_j, L = |d|,
+    C = L - reach < 0 (touching),  Δx_i = w_i (reach - L) / (L (w_i + w_j)) d.
+    Particle j computes Δx_j = w_j (reach - L) / (L (w_i + w_j)) (-d) from the same L, so
+    m_i Δx_i + m_j Δx_j = 0 and one projection leaves them exactly reach apart. Zero when they do
+    not touch, when they coincide (no direction) or when both are immovable."""
+    d = xi - xj
+    length = d.norm()
+    dx = vec2(0.0, 0.0)
+    if length < reach and length > 0.0 and wi + wj > 0.0:
+        dx = wi * ((reach - length) / (length * (wi + wj))) * d
+    return dx
+
+
+@ti.func
+def in_contact(xi, xj, reach: float):
+    """Do two discs touch: |x_i - x_j|² < reach² (the test of contact_correction, without the root)."""
+    d = xi - xj
+    return d.dot(d) < reach * reach
+
+
+@ti.func
+def grid_cell(p, cell: float):
+    """Where p sits in the uniform grid of spacing h: its cell c = (⌊p_x / h⌋, ⌊p_y / h⌋) and the
+    lower-left cell of the 2 × 2 block around it, a = (⌊p_x / h - 1/2⌋, ⌊p_y / h - 1/2⌋). The
+    block covers the square p ± h/2, so with h >= 2 · the largest reach every disc that touches
+    the one at p has its centre in one of the block's four cells. Returned as (c_x, c_y, a_x, a_y)."""
+    return ti.Vector([int(ti.floor(p.x / cell)), int(ti.floor(p.y / cell)),
+                      int(ti.floor(p.x / cell - 0.5)), int(ti.floor(p.y / cell - 0.5))], dt=ti.i32)
+
+
+@ti.func
+def cell_bucket(c, mask: int):
+    """Spatial hashing (Teschner et al. 2003): bucket = (c_x · 73856093 xor c_y · 19349663) mod T,
+    T = mask + 1 a power of two, in unsigned arithmetic (wraps, never overflows). The grid needs no
+    bounds; cells that share a bucket are told apart by their coordinates."""
+    h = (ti.cast(c.x, ti.u32) * ti.u32(73856093)) ^ (ti.cast(c.y, ti.u32) * ti.u32(19349663))
+    return ti.cast(h & ti.cast(mask, ti.u32), ti.i32)
+
+
+@ti.func
+def in_block(gi, gj):
+    """Is j's cell in i's 2 × 2 block and i's in j's (g = grid_cell's (c, a)): 0 <= c_j - a_i <= 1
+    and 0 <= c_i - a_j <= 1 on both axes. Both hold for discs that touch where the grid was built;
+    asking both makes the search symmetric — j is i's partner exactly when i is j's."""
+    return (0 <= gj[0] - gi[2] <= 1 and 0 <= gj[1] - gi[3] <= 1 and 0 <= gi[0] - gj[2] <= 1
+            and 0 <= gi[1] - gj[3] <= 1)
+
+
+@ti.func
+def block_buckets(g, mask: int):
+    """The buckets of the four cells of the block a .. a + (1, 1), each bucket once (-1 for a
+    repeat: two cells can hash to the same bucket, whose particles must not be visited twice)."""
+    out = ti.Vector([0] * 4, dt=ti.i32)
+    for k in ti.static(range(4)):
+        out[k] = cell_bucket(ti.Vector([g[2] + k % 2, g[3] + k // 2], dt=ti.i32), mask)
+        for m in ti.static(range(k)):
+            if out[m] == out[k]:
+                out[k] = -1
+    return out
+
+
 # -- formulas: what is measured ----------------------------------------------------------------------
 @ti.func
 def verlet_velocity(x, x_prev, dt: float):
@@ -256,13 +321,14 @@ def inverse_mass(w: ti.template(), i, drag_index):
 
 @ti.func
 def update_particles(x: ti.template(), x_prev: ti.template(), w: ti.template(), p0, p1, dt, gravity,
-                     damping, drag_index, drag_from, drag_to, progress):
+                     damping, drag_index, drag_to, steps_left):
     """UpdateParticles: Verlet for the free particles; the pinned stay, and the one the mouse holds
-    moves along the straight line to the mouse (``progress`` of the frame done after this substep)."""
+    moves along the straight line to the mouse, x += (x_mouse - x) / n with n the substeps left in
+    the frame (this one included): equal steps, the mouse reached at the frame's last substep."""
     for i in range(p0, p1):
         x_new = verlet_step(x[i], x_prev[i], dt, gravity, damping)
         if i == drag_index:
-            x_new = drag_from + (drag_to - drag_from) * progress
+            x_new = x[i] + (drag_to - x[i]) / steps_left
         if w[i] == 0.0:
             x_new = x[i]
         x_prev[i] = x[i]
@@ -377,6 +443,122 @@ def chains_in_parallel(x: ti.template(), w: ti.template(), chains: ti.template()
     move_to_mean(x, p0, p1, inc_start, inc, delta, share)
 
 
+# -- the phases of a substep, for the contacts between bodies ---------------------------------------
+MEASURE, LIST = 0, 1     # what contacts_of does with each contact it finds
+MOST_PARTNERS = 16       # partners a particle's list holds in a substep
+
+
+@ti.func
+def build_grid(x: ti.template(), cell_of: ti.template(), bucket_start: ti.template(),
+               bucket_items: ti.template(), cell, mask):
+    """Counting sort of the particles by the bucket of their cell, run serially so that every
+    bucket's list comes out the same, in particle order, for any number of threads: count each
+    bucket's particles, turn the counts into the buckets' ends by a prefix sum, then place the
+    particles from the last one down, each at its bucket's end minus one. That leaves bucket t's
+    particles at bucket_items[bucket_start[t] .. bucket_start[t + 1] - 1]."""
+    n = x.shape[0]
+    for t in range(mask + 2):
+        bucket_start[t] = 0
+    for i in range(n):
+        g = grid_cell(x[i], cell)
+        cell_of[i] = g
+        bucket_start[cell_bucket(ti.Vector([g[0], g[1]], dt=ti.i32), mask)] += 1
+    end = 0
+    for t in range(mask + 1):
+        end += bucket_start[t]
+        bucket_start[t] = end
+    bucket_start[mask + 1] = n
+    for k in range(n):
+        i = n - 1 - k
+        g = cell_of[i]
+        t = cell_bucket(ti.Vector([g[0], g[1]], dt=ti.i32), mask)
+        bucket_start[t] -= 1
+        bucket_items[bucket_start[t]] = i
+
+
+@ti.func
+def contacts_of(i, x: ti.template(), radius: ti.template(), body_of: ti.template(), cell_of: ti.template(),
+                bucket_start: ti.template(), bucket_items: ti.template(), listing: ti.template(), scale,
+                mask, mode: ti.template()):
+    """The grid search: particle i's contacts with the particles of other bodies, gathered from
+    the four cells of its block in a fixed order. Returns their number and their deepest overlap
+    max (reach - L); with mode LIST it also writes them, the first listing.shape[1] - 1 of them,
+    to listing[i, 1:] and their number to listing[i, 0]."""
+    count, deepest = 0, 0.0
+    gi, bi = cell_of[i], body_of[i]
+    buckets = block_buckets(gi, mask)
+    for k in ti.static(range(4)):
+        t = buckets[k]
+        if t >= 0:
+            for e in range(bucket_start[t], bucket_start[t + 1]):
+                j = bucket_items[e]
+                reach = scale * (radius[i] + radius[j])
+                if body_of[j] != bi and in_contact(x[i], x[j], reach) and in_block(gi, cell_of[j]):
+                    if ti.static(mode == MEASURE):
+                        deepest = ti.max(deepest, reach - (x[i] - x[j]).norm())
+                    if ti.static(mode == LIST):
+                        if count + 1 < listing.shape[1]:
+                            listing[i, count + 1] = j
+                    count += 1
+    if ti.static(mode == LIST):
+        listing[i, 0] = count
+    return count, deepest
+
+
+@ti.func
+def listed_contacts(i, x: ti.template(), w: ti.template(), radius: ti.template(), partners: ti.template(),
+                    share: ti.template(), scale, drag_index, push: ti.template()):
+    """A Jacobi pass over the substep's contacts, which the grid search listed: of particle i's
+    listed partners, those it still touches — K_i of them — or (push) the sum of its corrections
+    Σ_c Δx_ic with split inverse masses K w, the K of both ends counted before. A pair is
+    skipped where either end has more partners than its list holds, so that i uses j exactly
+    when j uses i."""
+    count, total = 0, vec2(0.0, 0.0)
+    if partners[i, 0] < partners.shape[1]:
+        for c in range(partners[i, 0]):
+            j = partners[i, c + 1]
+            reach = scale * (radius[i] + radius[j])
+            if partners[j, 0] < partners.shape[1] and in_contact(x[i], x[j], reach):
+                count += 1
+                if ti.static(push):
+                    total += contact_correction(x[i], x[j], split_inverse_mass(w, i, drag_index, share),
+                                                split_inverse_mass(w, j, drag_index, share), reach)
+    return count, total
+
+
+@ti.func
+def body_substep(b, x: ti.template(), x_prev: ti.template(), w: ti.template(), radius: ti.template(),
+                 body_start: ti.template(), sticks: ti.template(), stick_limits: ti.template(),
+                 stick_start: ti.template(), stick_inc_start: ti.template(), stick_inc: ti.template(),
+                 stick_delta: ti.template(), stick_active: ti.template(), share: ti.template(),
+                 chains: ti.template(), chain_limits: ti.template(), chain_start: ti.template(),
+                 chain_inc_start: ti.template(), chain_inc: ti.template(), chain_delta: ti.template(),
+                 chain_active: ti.template(), circles: ti.template(), gauss_seidel: ti.template(),
+                 angles: ti.template(), ground: ti.template(), walls: ti.template(), obstacles: ti.template(),
+                 iterations, dt, gravity, damping, friction, half_width, n_steps, step_depth, step_height,
+                 drag_index, drag_to, steps_left):
+    """One substep of body b: UpdateParticles, then ``iterations`` times UpdateSticks (distance,
+    then angle constraints) and the collisions with the surfaces."""
+    p0, p1 = body_start[b], body_start[b + 1]
+    s0, s1 = stick_start[b], stick_start[b + 1]
+    update_particles(x, x_prev, w, p0, p1, dt, gravity, damping, drag_index, drag_to, steps_left)
+    for _ in range(iterations):
+        if ti.static(gauss_seidel):
+            sticks_in_sequence(x, w, sticks, stick_limits, s0, s1, drag_index)
+            if ti.static(angles):
+                chains_in_sequence(x, w, chains, chain_limits, chain_start[b], chain_start[b + 1], drag_index)
+        else:
+            sticks_in_parallel(x, w, sticks, stick_limits, s0, s1, p0, p1, stick_inc_start, stick_inc,
+                               stick_delta, stick_active, share, drag_index)
+            if ti.static(angles):
+                chains_in_parallel(x, w, chains, chain_limits, chain_start[b], chain_start[b + 1], p0, p1,
+                                   chain_inc_start, chain_inc, chain_delta, chain_active, share, drag_index)
+        for i in range(p0, p1):
+            if inverse_mass(w, i, drag_index) > 0.0:
+                x[i] = collide(x[i], x_prev[i], radius[i], friction, ground, walls, obstacles, circles,
+                               half_width, n_steps, step_depth, step_height)
+
+
 # -- kernels -----------------------------------------------------------------------------------------
 @ti.kernel
 def advance_bodies(x: ti.types.ndarray(), x_prev: ti.types.ndarray(), w: ti.types.ndarray(),
@@ -394,34 +576,88 @@ def advance_bodies(x: ti.types.ndarray(), x_prev: ti.types.ndarray(), w: ti.type
                    substeps: int, iterations: int, dt: float, gravity: float, damping: float,
                    friction: float, half_width: float, n_steps: int, step_depth: float,
                    step_height: float, drag_index: int, drag_x: float, drag_y: float):
-    """One frame: for every body in parallel, ``substeps`` times UpdateParticles and then
-    ``iterations`` times UpdateSticks (distance, then angle constraints) and the collisions."""
+    """One frame of bodies that do not touch each other: for every body in parallel, ``substeps``
+    times body_substep."""
     for b in range(body_start.shape[0] - 1):
-        p0, p1 = body_start[b], body_start[b + 1]
-        s0, s1 = stick_start[b], stick_start[b + 1]
-        drag_from = vec2(0.0, 0.0)
-        if p0 <= drag_index < p1:
-            drag_from = x[drag_index]
         for step in range(substeps):
-            update_particles(x, x_prev, w, p0, p1, dt, gravity, damping, drag_index, drag_from,
-                             vec2(drag_x, drag_y), (step + 1) / substeps)
-            for _ in range(iterations):
-                if ti.static(gauss_seidel):
-                    sticks_in_sequence(x, w, sticks, stick_limits, s0, s1, drag_index)
-                    if ti.static(angles):
-                        chains_in_sequence(x, w, chains, chain_limits, chain_start[b], chain_start[b + 1],
-                                           drag_index)
-                else:
-                    sticks_in_parallel(x, w, sticks, stick_limits, s0, s1, p0, p1, stick_inc_start, stick_inc,
-                                       stick_delta, stick_active, share, drag_index)
-                    if ti.static(angles):
-                        chains_in_parallel(x, w, chains, chain_limits, chain_start[b], chain_start[b + 1], p0, p1,
-                                           chain_inc_start, chain_inc, chain_delta, chain_active, share,
-                                           drag_index)
-                for i in range(p0, p1):
-                    if inverse_mass(w, i, drag_index) > 0.0:
-                        x[i] = collide(x[i], x_prev[i], radius[i], friction, ground, walls, obstacles,
-                                       circles, half_width, n_steps, step_depth, step_height)
+            body_substep(b, x, x_prev, w, radius, body_start, sticks, stick_limits, stick_start, stick_inc_start,
+                         stick_inc, stick_delta, stick_active, share, chains, chain_limits, chain_start,
+                         chain_inc_start, chain_inc, chain_delta, chain_active, circles, gauss_seidel, angles,
+                         ground, walls, obstacles, iterations, dt, gravity, damping, friction, half_width,
+                         n_steps, step_depth, step_height, drag_index, vec2(drag_x, drag_y),
+                         substeps - step)
+
+
+@ti.kernel
+def advance_with_contacts(x: ti.types.ndarray(), x_prev: ti.types.ndarray(), w: ti.types.ndarray(),
+                          radius: ti.types.ndarray(), body_start: ti.types.ndarray(),
+                          sticks: ti.types.ndarray(), stick_limits: ti.types.ndarray(),
+                          stick_start: ti.types.ndarray(), stick_inc_start: ti.types.ndarray(),
+                          stick_inc: ti.types.ndarray(), stick_delta: ti.types.ndarray(),
+                          stick_active: ti.types.ndarray(), share: ti.types.ndarray(),
+                          chains: ti.types.ndarray(), chain_limits: ti.types.ndarray(),
+                          chain_start: ti.types.ndarray(), chain_inc_start: ti.types.ndarray(),
+                          chain_inc: ti.types.ndarray(), chain_delta: ti.types.ndarray(),
+                          chain_active: ti.types.ndarray(), circles: ti.types.ndarray(),
+                          body_of: ti.types.ndarray(), cell_of: ti.types.ndarray(),
+                          bucket_start: ti.types.ndarray(), bucket_items: ti.types.ndarray(),
+                          partners: ti.types.ndarray(), contact_share: ti.types.ndarray(),
+                          contact_delta: ti.types.ndarray(),
+                          gauss_seidel: ti.template(), angles: ti.template(), ground: ti.template(),
+                          walls: ti.template(), obstacles: ti.template(), passes: ti.template(),
+                          iterations: int, dt: float, gravity: float, damping: float, friction: float,
+                          half_width: float, n_steps: int, step_depth: float, step_height: float,
+                          drag_index: int, drag_x: float, drag_y: float, steps_left: int,
+                          contact_scale: float, cell: float, mask: int):
+    """One substep of bodies that touch: body_substep for every body in parallel; the grid and
+    the search, which lists each particle's partners; then ``passes`` Jacobi passes over the
+    listed contacts — count each particle's K_i, gather its corrections with split masses, move
+    it to their mean and out of the surfaces again."""
+    for b in range(body_start.shape[0] - 1):
+        body_substep(b, x, x_prev, w, radius, body_start, sticks, stick_limits, stick_start, stick_inc_start,
+                     stick_inc, stick_delta, stick_active, share, chains, chain_limits, chain_start,
+                     chain_inc_start, chain_inc, chain_delta, chain_active, circles, gauss_seidel, angles,
+                     ground, walls, obstacles, iterations, dt, gravity, damping, friction, half_width,
+                     n_steps, step_depth, step_height, drag_index, vec2(drag_x, drag_y), steps_left)
+    ti.loop_config(serialize=True)
+    for _ in range(1):
+        build_grid(x, cell_of, bucket_start, bucket_items, cell, mask)
+    for i in range(x.shape[0]):
+        contacts_of(i, x, radius, body_of, cell_of, bucket_start, bucket_items, partners, contact_scale, mask,
+                    LIST)
+    for _ in ti.static(range(passes)):
+        for i in range(x.shape[0]):
+            count, _total = listed_contacts(i, x, w, radius, partners, contact_share, contact_scale, drag_index,
+                                            False)
+            contact_share[i] = count
+        for i in range(x.shape[0]):
+            if contact_share[i] > 0:
+                _count, total = listed_contacts(i, x, w, radius, partners, contact_share, contact_scale,
+                                                drag_index, True)
+                contact_delta[i] = total / contact_share[i]
+        for i in range(x.shape[0]):
+            if contact_share[i] > 0:
+                x[i] += contact_delta[i]
+                if inverse_mass(w, i, drag_index) > 0.0:
+                    x[i] = collide(x[i], x_prev[i], radius[i], friction, ground, walls, obstacles, circles,
+                                   half_width, n_steps, step_depth, step_height)
+
+
+@ti.kernel
+def survey_contacts(x: ti.types.ndarray(), radius: ti.types.ndarray(), body_of: ti.types.ndarray(),
+                    cell_of: ti.types.ndarray(), bucket_start: ti.types.ndarray(),
+                    bucket_items: ti.types.ndarray(), out: ti.types.ndarray(), listing: ti.types.ndarray(),
+                    mode: ti.template(), contact_scale: float, cell: float, mask: int):
+    """The grid of the current positions, then per particle its number of contacts and deepest
+    overlap (into out[i, 0 and 1]) and, mode LIST, its partners (into listing)."""
+    ti.loop_config(serialize=True)
+    for _ in range(1):
+        build_grid(x, cell_of, bucket_start, bucket_items, cell, mask)
+    for i in range(x.shape[0]):
+        count, deepest = contacts_of(i, x, radius, body_of, cell_of, bucket_start, bucket_items, listing,
+                                     contact_scale, mask, mode)
+        out[i, 0] = count
+        out[i, 1] = deepest
 
 
 @ti.kernel
@@ -475,8 +711,13 @@ class Ragdoll(sandbox.Scene):
         Param("friction", 0.8, "Coulomb friction coefficient of the contacts", low=0.0, high=10.0,
               interactive=True),
         Param("body", "ragdoll", "what is simulated: ragdolls or one rope", choices=BODIES),
-        Param("ragdolls", 1, "number of ragdolls (a grid; they pass through each other)", low=1,
-              high=100_000),
+        Param("ragdolls", 1, "number of ragdolls, in a grid", low=1, high=100_000),
+        Param("body_contacts", True, "particles of different bodies push each other apart (with "
+              "more than one body: a grid search and one kernel launch per substep)"),
+        Param("contact_scale", 1.0, "body contacts: particles of different bodies stay "
+              "contact_scale·(r_i + r_j) apart", low=0.0, high=10.0, low_open=True),
+        Param("contact_passes", 1, "body contacts: Jacobi passes over the contacts per substep", low=1,
+              high=16),
         Param("scale", 0.0125, "metres per unit of the slide's coordinates (0.0125: 1.74 m tall)", "m",
               low=0.0, high=1.0, low_open=True),
         Param("mass", 1.0, "mass of each particle (the slide's 1), the ragdoll's head excepted", "kg",
@@ -544,6 +785,9 @@ class Ragdoll(sandbox.Scene):
         "energy.total": "kinetic + potential (J)",
         "momentum.x": "Σ m v_x (kg m/s)",
         "momentum.y": "Σ m v_y (kg m/s)",
+        "contact.count": "pairs of particles of different bodies that touch (body_contacts)",
+        "contact.max_overlap": "deepest overlap of two particles of different bodies, "
+                               "contact_scale·(r_i + r_j) - |x_i - x_j| (m; body_contacts)",
         "constraint.max_rel_error": "max over joints of the distance outside [d_min, d_max], over the rest length",
         "constraint.rms_rel_error": "root mean square of the same",
         "angle.max_violation": "max over chains of the radians outside rest angle ± angle_limit",
@@ -607,6 +851,16 @@ class Ragdoll(sandbox.Scene):
                 self.chain_active = self.array("chain_active", na, "int")
                 self.chain_inc_start.from_numpy(start.astype(np.int32))
                 self.chain_inc.from_numpy(entries.astype(np.int32))
+        if self.contacts_on:
+            self.body_of = self.array("body_of", n, "int")
+            self.cell_of = self.array("cell_of", n, "ivec4")
+            self.bucket_start = self.array("bucket_start", self.grid_buckets + 1, "int")
+            self.bucket_items = self.array("bucket_items", n, "int")
+            self.partners = self.array("partners", (n, MOST_PARTNERS + 1), "int")
+            self.contact_share = self.array("contact_share", n, "int")
+            self.contact_delta = self.array("contact_delta", n, "vec2")
+            self.contact_terms = self.array("contact_terms", (n, 2))
+            self.body_of.from_numpy(np.repeat(np.arange(b.n_bodies), np.diff(b.body_start)).astype(np.int32))
         circles = model.parse_obstacles(p.obstacles)
         if len(circles):
             self.circles = self.array("circles", len(circles), "vec3")
@@ -620,6 +874,21 @@ class Ragdoll(sandbox.Scene):
     @property
     def np_float(self):
         return sandbox.runtime.np_float()
+
+    @property
+    def contacts_on(self):
+        """Body contacts are projected: switched on and more than one body."""
+        return self.p.body_contacts and self.bodies.n_bodies > 1
+
+    @property
+    def grid_buckets(self):
+        """T, the hash table's size: the power of two at or above 2N (few shared buckets)."""
+        return 1 << max(4, int(2 * len(self.bodies.x) - 1).bit_length())
+
+    @property
+    def grid_cell(self):
+        """h, the grid's spacing: twice the largest reach, 2 · contact_scale · 2 max r."""
+        return float(4.0 * self.p.contact_scale * self.bodies.radius.max())
 
     @property
     def angles_on(self):
@@ -655,6 +924,25 @@ class Ragdoll(sandbox.Scene):
         p = self.p
         jacobi = p.solver == "jacobi"
         stand = self.sticks
+        if self.contacts_on:
+            for step in range(p.substeps):
+                advance_with_contacts(
+                    self.x, self.x_prev, self.inv_mass, self.radius, self.body_start,
+                    self.sticks, self.stick_limits, self.stick_start,
+                    self._stand_in("stick_inc_start", stand), self._stand_in("stick_inc", stand),
+                    self._stand_in("stick_delta", stand), self._stand_in("stick_active", stand),
+                    self._stand_in("share", stand),
+                    self._stand_in("chains", stand), self._stand_in("chain_limits", stand),
+                    self._stand_in("chain_start", stand), self._stand_in("chain_inc_start", stand),
+                    self._stand_in("chain_inc", stand), self._stand_in("chain_delta", stand),
+                    self._stand_in("chain_active", stand), self._stand_in("circles", stand),
+                    self.body_of, self.cell_of, self.bucket_start, self.bucket_items, self.partners,
+                    self.contact_share, self.contact_delta,
+                    not jacobi, self.angles_on, *self._geometry(), p.contact_passes,
+                    p.iterations, p.dt, p.gravity, p.damping, p.friction, *self._shapes(),
+                    self.drag_index, float(self.drag_target[0]), float(self.drag_target[1]), p.substeps - step,
+                    p.contact_scale, self.grid_cell, self.grid_buckets - 1)
+            return p.substeps * p.dt
         advance_bodies(
             self.x, self.x_prev, self.inv_mass, self.radius, self.body_start,
             self.sticks, self.stick_limits, self.stick_start,
@@ -693,7 +981,29 @@ class Ragdoll(sandbox.Scene):
         }
         if self.angles_on:
             out["angle.max_violation"] = self.chain_terms.to_numpy().astype(np.float64).max()
+        if self.contacts_on:
+            self._survey(MEASURE, self.partners)
+            terms = self.contact_terms.to_numpy().astype(np.float64)
+            out["contact.count"] = terms[:, 0].sum() / 2
+            out["contact.max_overlap"] = terms[:, 1].max(initial=0.0)
         return out
+
+    def _survey(self, mode, listing):
+        survey_contacts(self.x, self.radius, self.body_of, self.cell_of, self.bucket_start, self.bucket_items,
+                        self.contact_terms, listing, mode, self.p.contact_scale, self.grid_cell,
+                        self.grid_buckets - 1)
+
+    def contact_pairs(self, most=32):
+        """The touching pairs (i, j), i < j, of particles of different bodies as the grid finds
+        them, sorted, (P, 2); at most ``most`` partners a particle (tests, inspection)."""
+        if not self.contacts_on:
+            return np.zeros((0, 2), dtype=np.int64)
+        n = len(self.bodies.x)
+        listing = ti.ndarray(dtype=ti.i32, shape=(n, most + 1))
+        self._survey(LIST, listing)
+        partners = listing.to_numpy()
+        pairs = [(i, j) for i in range(n) for j in partners[i, 1:1 + min(partners[i, 0], most)] if i < j]
+        return np.array(sorted(pairs), dtype=np.int64).reshape(-1, 2)
 
     def energy_scale(self):
         """The energy the mouse can give the bodies: lifting all of them through the view's height H
