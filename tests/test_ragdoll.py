@@ -1,4 +1,5 @@
-"""The ragdoll lesson: stick and angle projections, the two solvers, symmetry, collisions, presets."""
+"""The ragdoll lesson: stick and angle projections, the two solvers, symmetry, collisions, contacts
+between bodies, presets."""
 import math
 
 import numpy as np
@@ -28,6 +29,14 @@ def project_angle(x: ti.types.ndarray(), w: ti.types.ndarray(), theta_min: float
     x[0] += dxi
     x[1] += dxj
     x[2] += dxk
+
+
+@ti.kernel
+def project_contact(x: ti.types.ndarray(), w: ti.types.ndarray(), reach: float):
+    dx0 = ragdoll.contact_correction(x[0], x[1], w[0], w[1], reach)     # each end computes its own half
+    dx1 = ragdoll.contact_correction(x[1], x[0], w[1], w[0], reach)
+    x[0] += dx0
+    x[1] += dx1
 
 
 @ti.kernel
@@ -85,6 +94,20 @@ def test_angle_projection_conserves_momentum_and_reaches_the_range():
     inside = x.to_numpy()
     project_angle(x, w, lo, hi, cone)                   # inside now: nothing more to do
     np.testing.assert_array_equal(x.to_numpy(), inside)
+
+
+def test_contact_projection_pushes_apart_to_the_reach_and_keeps_the_centroid():
+    x0 = np.array([[0.2, 0.1], [0.26, 0.18]])                        # 0.1 apart
+    m = np.array([1.0, 4.0])
+    x, w = vec_array(x0), float_array(1.0 / m)
+    project_contact(x, w, 0.25)
+    x1 = x.to_numpy()
+    assert np.linalg.norm(x1[1] - x1[0]) == pytest.approx(0.25, abs=1e-14)
+    np.testing.assert_allclose(m @ x1, m @ x0, rtol=0, atol=1e-15)
+    (ax, ay), (bx, by) = x1[1] - x1[0], x0[1] - x0[0]
+    assert ax * by - ay * bx == pytest.approx(0.0, abs=1e-15)          # pushed along the line of centres
+    project_contact(x, w, 0.2)                                        # apart already: a contact only pushes
+    np.testing.assert_array_equal(x.to_numpy(), x1)
 
 
 # -- the scene -----------------------------------------------------------------------------------------
@@ -287,10 +310,13 @@ def test_a_feature_that_is_off_allocates_nothing():
 
 
 def test_determinism_across_runs_and_threads():
-    overrides = dict(ragdolls=12, box_width=30.0, stairs=10, step_depth=2.0, start_x=-10.0, start_y=4.0)
-    one = state_digest("ragdoll", "crowd", overrides, frames=8, threads=1)
-    assert one == state_digest("ragdoll", "crowd", overrides, frames=8, threads=2)
-    assert one == state_digest("ragdoll", "crowd", overrides, frames=8, threads=2)
+    # Twelve ragdolls thrown at each other (±6 m/s): their contacts, through the grid, and their
+    # bodies come out bit-identical for one thread and two.
+    overrides = dict(ragdolls=12, box_width=30.0, stairs=10, step_depth=2.0, start_x=-10.0, start_y=4.0, jitter=6.0)
+    assert sandbox.load("ragdoll", "crowd", **overrides).run(10)["contact.count"].sum() >= 3
+    one = state_digest("ragdoll", "crowd", overrides, frames=10, threads=1)
+    assert one == state_digest("ragdoll", "crowd", overrides, frames=10, threads=2)
+    assert one == state_digest("ragdoll", "crowd", overrides, frames=10, threads=2)
 
 
 def test_cli_render_and_a_refused_parameter(tmp_path):
@@ -301,3 +327,95 @@ def test_cli_render_and_a_refused_parameter(tmp_path):
     bad = run_cli("render", "ragdoll", "--set", "iterations=0", "--frames", "3", "--out", str(tmp_path / "x.gif"))
     assert bad.returncode == 2 and "iterations" in bad.stderr + bad.stdout
     assert not (tmp_path / "x.gif").exists()
+
+
+# -- contacts between bodies ----------------------------------------------------------------------------
+def brute_force_pairs(x, reach_of, body):
+    """Every pair i < j of particles of different bodies with |x_i - x_j|² < reach², O(N²)."""
+    d = x[:, None] - x[None]
+    reach = reach_of[:, None] + reach_of[None]
+    touching = (d[..., 0] * d[..., 0] + d[..., 1] * d[..., 1] < reach * reach) & (body[:, None] != body[None])
+    return np.argwhere(np.triu(touching, 1))
+
+
+def bodies_of(scene):
+    return np.repeat(np.arange(scene.bodies.n_bodies), np.diff(scene.bodies.body_start))
+
+
+def overlap(scene):
+    """Per pair of particles of different bodies, how far inside their contact distance they are,
+    over that distance: max (reach - |x_i - x_j|) / reach, brute force."""
+    x, r, body = scene.state()["x"], scene.p.contact_scale * scene.bodies.radius, bodies_of(scene)
+    reach = r[:, None] + r[None]
+    gap = (reach - np.linalg.norm(x[:, None] - x[None], axis=2)) / reach
+    return float(np.where(body[:, None] != body[None], gap, -np.inf).max())
+
+
+@pytest.mark.parametrize("seed, side, offset, scale", [
+    (0, 1.0, (0.0, 0.0), 1.0), (1, 3.0, (-0.3, 0.1), 1.0), (2, 1.5, (1e3, -2e3), 1.0), (3, 2.0, (0.0, 5.0), 2.5),
+])
+def test_the_contact_search_equals_brute_force(seed, side, offset, scale):
+    # 12 ragdolls' 132 particles (radii 0.025 to 0.125 m) at random in a square around negative and
+    # positive cells, far ones too: the hashed grid finds exactly the pairs of different bodies that touch.
+    scene = sandbox.load("ragdoll", "crowd", ragdolls=12, contact_scale=scale)
+    rng = np.random.default_rng(seed)
+    x = rng.uniform(-side / 2, side / 2, scene.bodies.x.shape) + offset
+    x[5] = x[40] + [1e-3, 0.0]                                        # one pair on top of each other
+    scene.load_state(x)
+    want = brute_force_pairs(x, scale * scene.bodies.radius, bodies_of(scene))
+    got = scene.contact_pairs()
+    assert len(want) > 10
+    np.testing.assert_array_equal(got, want)
+    assert scene.metrics()["contact.count"] == len(want)
+
+
+def drop_on_top(**overrides):
+    """Two ragdolls, the second released 1.9 m above the first, which stands on the ground."""
+    scene = sandbox.load("ragdoll", "standing", ragdolls=2, **overrides)
+    x = scene.bodies.x.copy()
+    x[11:] = x[:11] + [0.05, 1.9]
+    scene.load_state(x)
+    return scene
+
+
+def test_two_ragdolls_dropped_on_each_other_stay_apart():
+    scene = drop_on_top()
+    worst, count = [], []
+    for _ in range(90):                                                # 3 s: it lands, both fall over, rest
+        scene.step()
+        worst.append(overlap(scene))
+        count.append(scene.metrics()["contact.count"])
+    assert max(count) >= 2                                             # they did land on each other
+    # After each frame's projections no particle is inside another body's contact distance by more
+    # than 2% of it (the Jacobi passes, and the ground pushing back, leave a little: 0.6% here) ...
+    assert max(worst) < 0.02
+    # ... and at rest less than 0.1% (gravity presses them together by g dt² each substep).
+    assert worst[-1] < 1e-3
+    assert scene.metrics()["penetration.max"] < 1e-9 and scene.metrics()["constraint.max_rel_error"] < 1e-3
+    through = drop_on_top(body_contacts=False)                         # without contacts: straight through
+    assert max(overlap(through) for _ in range(60) if through.step() is None) > 0.3
+
+
+def test_contact_projections_keep_the_momentum_of_two_free_colliding_bodies():
+    # Weightless, no ground or walls: the two ragdolls, one with a heavy head, fly into each other.
+    scene = sandbox.load("ragdoll", "standing", ragdolls=2, gravity=0.0, ground=False, walls=False, head_mass=3.0,
+                         angle_limit=0.5)
+    x = scene.bodies.x
+    v = np.repeat([[4.0, 0.3], [-2.0, 0.0]], 11, axis=0)
+    scene.load_state(x, x - v * scene.p.dt)
+    before = scene.metrics()
+    rec = scene.run(20)
+    assert rec["contact.count"].max() >= 1
+    v_after = scene.state()["v"]
+    assert abs(scene.bodies.mass[:11] @ (v_after[:11, 0] - v[:11, 0])) > 5.0    # the collision exchanged momentum
+    for axis in ("x", "y"):
+        assert abs(before[f"momentum.{axis}"]) > 1.0
+        np.testing.assert_allclose(rec[f"momentum.{axis}"], before[f"momentum.{axis}"], rtol=0, atol=1e-10)
+
+
+def test_contacts_are_off_for_one_body_and_when_switched_off():
+    names = lambda scene: {f["name"] for f in scene.fields}                         # noqa: E731
+    assert {"bucket_start", "partners", "contact_delta"} <= names(sandbox.load("ragdoll", "crowd", ragdolls=4))
+    for scene in (sandbox.load("ragdoll", "default"), sandbox.load("ragdoll", "crowd", ragdolls=4, body_contacts=False)):
+        assert not names(scene) & {"body_of", "bucket_start", "partners", "contact_delta"}
+        assert "contact.count" not in scene.metrics()

@@ -716,7 +716,7 @@ class Ragdoll(sandbox.Scene):
               "more than one body: a grid search and one kernel launch per substep)"),
         Param("contact_scale", 1.0, "body contacts: particles of different bodies stay "
               "contact_scale·(r_i + r_j) apart", low=0.0, high=10.0, low_open=True),
-        Param("contact_passes", 1, "body contacts: Jacobi passes over the contacts per substep", low=1,
+        Param("contact_passes", 2, "body contacts: Jacobi passes over the contacts per substep", low=1,
               high=16),
         Param("scale", 0.0125, "metres per unit of the slide's coordinates (0.0125: 1.74 m tall)", "m",
               low=0.0, high=1.0, low_open=True),
