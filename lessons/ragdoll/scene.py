@@ -477,29 +477,33 @@ def build_grid(x: ti.template(), cell_of: ti.template(), bucket_start: ti.templa
 
 
 @ti.func
-def contacts_of(i, x: ti.template(), radius: ti.template(), body_of: ti.template(), cell_of: ti.template(),
-                bucket_start: ti.template(), bucket_items: ti.template(), listing: ti.template(), scale,
-                mask, mode: ti.template()):
+def contacts_of(i, x: ti.template(), radius: ti.template(), body_start: ti.template(), body_of: ti.template(),
+                cell_of: ti.template(), bucket_start: ti.template(), bucket_items: ti.template(),
+                listing: ti.template(), scale, mask, mode: ti.template()):
     """The grid search: particle i's contacts with the particles of other bodies, gathered from
     the four cells of its block in a fixed order. Returns their number and their deepest overlap
     max (reach - L); with mode LIST it also writes them, the first listing.shape[1] - 1 of them,
-    to listing[i, 1:] and their number to listing[i, 0]."""
+    to listing[i, 1:] and their number to listing[i, 0]. (Nested ifs: Taichi's ``and`` evaluates
+    both sides, and each test reads more of j than the one before.)"""
     count, deepest = 0, 0.0
-    gi, bi = cell_of[i], body_of[i]
+    gi, xi, ri = cell_of[i], x[i], radius[i]
+    p0, p1 = body_start[body_of[i]], body_start[body_of[i] + 1]      # i's body: particles p0 .. p1 - 1
     buckets = block_buckets(gi, mask)
     for k in ti.static(range(4)):
         t = buckets[k]
         if t >= 0:
             for e in range(bucket_start[t], bucket_start[t + 1]):
                 j = bucket_items[e]
-                reach = scale * (radius[i] + radius[j])
-                if body_of[j] != bi and in_contact(x[i], x[j], reach) and in_block(gi, cell_of[j]):
-                    if ti.static(mode == MEASURE):
-                        deepest = ti.max(deepest, reach - (x[i] - x[j]).norm())
-                    if ti.static(mode == LIST):
-                        if count + 1 < listing.shape[1]:
-                            listing[i, count + 1] = j
-                    count += 1
+                if j < p0 or j >= p1:
+                    reach = scale * (ri + radius[j])
+                    if in_contact(xi, x[j], reach):
+                        if in_block(gi, cell_of[j]):
+                            if ti.static(mode == MEASURE):
+                                deepest = ti.max(deepest, reach - (xi - x[j]).norm())
+                            if ti.static(mode == LIST):
+                                if count + 1 < listing.shape[1]:
+                                    listing[i, count + 1] = j
+                            count += 1
     if ti.static(mode == LIST):
         listing[i, 0] = count
     return count, deepest
@@ -623,8 +627,8 @@ def advance_with_contacts(x: ti.types.ndarray(), x_prev: ti.types.ndarray(), w: 
     for _ in range(1):
         build_grid(x, cell_of, bucket_start, bucket_items, cell, mask)
     for i in range(x.shape[0]):
-        contacts_of(i, x, radius, body_of, cell_of, bucket_start, bucket_items, partners, contact_scale, mask,
-                    LIST)
+        contacts_of(i, x, radius, body_start, body_of, cell_of, bucket_start, bucket_items, partners,
+                    contact_scale, mask, LIST)
     for _ in ti.static(range(passes)):
         for i in range(x.shape[0]):
             count, _total = listed_contacts(i, x, w, radius, partners, contact_share, contact_scale, drag_index,
@@ -644,7 +648,8 @@ def advance_with_contacts(x: ti.types.ndarray(), x_prev: ti.types.ndarray(), w: 
 
 
 @ti.kernel
-def survey_contacts(x: ti.types.ndarray(), radius: ti.types.ndarray(), body_of: ti.types.ndarray(),
+def survey_contacts(x: ti.types.ndarray(), radius: ti.types.ndarray(), body_start: ti.types.ndarray(),
+                    body_of: ti.types.ndarray(),
                     cell_of: ti.types.ndarray(), bucket_start: ti.types.ndarray(),
                     bucket_items: ti.types.ndarray(), out: ti.types.ndarray(), listing: ti.types.ndarray(),
                     mode: ti.template(), contact_scale: float, cell: float, mask: int):
@@ -654,8 +659,8 @@ def survey_contacts(x: ti.types.ndarray(), radius: ti.types.ndarray(), body_of: 
     for _ in range(1):
         build_grid(x, cell_of, bucket_start, bucket_items, cell, mask)
     for i in range(x.shape[0]):
-        count, deepest = contacts_of(i, x, radius, body_of, cell_of, bucket_start, bucket_items, listing,
-                                     contact_scale, mask, mode)
+        count, deepest = contacts_of(i, x, radius, body_start, body_of, cell_of, bucket_start, bucket_items,
+                                     listing, contact_scale, mask, mode)
         out[i, 0] = count
         out[i, 1] = deepest
 
@@ -989,7 +994,7 @@ class Ragdoll(sandbox.Scene):
         return out
 
     def _survey(self, mode, listing):
-        survey_contacts(self.x, self.radius, self.body_of, self.cell_of, self.bucket_start, self.bucket_items,
+        survey_contacts(self.x, self.radius, self.body_start, self.body_of, self.cell_of, self.bucket_start, self.bucket_items,
                         self.contact_terms, listing, mode, self.p.contact_scale, self.grid_cell,
                         self.grid_buckets - 1)
 
