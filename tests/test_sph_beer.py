@@ -198,7 +198,7 @@ def test_pour_fills_the_glass_without_leaks():
     assert scene.active_count() == born
 
 
-@pytest.mark.parametrize("solver", ["pbf", "pbf_gs"])
+@pytest.mark.parametrize("solver", ["pbf", "pbf_gs", "ddr"])
 def test_position_based_solvers_are_stable_at_frame_sized_steps(solver):
     # One substep of 1/30 s per frame, in the violent shake: the guard stays silent and nothing
     # leaks. The Gauss-Seidel sweeps also keep the beer from being crushed (mean compression < 1);
@@ -210,6 +210,15 @@ def test_position_based_solvers_are_stable_at_frame_sized_steps(solver):
     assert np.isfinite(scene.state()["v"]).all()
     if solver == "pbf_gs":
         assert rec["density.mean_rel_error"][-5:].mean() < 1.0
+
+
+def test_double_density_relaxation_holds_the_shaken_beer():
+    # Clavet's relaxation at the glass's 4 substeps x 2 sweeps: the guard stays silent, nothing
+    # leaks, and the beer is compressed by a few per cent (a softer fluid than pbf_gs's).
+    scene = sandbox.load("sph_beer", "shake", solver="ddr", n_particles=1500, bubbles=0)
+    rec = scene.run(20)
+    assert rec["particles.escaped"].max() == 0
+    assert rec["density.mean_rel_error"][-5:].mean() < 0.1
 
 
 def test_the_foam_head_stays_on_the_beer_while_sloshed():

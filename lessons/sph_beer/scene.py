@@ -17,7 +17,7 @@ from sandbox import Param
 from . import neighbours, solvers
 from .solvers import BEER, FOAM
 
-SOLVERS = ("wcsph", "pbf", "pbf_gs")
+SOLVERS = ("wcsph", "pbf", "pbf_gs", "ddr")
 LAYOUTS = ("glass", "column", "pour")
 
 #: Density error measured as compression, as SPlisHSPlasH does: the free surface is short of
@@ -46,7 +46,8 @@ class BeerGlass(sandbox.Scene):
 
     PARAMS = (
         Param("solver", "pbf_gs", "pressure solver: wcsph (Tait, CFL-adaptive dt), pbf (position based "
-              "fluids, Jacobi), pbf_gs (the same constraints, Gauss-Seidel sweeps)", choices=SOLVERS),
+              "fluids, Jacobi), pbf_gs (the same constraints, Gauss-Seidel sweeps), ddr (Clavet's double "
+              "density relaxation)", choices=SOLVERS),
         Param("n_particles", 6000, "SPH particles (beer and foam), all poured in for layout=pour",
               low=1, high=2_000_000),
         Param("h", 2.5, "kernel support radius h in particle spacings Δx (h/Δx)", "Δx", low=0.0,
@@ -73,6 +74,10 @@ class BeerGlass(sandbox.Scene):
               low=0.0, high=2.0, low_open=True),
         Param("relaxation", 1.0, "PBF constraint relaxation ε (in units of 1/h²)", low=0.0, high=1e6,
               low_open=True),
+        Param("ddr_stiffness", 0.05, "ddr: stiffness κ of P = k (ρ - ρ0), k = κ h/dt² (a density excess "
+              "of 1 pushes a pair κ h apart in a substep)", low=0.0, high=100.0, low_open=True),
+        Param("ddr_near_stiffness", 0.05, "ddr: near stiffness κ_near of P_near = k_near ρ_near, "
+              "k_near = κ_near h/dt²", low=0.0, high=100.0),
         Param("gravity", 9.81, "gravitational acceleration", "m/s²", low=0.0, high=1000.0, interactive=True),
         Param("tilt", 0.0, "tilt of the phone: gravity turns by this angle", "rad", low=-1.6, high=1.6,
               interactive=True),
@@ -214,6 +219,7 @@ class BeerGlass(sandbox.Scene):
         room = int(2 * math.pi * p.h ** 2 * p.compression) + 8
         self.neighbour_list = self.array("neighbour_list", (n, room), "int")
         self.neighbour_count = self.array("neighbour_count", n, "int")
+        self.ddr_rest = self.ddr_rest_density(p.h)
         self.stats = self.array("stats", 4)  # max |v|, max |a|, max ρ, max neighbours of the last substep
         # The grid covers the glass and one cell around it; cells of size h.
         reach = max(p.glass_bottom, p.glass_top)
@@ -377,6 +383,15 @@ class BeerGlass(sandbox.Scene):
         self.fields = [f for f in self.fields if f["name"] != "neighbour_list"]
         self.neighbour_list = self.array("neighbour_list", (self.p.n_particles, 2 * most), "int")
 
+    @staticmethod
+    def ddr_rest_density(h):
+        """ρ0 of double density relaxation: Σ_j (1 - r_j/h)² over a square lattice at the rest
+        spacing, h in spacings (the particle itself left out, as in Clavet et al.)."""
+        k = np.arange(-int(h) - 1, int(h) + 2)
+        r = np.hypot(*np.meshgrid(k, k)).ravel() / h
+        r = r[(r > 0) & (r < 1)]
+        return float(((1 - r) ** 2).sum())
+
     def list_neighbours(self, x):
         """Each particle's neighbours within h, into self.neighbour_list / neighbour_count: the
         position-based solvers list them once a substep and every iteration loops over the list.
@@ -409,6 +424,11 @@ class BeerGlass(sandbox.Scene):
                 solvers.pbf_project(pred, *self.active(), *lists, self.lam, spare, self.mass,
                                     self.support, p.rest_density, p.omega, self.margin, *walls)
                 pred, spare = spare, pred
+            elif p.solver == "ddr":
+                stiff = self.support / dt ** 2  # k = κ h/dt²
+                solvers.ddr_sweep(pred, self.cell_start, self.order, *lists, sweep % 2, self.nx, self.ny,
+                                  self.rho, self.support, dt, self.ddr_rest, p.ddr_stiffness * stiff,
+                                  p.ddr_near_stiffness * stiff, self.margin, *walls)
             else:
                 solvers.pbf_sweep(pred, self.cell_start, self.order, *lists, sweep % 2, self.nx, self.ny,
                                   self.rho, self.mass, self.support, p.rest_density, p.relaxation,

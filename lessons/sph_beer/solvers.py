@@ -12,8 +12,8 @@ one sequential kernel, the Gauss-Seidel sweep of pbf_gs, runs on one thread in a
 import taichi as ti
 
 import sandbox
-from .kernels import (glass_distance, glass_planes, keep_in_glass, keep_in_planes, poly6, poly6_gradient, spiky, spiky_gradient,
-                      tait_energy, tait_pressure, viscosity_gradient, viscosity_kernel,
+from .kernels import (TINY, glass_distance, glass_planes, keep_in_glass, keep_in_planes, poly6,
+                      poly6_gradient, spiky, spiky_gradient, tait_energy, tait_pressure, viscosity_gradient, viscosity_kernel,
                       viscosity_laplacian, wall_fraction, wall_fraction_slope, wall_plane)
 from .neighbours import cell_of, sort_into_cells
 
@@ -415,6 +415,84 @@ def pbf_sweep(x_pred: ti.types.ndarray(), cell_start: ti.types.ndarray(), order:
                     k = last - 1 - u if backwards else first + u
                     gs_project(order[k], x_pred, nbr, nbr_count, rho, m, h, rho0, relaxation, margin,
                                walls, hb, slope, height)
+
+
+# -- double density relaxation (Clavet, Beaudoin & Poulin 2005) ----------------------------------------
+@ti.func
+def ddr_densities(r2: float, h: float):
+    """The density and near-density of one neighbour, (1 - q)² and (1 - q)³ with q = r/h < 1
+    (Clavet et al. 2005, eqs. 1 and 4): number densities, ρ_i = Σ_j (1 - q_ij)²."""
+    rho, near = 0.0, 0.0
+    if r2 < h * h:
+        u = 1.0 - ti.sqrt(r2) / h
+        rho, near = u * u, u * u * u
+    return rho, near
+
+
+@ti.func
+def ddr_displacement(pressure: float, near_pressure: float, r, h: float, dt: float):
+    """D_ij = dt² (P_i (1 - q) + P_near,i (1 - q)²) r̂_ij, r = x_j - x_i (Clavet et al., Algorithm 2):
+    j moves by D/2 away from i and i by D/2 away from j. P = k (ρ - ρ0) pushes apart where the
+    beer is too dense (and pulls together where it is thin: the surface tension of the method);
+    P_near = k_near ρ_near >= 0 always pushes, which keeps the pull from clumping particles."""
+    d = vec2(0.0, 0.0)
+    r2 = r.dot(r)
+    if TINY * TINY < r2 < h * h:
+        length = ti.sqrt(r2)
+        u = 1.0 - length / h
+        d = dt * dt * (pressure * u + near_pressure * u * u) / length * r
+    return d
+
+
+@ti.func
+def ddr_relax(i, x_pred: ti.template(), nbr: ti.template(), nbr_count: ti.template(), rho: ti.template(),
+              h: float, dt: float, rest: float, k: float, k_near: float, margin: float,
+              walls: ti.template(), hb: float, slope: float, height: float):
+    """Relax particle i at once (Algorithm 2): its density ρ_i and near-density from the current
+    positions, P_i = k (ρ_i - ρ0), P_near,i = k_near ρ_near,i, then each neighbour j moves by
+    D_ij/2 and i by -Σ_j D_ij/2, each kept in the glass."""
+    xi = x_pred[i]
+    count = ti.min(nbr_count[i], nbr.shape[1])
+    rho_i, near_i = 0.0, 0.0
+    for n in range(count):
+        r = x_pred[nbr[i, n]] - xi
+        w, w_near = ddr_densities(r.dot(r), h)
+        rho_i += w
+        near_i += w_near
+    rho[i] = rho_i
+    pressure, near_pressure = k * (rho_i - rest), k_near * near_i
+    normals, offsets = glass_planes(hb, slope, height)
+    dx = vec2(0.0, 0.0)
+    for n in range(count):
+        j = nbr[i, n]
+        d = ddr_displacement(pressure, near_pressure, x_pred[j] - xi, h, dt)
+        xj = x_pred[j] + 0.5 * d
+        if ti.static(walls):
+            xj, _ = keep_in_planes(xj, vec2(0.0, 0.0), margin, normals, offsets)
+        x_pred[j] = xj
+        dx -= 0.5 * d
+    xi += dx
+    if ti.static(walls):
+        xi, _ = keep_in_planes(xi, vec2(0.0, 0.0), margin, normals, offsets)
+    x_pred[i] = xi
+
+
+@ti.kernel
+def ddr_sweep(x_pred: ti.types.ndarray(), cell_start: ti.types.ndarray(), order: ti.types.ndarray(),
+              nbr: ti.types.ndarray(), nbr_count: ti.types.ndarray(), backwards: int, nx: int, ny: int,
+              rho: ti.types.ndarray(), h: float, dt: float, rest: float, k: float, k_near: float,
+              margin: float, walls: ti.template(), hb: float, slope: float, height: float):
+    """One sweep of double density relaxation in pbf_sweep's order: columns of cells bottom to top,
+    columns three apart in parallel (each relaxation moves only i and its listed neighbours)."""
+    for p in ti.static(range(3)):
+        ti.loop_config(block_dim=1)
+        for a in range(nx):
+            if a % 3 == (2 - p if backwards else p):
+                first, last = cell_start[a * ny], cell_start[a * ny + ny]
+                for u in range(last - first):
+                    kk = last - 1 - u if backwards else first + u
+                    ddr_relax(order[kk], x_pred, nbr, nbr_count, rho, h, dt, rest, k, k_near, margin,
+                              walls, hb, slope, height)
 
 
 # -- bubbles -----------------------------------------------------------------------------------------

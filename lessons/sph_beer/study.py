@@ -20,7 +20,7 @@ def study(quick=False):
         cases.append(Case("wcsph (c_s)", "sound_speed", c, dict(sound_speed=c), frames, "dam_break"))
     for cfl in ((0.4, 0.1) if quick else (0.4, 0.2, 0.1)):
         cases.append(Case("wcsph (cfl)", "cfl", cfl, dict(cfl=cfl), frames, "dam_break"))
-    for solver in ("pbf", "pbf_gs"):
+    for solver in ("pbf", "pbf_gs", "ddr"):
         for substeps in ((4, 16) if quick else (4, 8, 16, 32)):
             dt = 1 / 30 / substeps
             cases.append(Case(f"{solver} (dt)", "dt", dt, dict(solver=solver, substeps=substeps), frames,
@@ -38,4 +38,6 @@ def study(quick=False):
         notes=["WCSPH's error falls as c_s rises (about v²/c_s²) at a cost ~ c_s; the CFL number barely "
                "changes the error once stable. The position-based solvers' error falls with the "
                "substep as g dt² / h; Gauss-Seidel sweeps (pbf_gs) carry a correction through the "
-               "column in one sweep, Jacobi iterations (pbf) one neighbour ring per iteration."])
+               "column in one sweep, Jacobi iterations (pbf) one neighbour ring per iteration. Double density "
+               "relaxation (ddr) sweeps in the same order but is a compressible model, P = k (ρ - ρ0): "
+               "its error is set by its stiffness κ as well as by g dt²/h."])
