@@ -7,6 +7,13 @@ compiles a kernel, so an unwritten exercise stops with its hint instead of compu
 A lesson's ``grading.py`` lists ``EXERCISES`` (:class:`Exercise`: the function's name and the
 module whose global the kernels call) and ``checks()`` (:class:`Check`: unit checks of one
 function against the lesson's own on random and degenerate inputs, then scene checks).
+
+What the graders share lives here: evaluating a Taichi function on rows of arguments
+(:func:`map_function`), judging its rows against the lesson's — all or nothing, with the mistake
+named where the result matches a known wrong formula (:func:`compare`, :func:`compare_function`
+and, for cases whose first rows are labelled degenerate ones, :func:`compare_rows`) — and
+stepping a scene without the guard (:func:`advance`). ``sandbox.submission.load_with`` loads a
+scene with the student's functions in place.
 """
 import math
 from dataclasses import dataclass, field
@@ -88,9 +95,23 @@ def _empty_like_shape(n, shape):
         ti.Vector.field(shape[0], float, n) if len(shape) == 1 else ti.Matrix.field(shape[0], shape[1], float, n))
 
 
-def compare(name, got, want, rtol=1e-9, atol=1e-12):
+def compare(name, got, want, rtol=1e-9, atol=1e-12, *, mistakes=()):
     """(1 or 0, feedback): 1 when every row of ``got`` matches ``want`` to the tolerance. All or
-    nothing, because the degenerate cases (g = 0, v = 0) let some wrong formulas pass."""
+    nothing, because the degenerate cases (g = 0, v = 0) let some wrong formulas pass.
+
+    mistakes: (wrong result, what it means) pairs, the results of typical wrong formulas on the
+    same rows; where ``got`` fails, is finite and matches the first of them to the same
+    tolerance, the feedback ends with " — " and its meaning.
+    """
+    score, text = _compare(name, got, want, rtol, atol)
+    if score == 0 and np.all(np.isfinite(got)):
+        for wrong, meaning in mistakes:
+            if _compare(name, got, wrong, rtol, atol)[0] == 1:
+                return 0.0, f"{text} — {meaning}"
+    return score, text
+
+
+def _compare(name, got, want, rtol, atol):
     got, want = np.asarray(got, dtype=np.float64), np.asarray(want, dtype=np.float64)
     if not np.all(np.isfinite(got)):
         bad = int(np.count_nonzero(~np.isfinite(got.reshape(len(got), -1)).all(axis=1)))
@@ -104,6 +125,73 @@ def compare(name, got, want, rtol=1e-9, atol=1e-12):
     return 0.0, (f"{name}: {int((~ok).sum())} of {len(got)} cases are wrong; worst case "
                               f"#{worst}: got {np.round(got[worst], 6).tolist()}, expected "
                               f"{np.round(want[worst], 6).tolist()}")
+
+
+def compare_function(name, func, reference, args, out_shapes=((),)):
+    """The unit check of one exercise: :func:`compare` of the student's Taichi function ``func``
+    with the lesson's ``reference`` on the rows of ``args`` (see :func:`map_function`), each
+    return value on its own ("NAME output k" where there are several). Returns the lowest score
+    and every value's feedback, joined by "; "."""
+    got = map_function(func, args, out_shapes)
+    want = map_function(reference, args, out_shapes)
+    results = [compare(f"{name} output {k + 1}" if len(out_shapes) > 1 else name, g, w)
+               for k, (g, w) in enumerate(zip(got, want))]
+    return min(r[0] for r in results), "; ".join(r[1] for r in results)
+
+
+def rows(values):
+    """map_function's list of return values as one array, a row per case (scalars, vectors and
+    matrices flattened side by side), for :func:`compare_rows`."""
+    return np.concatenate([v.reshape(len(v), -1) for v in values], axis=1)
+
+
+def close_rows(got, want, rtol=1e-9, atol=1e-12):
+    """Per row: does ``got`` match ``want`` to the tolerance? Equal infinities match."""
+    with np.errstate(invalid="ignore"):
+        err = np.abs(got - want).reshape(len(got), -1).max(axis=1)
+        same = (got == want).reshape(len(got), -1).all(axis=1)
+        return same | (err <= atol + rtol * np.abs(want).reshape(len(want), -1).max(axis=1))
+
+
+def compare_rows(name, got, want, labels=None, patterns=(), args=None, nan_hints=None):
+    """(1 or 0, feedback) of a unit check whose first cases are labelled degenerate ones: 1 when
+    every row of ``got`` is finite and matches ``want`` (:func:`close_rows`); else the feedback
+    counts the wrong rows and shows one — the first wrong labelled row, as a degenerate case says
+    most, else the worst — and names the mistake where it can.
+
+    labels: {row: what is degenerate about it}. patterns: (mistake, result) pairs, where
+    ``result(args, want)`` is what a typical wrong formula gives; the first that ``got`` matches
+    on every row (to 1e-6) is named. nan_hints: {row: hint}; where no pattern names the mistake
+    and the first NaN or infinite row has a hint, the hint is named instead.
+    """
+    labels, nan_hints = labels or {}, nan_hints or {}
+    bad = ~np.isfinite(got.reshape(len(got), -1)).all(axis=1)
+    wrong = bad | ~close_rows(np.where(np.isfinite(got), got, 0.0), want)
+    if not wrong.any():
+        return 1.0, f"{name}: all {len(got)} cases match, the degenerate ones too"
+    named = [k for k in labels if wrong[k]]
+    err = np.abs(np.nan_to_num(got - want, nan=np.inf)).reshape(len(got), -1).max(axis=1)
+    k = named[0] if named else int(np.argmax(err))
+    where = f" ({labels[k]})" if k in labels else ""
+    text = (f"{name}: {int(wrong.sum())} of {len(got)} cases are wrong"
+            + (f", {int(bad.sum())} of them NaN or infinite" if bad.any() else "")
+            + f"; case #{k}{where}: got {np.round(got[k], 6).tolist()}, expected {np.round(want[k], 6).tolist()}")
+    for mistake, result in patterns:
+        with np.errstate(all="ignore"):
+            if close_rows(got, result(args, want), rtol=1e-6, atol=1e-9).all():
+                return 0.0, f"{text} — {mistake}"
+    first_bad = int(np.argmax(bad)) if bad.any() else None
+    if first_bad in nan_hints:
+        return 0.0, f"{text} — {nan_hints[first_bad]}"
+    return 0.0, text
+
+
+def advance(scene, frames=1):
+    """Step ``frames`` frames without the guard — in a check a wrong formula should be diagnosed,
+    not just stopped — and return the metrics after the last."""
+    for _ in range(frames):
+        scene.step(checked=False)
+    return scene.metrics()
 
 
 def finite(values):

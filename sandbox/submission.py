@@ -2,7 +2,7 @@
 
 The lesson's kernels call its exercise functions as module globals, which Taichi looks up when
 it compiles a kernel; :func:`install` puts the submission's functions in their place before
-anything compiles.
+anything compiles; :func:`load_with` does that and loads a scene, as the graders' scene checks do.
 """
 import importlib
 import importlib.util
@@ -59,3 +59,11 @@ def install(lesson, path_or_module, only=None):
         raise SubmissionError(f"the submission defines none of lesson {lesson}'s exercises: "
                               + ", ".join(ex.name for ex in exercises(lesson)))
     return installed
+
+
+def load_with(lesson, submission, scene="default", **overrides):
+    """A scene of ``lesson`` (preset ``scene`` with parameter ``overrides``) that runs the
+    submission's exercise functions: what a grader's scene checks start from."""
+    install(lesson, submission)
+    from .registry import load
+    return load(lesson, scene, **overrides)
