@@ -9,8 +9,8 @@ Euler–Bernoulli theory, the swinging beam's energy, and the crushed block's re
 import numpy as np
 import taichi as ti
 
-import sandbox
-from sandbox.exercise import Check, Exercise, compare, map_function
+from sandbox.exercise import Check, Exercise, advance, compare, map_function
+from sandbox.submission import load_with
 
 from . import materials
 from . import scene as lesson
@@ -47,17 +47,6 @@ def _deformations(n=64, seed=3):
     return F, mu, lam
 
 
-def _explain(name, got, want, alternatives):
-    """compare(); where it fails, the first alternative (array, what it means) that ``got``
-    matches names the mistake."""
-    score, text = compare(name, got, want)
-    if score == 0 and np.all(np.isfinite(got)):
-        for alternative, meaning in alternatives:
-            if compare(name, got, alternative)[0] == 1:
-                return 0.0, f"{text} — {meaning}"
-    return score, text
-
-
 def check_lame(sub):
     rng = np.random.default_rng(4)
     youngs = 10 ** rng.uniform(3, 10, 64)
@@ -65,7 +54,7 @@ def check_lame(sub):
     poisson[:4] = 0.0, 0.49, 0.4999, -0.5
     got = np.array([sub.lame(float(E), float(nu)) for E, nu in zip(youngs, poisson)], dtype=np.float64)
     want = np.array([REFERENCE["lame"](E, nu) for E, nu in zip(youngs, poisson)])
-    return _explain("lame (μ, λ)", got, want, [
+    return compare("lame (μ, λ)", got, want, mistakes=[
         (want[:, ::-1], "μ and λ come out swapped: return (mu, lam) in that order"),
         (np.stack([youngs / (1 + poisson), want[:, 1]], axis=1), "μ is twice too large: μ = E / (2 (1 + ν))")])
 
@@ -89,7 +78,7 @@ def check_deformation_gradient(sub):
     got, = map_function(sub.deformation_gradient, [x[:, 0], x[:, 1], x[:, 2], Dm_inv], [(2, 2)])
     want, = map_function(REFERENCE["deformation_gradient"], [x[:, 0], x[:, 1], x[:, 2], Dm_inv], [(2, 2)])
     Ds = np.stack([x[:, 1] - x[:, 0], x[:, 2] - x[:, 0]], axis=2)
-    return _explain("deformation_gradient F", got, want, [
+    return compare("deformation_gradient F", got, want, mistakes=[
         (Ds.transpose(0, 2, 1) @ Dm_inv, "D_s holds the edges as rows: they are its columns, D_s = [x₁ − x₀, x₂ − x₀]"),
         (Dm_inv @ Ds, "the product is the wrong way round: F = D_s D_m⁻¹"),
         (-want, "F has the wrong sign: the edges are x₁ − x₀ and x₂ − x₀"),
@@ -113,7 +102,7 @@ def _check_stress(material, mistakes=lambda F, mu, lam: []):
         got, = map_function(_material(sub.piola_stress, material), [F, mu, lam], [(2, 2)])
         want, = map_function(_material(REFERENCE["piola_stress"], material), [F, mu, lam], [(2, 2)])
         swapped, = map_function(_material(REFERENCE["piola_stress"], material), [F, lam, mu], [(2, 2)])
-        score, text = _explain(name, got, want, [
+        score, text = compare(name, got, want, mistakes=[
             (-want, "P has the wrong sign: P = +∂Ψ/∂F, which pulls a stretched triangle back"),
             (swapped, "μ and λ are swapped in P")] + mistakes(F, mu, lam))
         above = np.linalg.det(F) >= materials.J_EXTEND
@@ -152,7 +141,7 @@ def check_corner_force(sub):
     want = np.stack(map_function(_corners(REFERENCE["corner_force"]), [P, Dm_inv, W], [(2,)] * 3), axis=1)
     H = -W[:, None, None] * P @ Dm_inv                   # without the transpose
     untransposed = np.stack([-H[:, :, 0] - H[:, :, 1], H[:, :, 0], H[:, :, 1]], axis=1)
-    return _explain("corner_force f₀, f₁, f₂", got, want, [
+    return compare("corner_force f₀, f₁, f₂", got, want, mistakes=[
         (untransposed, "D_m⁻¹ is used where H = −W P D_m⁻ᵀ needs its transpose"),
         (-want, "the forces have the wrong sign: H = −W P D_m⁻ᵀ"),
         (np.stack([want[:, 1] + want[:, 2], want[:, 1], want[:, 2]], axis=1),
@@ -160,18 +149,6 @@ def check_corner_force(sub):
 
 
 # -- scene checks --------------------------------------------------------------------------------
-def _load(sub, preset="default", **overrides):
-    from sandbox.submission import install
-    install("fem", sub)
-    return sandbox.load("fem", preset, **overrides)
-
-
-def _advance(scene):
-    """One frame without the guard: a wrong formula should be diagnosed, not just stopped."""
-    scene.step(checked=False)
-    return scene.metrics()
-
-
 def _elastic_energy(scene, x):
     scene.x.from_numpy(x)
     scene.state_changed(rebase_energy=False)
@@ -196,7 +173,7 @@ def check_forces(sub):
     rng = np.random.default_rng(8)
     passed, notes = 0, []
     for name in materials.MATERIALS:
-        scene = _load(sub, mesh="blob", cell=0.35, pin="none", material=name)
+        scene = load_with("fem", sub, mesh="blob", cell=0.35, pin="none", material=name)
         X = scene.X
         scene.x.from_numpy(X)
         at_rest = np.abs(scene.elastic_forces()).max()
@@ -238,9 +215,9 @@ def check_cantilever(sub):
     sags = []
     for cells in (4, 8):
         # The lesson converges in < 400 CG iterations; a wrong stiffness must not take minutes.
-        scene = _load(sub, "beam", **dict(cantilever(cells, "corotated"), iterations=2000))
+        scene = load_with("fem", sub, "beam", **dict(cantilever(cells, "corotated"), iterations=2000))
         for _ in range(2):
-            m = _advance(scene)
+            m = advance(scene)
         sags.append(m["tip.deflection"])
     errors = [abs(s - exact) / exact for s in sags]
     said = f"tip sags {sags[0]:.4g} m and {sags[1]:.4g} m with 4 and 8 cells across; Euler–Bernoulli {exact:.4g} m"
@@ -263,11 +240,11 @@ def check_cantilever(sub):
 def check_swinging_beam(sub):
     """The default cantilever released from rest (StVK, symplectic Euler below its limit): the
     total energy stays within 1 % of the energy that sloshes between its kinds."""
-    scene = _load(sub, "beam", nx=8, ny=2, material="stvk")
+    scene = load_with("fem", sub, "beam", nx=8, ny=2, material="stvk")
     first = scene.metrics()
     totals, elastic = [first["energy.total"]], [first["energy.elastic"]]
     for _ in range(90):
-        m = _advance(scene)
+        m = advance(scene)
         totals.append(m["energy.total"])
         elastic.append(m["energy.elastic"])
     totals = np.array(totals)
@@ -287,10 +264,10 @@ def check_swinging_beam(sub):
 def check_crush(sub):
     """The crush preset (neo-Hookean): the plate inverts triangles, and once it lifts every one
     of them turns back, with the area within 10 % of its rest value."""
-    scene = _load(sub, "crush")
+    scene = load_with("fem", sub, "crush")
     inverted = []
     for frame in range(60):
-        m = _advance(scene)
+        m = advance(scene)
         if not all(np.isfinite(list(m.values()))):
             return 0.0, (f"NaN at frame {frame + 1} with {int(max(inverted, default=0))} triangles inverted: "
                          "ln J or F⁻ᵀ at J <= 0? Use the extension below J_EXTEND")

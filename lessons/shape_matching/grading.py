@@ -10,8 +10,8 @@ momentum; a mirrored body turns back with R a rotation throughout; the squashed 
 import numpy as np
 import taichi as ti
 
-import sandbox
-from sandbox.exercise import Check, Exercise, compare, map_function
+from sandbox.exercise import Check, Exercise, advance, compare, map_function
+from sandbox.submission import load_with
 
 from . import scene as lesson
 
@@ -29,17 +29,6 @@ FREE = dict(gravity=0.0, ground=False, walls=False, collisions=False, damping=0.
 def _rotation(theta):
     c, s = np.cos(theta), np.sin(theta)
     return np.array([[c, -s], [s, c]])
-
-
-def _explain(name, got, want, alternatives):
-    """compare(); where it fails, the first alternative (array, what it means) that ``got``
-    matches names the mistake."""
-    score, text = compare(name, got, want)
-    if score == 0 and np.all(np.isfinite(got)):
-        for alternative, meaning in alternatives:
-            if compare(name, got, alternative)[0] == 1:
-                return 0.0, f"{text} — {meaning}"
-    return score, text
 
 
 # -- clusters: centre_of_mass and moment_matrix ----------------------------------------------------
@@ -113,7 +102,7 @@ def check_centre_of_mass(sub):
     got = _per_cluster(sub.centre_of_mass, d, (2,))
     want = _per_cluster(REFERENCE["centre_of_mass"], d, (2,))
     w = d["m"] / d["shares"]
-    return _explain("centre_of_mass x_cm", got, want, [
+    return compare("centre_of_mass x_cm", got, want, mistakes=[
         (_weighted(d, d["x"], np.ones_like(w)), "the masses are left out: x_cm = Σ w x / Σ w with w = m / shares, "
          "not the plain mean (the cluster with a mass ratio of 10⁶ shows it)"),
         (_weighted(d, d["x"], d["m"]), "a point shared by n clusters weighs its full mass in each: w = m / n, "
@@ -137,7 +126,7 @@ def check_moment_matrix(sub):
     def summed(a, b, weights):
         return np.array([np.einsum("i,ij,ik->jk", weights[g], a[g], b[g]) for g in groups])
     wk = w[pts]
-    return _explain("moment_matrix A_pq", got, want, [
+    return compare("moment_matrix A_pq", got, want, mistakes=[
         (want.transpose(0, 2, 1), "A_pq is transposed: Σ w q pᵀ instead of Σ w p qᵀ, so R turns the wrong way"),
         (summed(p, q, np.ones_like(wk)), "the weights are left out: A_pq = Σ w p qᵀ with w = m / shares"),
         (summed(p, q, d["m"][pts]), "a point shared by n clusters weighs its full mass in each: w = m / n"),
@@ -179,7 +168,7 @@ def check_optimal_rotation(sub):
     elif not np.all(np.isfinite(got[0])):
         return 0.0, ("optimal_rotation: NaN for A_pq = 0 (every point of the cluster on one spot): "
                      "(c, s) = (0, 0) cannot be normalised; return the identity there")
-    score, text = _explain("optimal_rotation R", got, want, [
+    score, text = compare("optimal_rotation R", got, want, mistakes=[
         (want.transpose(0, 2, 1), "R turns the wrong way (you have Rᵀ): s = A10 − A01"),
         (-want, "R is turned by π: c = A00 + A11, s = A10 − A01, not their negatives")])
     if score == 1:
@@ -200,7 +189,7 @@ def check_goal_position(sub):
     got, = map_function(sub.goal_position, [t, q, x_cm], [(2,)])
     want, = map_function(REFERENCE["goal_position"], [t, q, x_cm], [(2,)])
     tq = np.einsum("nij,nj->ni", t, q)
-    return _explain("goal_position g", got, want, [
+    return compare("goal_position g", got, want, mistakes=[
         (tq, "g = T q lacks the centre of mass: the goals sit around the origin, not on the body; g = T q + x_cm"),
         (np.einsum("nji,nj->ni", t, q) + x_cm, "T is transposed: g = T q + x_cm (rows of T times q)"),
         (tq - x_cm, "the centre of mass is subtracted: g = T q + x_cm"),
@@ -222,7 +211,7 @@ def check_goal_pull_velocity(sub):
     want, = map_function(REFERENCE["goal_pull_velocity"], [v, x, g, alpha, dt, gravity], [(2,)])
     pull = alpha[:, None] * (g - x)
     fall = dt[:, None] * np.stack([np.zeros(n), -gravity], axis=1)
-    return _explain("goal_pull_velocity v'", got, want, [
+    return compare("goal_pull_velocity v'", got, want, mistakes=[
         (v + pull + fall, "the pull is not divided by dt: v' = v + α (g − x)/dt + dt g"),
         (v + pull * dt[:, None] + fall, "the pull is multiplied by dt where it is divided: "
          "v' = v + α (g − x)/dt + dt g"),
@@ -234,18 +223,6 @@ def check_goal_pull_velocity(sub):
 
 
 # -- scene checks --------------------------------------------------------------------------------
-def _load(sub, preset="default", **overrides):
-    from sandbox.submission import install
-    install("shape_matching", sub)
-    return sandbox.load("shape_matching", preset, **overrides)
-
-
-def _advance(scene):
-    """One frame without the guard: a wrong formula should be diagnosed, not just stopped."""
-    scene.step(checked=False)
-    return scene.metrics()
-
-
 def _bodies(scene, x):
     ends = np.append(scene.body_first[1:], len(x))
     return [slice(a, e) for a, e in zip(scene.body_first, ends)]
@@ -279,10 +256,10 @@ def _rigid_goals(scene, x):
 
 def check_one_step(sub):
     """Rigid goals, from rest, one substep: every point moves exactly α (g − x), g = R q + x_cm."""
-    scene = _load(sub, mode="rigid", alpha=0.5, substeps=1, **FREE)
+    scene = load_with("shape_matching", sub, mode="rigid", alpha=0.5, substeps=1, **FREE)
     x = _deformed(scene, np.random.default_rng(8))
     scene.set_state(x)
-    _advance(scene)
+    advance(scene)
     moved = scene.state()["x"].astype(np.float64) - x
     g, x_cm = _rigid_goals(scene, x)
     alpha, dt = scene.p.alpha, scene.p.dt
@@ -310,13 +287,13 @@ def check_one_step(sub):
 def check_momentum(sub):
     """Free bodies, deformed and thrown (linear, β = 0.5, damped towards rigid motion): the pull
     and the damping keep the linear and the angular momentum, to round-off, over 50 steps."""
-    scene = _load(sub, mode="linear", beta=0.5, substeps=10, **dict(FREE, damping=5.0))
+    scene = load_with("shape_matching", sub, mode="linear", beta=0.5, substeps=10, **dict(FREE, damping=5.0))
     rng = np.random.default_rng(9)
     scene.set_state(_deformed(scene, rng), rng.standard_normal((scene.n_points, 2)))
     before = scene.metrics()
     problems = []
     for _ in range(5):
-        after = _advance(scene)
+        after = advance(scene)
     for name, what in (("momentum.x", "linear momentum (x)"), ("momentum.y", "linear momentum (y)"),
                        ("angular_momentum", "angular momentum")):
         drift = abs(after[name] - before[name])
@@ -336,7 +313,7 @@ def check_momentum(sub):
 def check_mirrored(sub):
     """Every body mirrored (det A_pq < 0): R stays a rotation every frame, and the bodies turn
     back to their rest shapes within 2 %."""
-    scene = _load(sub, mode="rigid", alpha=0.5, substeps=10, **dict(FREE, damping=5.0))
+    scene = load_with("shape_matching", sub, mode="rigid", alpha=0.5, substeps=10, **dict(FREE, damping=5.0))
     rest = scene.x0.to_numpy().astype(np.float64)
     x = np.empty_like(rest)
     for k, b in enumerate(_bodies(scene, rest)):
@@ -344,7 +321,7 @@ def check_mirrored(sub):
     scene.set_state(x)
     worst = 0.0
     for frame in range(60):
-        m = _advance(scene)
+        m = advance(scene)
         if not np.isfinite(m["shape.rest_rms_error"]):
             return 0.0, f"NaN at frame {frame + 1}"
         worst = max(worst, m["rotation.max_error"])
@@ -363,10 +340,10 @@ def check_mirrored(sub):
 def check_squash(sub):
     """The squash preset: pressed to 40 % of its height, held, released; a second after the plate
     has gone the box is within 1 % RMS of its rest shape."""
-    scene = _load(sub, "squash")
+    scene = load_with("shape_matching", sub, "squash")
     errors = []
     for frame in range(150):
-        m = _advance(scene)
+        m = advance(scene)
         if not np.isfinite(m["shape.rest_rms_error"]):
             return 0.0, f"NaN at frame {frame + 1}"
         errors.append((m["time"], m["shape.rest_rms_error"]))
