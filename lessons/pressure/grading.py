@@ -12,9 +12,9 @@ import math
 
 import numpy as np
 
-import sandbox
 from sandbox.errors import InstabilityError
-from sandbox.exercise import Check, Exercise, map_function
+from sandbox.exercise import Check, Exercise, compare_rows, map_function
+from sandbox.submission import load_with
 
 from . import scene as lesson
 
@@ -84,37 +84,16 @@ def _cases(n=64, seed=7):
         pressure_force=force_labels)
 
 
-def _close(got, want, rtol=1e-9, atol=1e-12):
-    """Per row: does got match want to the tolerance?"""
-    with np.errstate(invalid="ignore"):
-        err = np.abs(got - want).reshape(len(got), -1).max(axis=1)
-        same = (got == want).reshape(len(got), -1).all(axis=1)  # infinities included
-        return same | (err <= atol + rtol * np.abs(want).reshape(len(want), -1).max(axis=1))
-
-
 def _unit(name, arg_names, shape, patterns):
-    """A unit check of ``name`` against the lesson's function. patterns: (what the mistake is,
-    want → the result it would give) — the first that matches every row names the mistake."""
+    """A unit check of ``name`` against the lesson's function (see compare_rows). patterns: (what
+    the mistake is, (args, want) → the result it would give) — the first that matches every row
+    names the mistake."""
     def run(sub):
         cases, labels = _cases()
         args = [cases[a] for a in arg_names]
         got, = map_function(getattr(sub, name), args, [shape])
         want, = map_function(REFERENCE[name], args, [shape])
-        bad = ~np.isfinite(got.reshape(len(got), -1)).all(axis=1)
-        wrong = bad | ~_close(np.where(np.isfinite(got), got, 0.0), want)
-        if not wrong.any():
-            return 1.0, f"{name}: all {len(got)} cases match, the degenerate ones too"
-        named = [k for k in labels[name] if wrong[k]]  # a degenerate case says most
-        err = np.abs(np.nan_to_num(got - want, nan=np.inf)).reshape(len(got), -1).max(axis=1)
-        k = named[0] if named else int(np.argmax(err))
-        where = f" ({labels[name][k]})" if k in labels[name] else ""
-        text = (f"{name}: {int(wrong.sum())} of {len(got)} cases are wrong"
-                + (f", {int(bad.sum())} of them NaN or infinite" if bad.any() else "")
-                + f"; case #{k}{where}: got {np.round(got[k], 6).tolist()}, expected {np.round(want[k], 6).tolist()}")
-        for mistake, result in patterns:
-            if _close(got, result(args, want), rtol=1e-6, atol=1e-9).all():
-                return 0.0, f"{text} — {mistake}"
-        return 0.0, text
+        return compare_rows(name, got, want, labels[name], patterns, args)
     return run
 
 
@@ -154,11 +133,6 @@ FORCE_PATTERNS = [
 
 
 # -- scene checks -------------------------------------------------------------------------------
-def _install(sub):
-    from sandbox.submission import install
-    install("pressure", sub)
-
-
 def ring_area(x):
     """The shoelace area of the ring x (N, 2), in NumPy: the grader's own, not the student's."""
     y = np.roll(x, -1, axis=0)
@@ -175,8 +149,7 @@ def _breathing(sub, seconds=1.5, kick=0.05):
     three checks read it)."""
     if id(sub) in _breathing_runs:
         return _breathing_runs[id(sub)]
-    _install(sub)
-    scene = sandbox.load("pressure", substeps=1, **FREE)
+    scene = load_with("pressure", sub, substeps=1, **FREE)
     p = scene.p
     x0, _ = scene.initial_conditions()
     scene.v.from_numpy(kick * x0 / np.linalg.norm(x0, axis=1, keepdims=True))
@@ -297,8 +270,7 @@ def check_momentum(sub):
     """A free balloon, its points jostled and thrown in random directions, for 0.1 s: the springs
     (pairwise opposite forces) and the gas (Σ_i perp(x_{i+1} - x_{i-1}) = 0 round any ring) keep
     Σ m v."""
-    _install(sub)
-    scene = sandbox.load("pressure", **FREE)
+    scene = load_with("pressure", sub, **FREE)
     x, v = scene.initial_conditions()
     rng = np.random.default_rng(11)
     scene.x.from_numpy(x + rng.normal(0, 0.005, x.shape))
@@ -321,8 +293,7 @@ def check_momentum(sub):
 def check_default_drop(sub):
     """The default water balloon falls, lands and bounces for 1.5 s: no instability, no fold,
     and it keeps more than half its equilibrium area."""
-    _install(sub)
-    scene = sandbox.load("pressure")
+    scene = load_with("pressure", sub)
     a_eq = lesson.regular_polygon_area(scene.start_radius(scene.p), scene.p.n_points)
     try:
         rec = scene.run(90)

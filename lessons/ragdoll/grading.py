@@ -17,7 +17,8 @@ import taichi as ti
 
 import sandbox
 from sandbox.errors import InstabilityError
-from sandbox.exercise import Check, Exercise, map_function
+from sandbox.exercise import Check, Exercise, compare_rows, map_function, rows
+from sandbox.submission import load_with
 
 from . import model
 from . import scene as lesson
@@ -109,40 +110,15 @@ def _unit_cases(n=64, seed=5):
     return c, dict(verlet_step=verlet, stick_correction=stick, angle_correction=angle, contact_response=contact)
 
 
-def _close(got, want, rtol=1e-9, atol=1e-12):
-    """Per row: does got match want to the tolerance?"""
-    with np.errstate(invalid="ignore"):
-        err = np.abs(got - want).reshape(len(got), -1).max(axis=1)
-        return err <= atol + rtol * np.abs(want).reshape(len(want), -1).max(axis=1)
-
-
-def _verdict(name, got, want, labels, patterns, args):
-    """(score, feedback) of results ``got`` (a list, one array per return value) against ``want``."""
-    got_all, want_all = np.concatenate([g.reshape(len(g), -1) for g in got], axis=1), \
-        np.concatenate([w.reshape(len(w), -1) for w in want], axis=1)
-    bad = ~np.isfinite(got_all).all(axis=1)
-    wrong = bad | ~_close(np.where(np.isfinite(got_all), got_all, 0.0), want_all)
-    if not wrong.any():
-        return 1.0, f"{name}: all {len(wrong)} cases match, the degenerate ones too"
-    named = [k for k in labels if wrong[k]]
-    k = named[0] if named else int(np.argmax(np.nan_to_num(np.abs(got_all - want_all), nan=np.inf).max(axis=1)))
-    where = f" ({labels[k]})" if k in labels else ""
-    text = (f"{name}: {int(wrong.sum())} of {len(wrong)} cases are wrong"
-            + (f", {int(bad.sum())} of them NaN or infinite" if bad.any() else "")
-            + f"; case #{k}{where}: got {np.round(got_all[k], 6).tolist()}, expected {np.round(want_all[k], 6).tolist()}")
-    for mistake, result in patterns:
-        if _close(got_all, result(args, want_all), rtol=1e-6, atol=1e-9).all():
-            return 0.0, f"{text} — {mistake}"
-    return 0.0, text
-
-
 def _unit(name, arg_names, shapes, patterns=()):
+    """A unit check of ``name`` against the lesson's function (see compare_rows), its return values
+    side by side in one row per case."""
     def run(sub):
         cases, labels = _unit_cases()
         args = [cases[a] for a in arg_names]
-        got = map_function(getattr(sub, name), args, shapes)
-        want = map_function(REFERENCE[name], args, shapes)
-        return _verdict(name, got, want, labels[name], patterns, args)
+        got = rows(map_function(getattr(sub, name), args, shapes))
+        want = rows(map_function(REFERENCE[name], args, shapes))
+        return compare_rows(name, got, want, labels[name], patterns, args)
     return run
 
 
@@ -292,11 +268,6 @@ def check_sweep(sub):
 FREE = dict(gravity=0.0, ground=False, walls=False, stairs=0, obstacles="")
 
 
-def _install(sub):
-    from sandbox.submission import install
-    install("ragdoll", sub)
-
-
 def _advance(scene, frames):
     """Unguarded frames (a wrong formula should be diagnosed, not just stopped); False if the
     positions became NaN or infinite."""
@@ -308,9 +279,8 @@ def _advance(scene, frames):
 def check_free_fall(sub):
     """A slack rope thrown in free space: nothing constrains it, so each point follows
     x0 + v0 t + a t²/2 exactly (Verlet is exact for constant acceleration)."""
-    _install(sub)
-    scene = sandbox.load("ragdoll", "rope", links=4, max_stretch=2.0, pin=False, speed=3.0, launch_angle=1.0,
-                         ground=False, walls=False, obstacles="", start_y=0.0)
+    scene = load_with("ragdoll", sub, "rope", links=4, max_stretch=2.0, pin=False, speed=3.0, launch_angle=1.0,
+                      ground=False, walls=False, obstacles="", start_y=0.0)
     x0, v0, g = scene.bodies.x, scene.bodies.v, scene.p.gravity
     finite = _advance(scene, 15)
     t = scene.time
@@ -334,8 +304,7 @@ def check_free_fall(sub):
 
 def _stretched(sub, angles):
     """The ragdoll in free space with its joints stretched by noise, at rest, under Jacobi."""
-    _install(sub)
-    scene = sandbox.load("ragdoll", "standing", solver="jacobi", angle_constraints=angles, tilt=0.0, **FREE)
+    scene = load_with("ragdoll", sub, "standing", solver="jacobi", angle_constraints=angles, tilt=0.0, **FREE)
     x = scene.bodies.x + np.random.default_rng(4).normal(0.0, 0.02, scene.bodies.x.shape)
     return scene, x
 
@@ -378,9 +347,8 @@ def check_momentum(sub):
 def check_symmetry(sub):
     """The mirror-symmetric ragdoll, dropped upright without angle constraints, stays symmetric
     under the parallel (Jacobi) update: every constraint sees the same old positions."""
-    _install(sub)
     partner = model.mirror_partner()
-    scene = sandbox.load("ragdoll", "limp", solver="jacobi", tilt=0.0, walls=False, start_y=1.0)
+    scene = load_with("ragdoll", sub, "limp", solver="jacobi", tilt=0.0, walls=False, start_y=1.0)
     worst = 0.0
     for _ in range(30):
         if not _advance(scene, 1):
@@ -397,10 +365,9 @@ def check_symmetry(sub):
 def check_friction(sub):
     """A pair of particles sliding on the ground at 3 m/s stops after the Coulomb distance
     v²/(2 μ g) (μ = 0.5), and rests on the ground, not in it."""
-    _install(sub)
     mu, v = 0.5, 3.0
-    scene = sandbox.load("ragdoll", "rope", links=1, pin=False, speed=v, launch_angle=0.0, start_x=-2.0,
-                         start_y=0.02, obstacles="", friction=mu, walls=False)
+    scene = load_with("ragdoll", sub, "rope", links=1, pin=False, speed=v, launch_angle=0.0, start_x=-2.0,
+                      start_y=0.02, obstacles="", friction=mu, walls=False)
     x0 = scene.state()["x"].copy()
     if not _advance(scene, 45):
         return 0.0, "the sliding pair's positions became NaN or infinite"
@@ -427,8 +394,7 @@ def check_default_drop(sub):
     """The default drop down the stairs for 40 frames, guarded: joints within 5% at impacts and
     within 0.1% at the end, nothing inside a surface, angles within 0.05 rad (3°) of their range
     (the lesson's: 0.0035, 0, 0.0074 rad)."""
-    _install(sub)
-    scene = sandbox.load("ragdoll")
+    scene = load_with("ragdoll", sub)
     try:
         rec = scene.run(40)
     except InstabilityError as e:

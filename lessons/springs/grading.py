@@ -15,8 +15,8 @@ import math
 
 import numpy as np
 
-import sandbox
-from sandbox.exercise import Check, Exercise, map_function
+from sandbox.exercise import Check, Exercise, compare_rows, map_function, rows
+from sandbox.submission import load_with
 
 from . import scene as lesson
 
@@ -60,39 +60,21 @@ def _cases(n=64, seed=5):
         spring_force=spring, spring_energy=spring, spring_stiffness=spring, symplectic_euler_step=step)
 
 
-def _close(got, want, rtol=1e-9, atol=1e-12):
-    """Per row: does got match want to the tolerance?"""
-    with np.errstate(invalid="ignore"):
-        err = np.abs(got - want).reshape(len(got), -1).max(axis=1)
-        return err <= atol + rtol * np.abs(want).reshape(len(want), -1).max(axis=1)
+#: Where a spring function gives NaN on coincident points and no pattern names the mistake.
+COINCIDENT = "d = 0 has no direction d̂ = d/|d|: give a zero there instead of dividing by 0"
 
 
 def _unit(name, arg_names, shapes, patterns):
-    """A unit check of ``name`` against the lesson's function. patterns: (what the mistake is,
-    (args, want) → the result it would give) — the first that matches every row names it."""
+    """A unit check of ``name`` against the lesson's function (see compare_rows), its return values
+    side by side in one row per case. patterns: (what the mistake is, (args, want) → the result it
+    would give) — the first that matches every row names it."""
     def run(sub):
         cases, labels = _cases()
         args = [cases[a] for a in arg_names]
-        got = np.concatenate([g.reshape(len(g), -1) for g in map_function(getattr(sub, name), args, shapes)], axis=1)
-        want = np.concatenate([w.reshape(len(w), -1) for w in map_function(REFERENCE[name], args, shapes)], axis=1)
-        bad = ~np.isfinite(got).all(axis=1)
-        wrong = bad | ~_close(np.where(np.isfinite(got), got, 0.0), want)
-        if not wrong.any():
-            return 1.0, f"{name}: all {len(got)} cases match, the degenerate ones too"
-        named = [k for k in labels[name] if wrong[k]]  # a degenerate case says most
-        err = np.abs(np.nan_to_num(got - want, nan=np.inf)).max(axis=1)
-        k = named[0] if named else int(np.argmax(err))
-        where = f" ({labels[name][k]})" if k in labels[name] else ""
-        text = (f"{name}: {int(wrong.sum())} of {len(got)} cases are wrong"
-                + (f", {int(bad.sum())} of them NaN or infinite" if bad.any() else "")
-                + f"; case #{k}{where}: got {np.round(got[k], 6).tolist()}, expected {np.round(want[k], 6).tolist()}")
-        for mistake, result in patterns:
-            with np.errstate(all="ignore"):
-                if _close(got, result(args, want), rtol=1e-6, atol=1e-9).all():
-                    return 0.0, f"{text} — {mistake}"
-        if bad.any() and labels[name].get(int(np.flatnonzero(bad)[0]), "").startswith("coincident"):
-            return 0.0, f"{text} — d = 0 has no direction d̂ = d/|d|: give a zero there instead of dividing by 0"
-        return 0.0, text
+        got = rows(map_function(getattr(sub, name), args, shapes))
+        want = rows(map_function(REFERENCE[name], args, shapes))
+        coincident = {k: COINCIDENT for k, label in labels[name].items() if label.startswith("coincident")}
+        return compare_rows(name, got, want, labels[name], patterns, args, nan_hints=coincident)
     return run
 
 
@@ -157,11 +139,6 @@ STIFFNESS_PATTERNS = [
 
 
 # -- scene checks -------------------------------------------------------------------------------
-def _install(sub):
-    from sandbox.submission import install
-    install("springs", sub)
-
-
 def _energy(scene):
     """Kinetic + gravitational + elastic energy from the state, in NumPy (J)."""
     s, p, net = scene.state(), scene.p, scene.network
@@ -204,9 +181,8 @@ def _one_spring(sub, seconds=1.0):
     checks read it."""
     if id(sub) in _one_spring_runs:
         return _one_spring_runs[id(sub)]
-    _install(sub)
     # a 3.5% stretch: even reversed damping (× e² in 1 s) keeps it small and the spring linear
-    scene = sandbox.load("springs", "chain", nx=2, pin="none", k_d=0.02, amplitude=0.0025, substeps=1)
+    scene = load_with("springs", sub, "chain", nx=2, pin="none", k_d=0.02, amplitude=0.0025, substeps=1)
     p = scene.p
     t, s = [0.0], [float(np.linalg.norm(np.subtract(*scene.state()["x"]))) - p.spacing]
     for _ in range(round(seconds / p.dt)):
@@ -281,8 +257,7 @@ def check_chain_energy(sub):
     """The undamped chain (preset ``chain``: Verlet, 16 points, its lowest mode) keeps its
     energy.total — measured with the student's spring_energy — to 10⁻³, and that energy is the
     grader's k_s (|d| - r)²/2."""
-    _install(sub)
-    scene = sandbox.load("springs", "chain")
+    scene = load_with("springs", sub, "chain")
     measured, true = [scene.metrics()["energy.total"]], [_energy(scene)]
     for _ in range(30):  # 0.3 s, about one period of the mode
         scene.step(checked=False)
@@ -312,9 +287,8 @@ def check_chain_energy(sub):
 def check_free_fall(sub):
     """Springs off (k_s = k_d = 0), air drag on, random velocities: every point follows symplectic
     Euler's recurrence v' = v + dt ((0, -g) - c v), x' = x + dt v' to 10⁻⁹."""
-    _install(sub)
-    scene = sandbox.load("springs", "chain", nx=4, pin="none", integrator="symplectic_euler", k_s=0.0, mode=0,
-                         gravity=9.81, drag=0.3)
+    scene = load_with("springs", sub, "chain", nx=4, pin="none", integrator="symplectic_euler", k_s=0.0, mode=0,
+                      gravity=9.81, drag=0.3)
     p = scene.p
     rng = np.random.default_rng(3)
     x0, v0 = scene.network.points.copy(), rng.normal(0, 1, (4, 2))
@@ -353,8 +327,7 @@ def check_free_fall(sub):
 def check_default_cloth(sub):
     """The default cloth hangs from its corners for 0.5 s: finite, strain below 50%, its energy
     (kinetic + gravitational + elastic, from the state) never above its start."""
-    _install(sub)
-    scene = sandbox.load("springs")
+    scene = load_with("springs", sub)
     start, scale = _energy(scene), scene.energy_scale()
     for frame in range(1, 31):
         scene.step(checked=False)
@@ -373,8 +346,7 @@ def check_implicit_stiff(sub):
     """Implicit Euler (Baraff–Witkin, with the student's force and stiffness) carries the stiff cloth
     at 16 × 16 points (the preset's k_s and m: dt·ω ≈ 10) for 5 frames: CG converges, the strain stays
     below 1%, the energy falls."""
-    _install(sub)
-    scene = sandbox.load("springs", "stiff", integrator="implicit_euler", nx=16, ny=16, spacing=1 / 15)
+    scene = load_with("springs", sub, "stiff", integrator="implicit_euler", nx=16, ny=16, spacing=1 / 15)
     start, tolerance = _energy(scene), scene.p.cg_tolerance
     worst = 0.0
     for frame in range(1, 6):
@@ -400,8 +372,8 @@ def check_implicit_stiff(sub):
 def check_implicit_crush(sub):
     """Implicit Euler crushes the jelly under the disc (preset ``inversion``, k_s 10× larger, dt·ω ≈ 12):
     with the springs compressed, CG converges only if S stays positive semi-definite (the clamp)."""
-    _install(sub)
-    scene = sandbox.load("springs", "inversion", integrator="implicit_euler", k_s=20_000.0, dt=1 / 600, substeps=10)
+    scene = load_with("springs", sub, "inversion", integrator="implicit_euler", k_s=20_000.0, dt=1 / 600,
+                      substeps=10)
     tolerance, worst = scene.p.cg_tolerance, 0.0
     for frame in range(1, 41):
         scene.step(checked=False)
