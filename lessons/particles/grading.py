@@ -6,8 +6,8 @@ student's functions installed and compare with the analytic projectile.
 """
 import numpy as np
 
-import sandbox
-from sandbox.exercise import Check, Exercise, compare, map_function
+from sandbox.exercise import Check, Exercise, compare_function
+from sandbox.submission import load_with
 
 from . import scene as lesson
 from .study import analytic_position
@@ -37,21 +37,15 @@ def _cases(n=64, seed=1):
 
 
 def _unit(name, arg_names, out_shapes):
+    """The unit check of exercise ``name`` on the arguments ``arg_names`` of _cases()."""
     def run(sub):
         c = _cases()
-        args = [c[a] for a in arg_names]
-        got = map_function(getattr(sub, name), args, out_shapes)
-        want = map_function(REFERENCE[name], args, out_shapes)
-        results = [compare(f"{name} output {k + 1}" if len(out_shapes) > 1 else name, g, w)
-                   for k, (g, w) in enumerate(zip(got, want))]
-        return min(r[0] for r in results), "; ".join(r[1] for r in results)
+        return compare_function(name, getattr(sub, name), REFERENCE[name], [c[a] for a in arg_names], out_shapes)
     return run
 
 
 def _projectile(sub, integrator, damping=0.0):
-    from sandbox.submission import install
-    install("particles", sub)
-    scene = sandbox.load("particles", "projectile", integrator=integrator, damping=damping)
+    scene = load_with("particles", sub, "projectile", integrator=integrator, damping=damping)
     x0, v0, _, _ = scene.initial_conditions()
     for _ in range(30):  # no guard: a wrong formula should be diagnosed, not just stopped
         scene.step(checked=False)
@@ -103,13 +97,11 @@ def check_euler_order(sub):
 
 def check_drag_second_order(sub):
     """With drag, Verlet's error falls four-fold when dt halves (second order)."""
-    from sandbox.submission import install
     from .study import position_error
-    install("particles", sub)
     errors = []
     for n in (4, 8, 16):
-        scene = sandbox.load("particles", "projectile", integrator="verlet", damping=0.5,
-                             dt=1.0 / (10 * n), substeps=n)
+        scene = load_with("particles", sub, "projectile", integrator="verlet", damping=0.5,
+                          dt=1.0 / (10 * n), substeps=n)
         for _ in range(10):
             scene.step(checked=False)
         errors.append(position_error(scene, None))
@@ -125,9 +117,7 @@ def check_drag_second_order(sub):
 def check_fountain(sub):
     """The default fountain runs 60 frames with the student's symplectic Euler: no instability,
     no particle escapes, the energy never grows."""
-    from sandbox.submission import install
-    install("particles", sub)
-    scene = sandbox.load("particles", integrator="symplectic_euler", n_particles=400)
+    scene = load_with("particles", sub, integrator="symplectic_euler", n_particles=400)
     rec = scene.run(60)
     if rec["particles.escaped"].max() > 0:
         return 0.0, "particles escaped the box"

@@ -8,8 +8,8 @@ different crashes, a loop that repeats.
 """
 import numpy as np
 
-import sandbox
-from sandbox.exercise import Check, Exercise, compare, map_function
+from sandbox.exercise import Check, Exercise, compare_function
+from sandbox.submission import load_with
 
 from . import scene as lesson
 
@@ -42,21 +42,11 @@ def _cases(n=64, seed=5):
 
 
 def _unit(name, arg_names, out_shapes):
+    """The unit check of exercise ``name`` on the arguments ``arg_names`` of _cases()."""
     def run(sub):
         c = _cases()
-        args = [c[a] for a in arg_names]
-        got = map_function(getattr(sub, name), args, out_shapes)
-        want = map_function(REFERENCE[name], args, out_shapes)
-        results = [compare(f"{name} output {k + 1}" if len(out_shapes) > 1 else name, g, w)
-                   for k, (g, w) in enumerate(zip(got, want))]
-        return min(r[0] for r in results), "; ".join(r[1] for r in results)
+        return compare_function(name, getattr(sub, name), REFERENCE[name], [c[a] for a in arg_names], out_shapes)
     return run
-
-
-def _load(sub, preset="default", **overrides):
-    from sandbox.submission import install
-    install("pregenerated", sub)
-    return sandbox.load("pregenerated", preset, **overrides)
 
 
 def _shape(scene, body=0):
@@ -66,16 +56,16 @@ def _shape(scene, body=0):
 def check_blend(sub):
     """Zero weights give the rest shape, one weight of 1 its target, and two weights the sum of
     their offsets."""
-    rest_scene = _load(sub, speed=0.0)
+    rest_scene = load_with("pregenerated", sub, speed=0.0)
     rest = rest_scene.rest.to_numpy()
     offsets = rest_scene.offsets.to_numpy()
     squash, bend = rest_scene.names.index("squash"), rest_scene.names.index("bend")
     if not np.array_equal(_shape(rest_scene), rest):
         return 0.0, "with every weight 0 the shape is not the rest shape: start the sum from x_rest, add w·δ"
-    one = _shape(_load(sub, speed=0.0, w_squash=1.0))
+    one = _shape(load_with("pregenerated", sub, speed=0.0, w_squash=1.0))
     if not np.allclose(one, rest + offsets[squash], rtol=0, atol=1e-12):
         return 0.0, f"w_squash = 1 is off the squash target by {np.abs(one - rest - offsets[squash]).max():.3g} m"
-    both = _shape(_load(sub, speed=0.0, w_squash=0.3, w_bend=0.5))
+    both = _shape(load_with("pregenerated", sub, speed=0.0, w_squash=0.3, w_bend=0.5))
     want = rest + 0.3 * offsets[squash] + 0.5 * offsets[bend]
     if not np.allclose(both, want, rtol=0, atol=1e-12):
         return 0.0, f"w_squash = 0.3 with w_bend = 0.5 is off x_rest + Σ w δ by {np.abs(both - want).max():.3g} m"
@@ -86,7 +76,7 @@ def check_local_dent(sub):
     """The front dent moves the vertices within R of the front's centre by depth·m(r), inward, and
     leaves every other vertex exactly where it was."""
     depth, radius = 0.35, 0.9
-    scene = _load(sub, speed=0.0, w_dent_front=1.0, dent_depth=depth, dent_radius=radius)
+    scene = load_with("pregenerated", sub, speed=0.0, w_dent_front=1.0, dent_depth=depth, dent_radius=radius)
     rest = scene.rest.to_numpy()
     r = np.linalg.norm(rest - [scene.half[0], 0.0], axis=1)
     inward = rest[:, 0] - _shape(scene)[:, 0]
@@ -105,14 +95,14 @@ def check_hits(sub):
     """Each wall dents the side that meets it, and two different crashes (same_dent) the same dent."""
     names = ("dent_front", "dent_left", "dent_rear", "dent_right")
     for wall, dent in enumerate(names):
-        scene = _load(sub, speed=0.0)
+        scene = load_with("pregenerated", sub, speed=0.0)
         scene.slam(wall)
         weights = dict(zip(scene.names, scene.weight.to_numpy()[0]))
         hit = max(weights, key=weights.get)
         if weights[hit] == 0 or hit != dent:
             return 0.0, (f"a hit on wall {lesson.WALLS[wall]} (contact point {scene.contact.to_numpy()[0, wall].round(3).tolist()}) "
                          f"should dent {dent}, but dented {hit if weights[hit] > 0 else 'nothing'}")
-    scene = _load(sub, "same_dent")
+    scene = load_with("pregenerated", sub, "same_dent")
     for _ in range(90):
         scene.step(checked=False)
     x = scene.x_local.to_numpy()
@@ -125,7 +115,7 @@ def check_hits(sub):
 
 def check_wobble_loop(sub):
     """The jelly shows its keyframes at t = k T/F, their average halfway, and repeats every period."""
-    scene = _load(sub, "jelly", wobble_period=1.2, wobble_frames=4)
+    scene = load_with("pregenerated", sub, "jelly", wobble_period=1.2, wobble_frames=4)
     rest, offsets = scene.rest.to_numpy(), scene.offsets.to_numpy()
     first = scene.names.index("wobble_0")
     none = np.zeros((1, 4), dtype=np.int32)
