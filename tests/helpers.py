@@ -62,3 +62,90 @@ def digest_of(arrays):
         h.update(k.encode())
         h.update(v.tobytes())
     return h.hexdigest()
+
+
+# -- the labs: grading the test submissions -----------------------------------------------------
+def grade_lab(lesson, submission):
+    """The grader's report on tests/submissions/LESSON/SUBMISSION.py, or on the lesson's untouched
+    exercise.py (the stubs) for ``submission="stubs"``; nothing printed."""
+    from sandbox.grade import grade
+    path = (os.path.join(REPO, "lessons", lesson, "exercise.py") if submission == "stubs" else
+            os.path.join(REPO, "tests", "submissions", lesson, f"{submission}.py"))
+    return grade(lesson, path, stream=None)
+
+
+def marks(report):
+    """{check name: (score, max score, feedback)}."""
+    return {t["name"]: (t["score"], t["max_score"], t["output"]) for t in report["tests"]}
+
+
+def lost_scores(report):
+    """{check name: score} of the checks that lost points."""
+    return {t["name"]: t["score"] for t in report["tests"] if t["score"] < t["max_score"]}
+
+
+def lost(report):
+    """The checks that lost points: a unit check by its function's name (its name before the
+    colon), a scene check by its whole name."""
+    return {t["name"] if t["name"].startswith("scene") else t["name"].split(":")[0]
+            for t in report["tests"] if t["score"] < t["max_score"]}
+
+
+def failed_feedback(report):
+    """The feedback of every check that lost points."""
+    return [t["output"] for t in report["tests"] if t["score"] < t["max_score"]]
+
+
+def lost_unit_feedback(report):
+    """The feedback of the first unit check (not a scene check) that lost points."""
+    return next(t["output"] for t in report["tests"]
+                if t["score"] < t["max_score"] and not t["name"].startswith("scene"))
+
+
+def feedback(report, name_start):
+    """The feedback of the first check whose name starts with ``name_start``."""
+    return next(t["output"] for t in report["tests"] if t["name"].startswith(name_start))
+
+
+def assert_full_marks(report, score, checks):
+    """The lesson's own functions pass every one of the lab's ``checks`` checks, ``score`` points."""
+    assert report["score"] == report["max_score"] == score, marks(report)
+    assert len(report["tests"]) == checks
+
+
+def assert_not_implemented(report):
+    """The untouched stubs score 0, and every check says the exercise is not implemented yet."""
+    assert report["score"] == 0, marks(report)
+    assert all(t["output"].startswith("not implemented yet") for t in report["tests"]), marks(report)
+
+
+def assert_lost(report, expected, *symptoms):
+    """A broken submission loses points on exactly the checks ``expected`` (as :func:`lost` names
+    them), and the feedback of one of them names each of ``symptoms``."""
+    assert lost(report) == expected, [(t["name"], t["output"]) for t in report["tests"]]
+    failed = failed_feedback(report)
+    for symptom in symptoms:
+        assert any(symptom in text for text in failed), (symptom, failed)
+
+
+def assert_lost_scores(report, expected, symptoms):
+    """A broken submission keeps exactly the scores ``expected`` ({check name: score}) on the
+    checks that lose points, and each check's feedback in ``symptoms`` ({check name: text}) names
+    its text."""
+    got = marks(report)
+    assert lost_scores(report) == expected, got
+    for check, symptom in symptoms.items():
+        assert symptom in got[check][2], got[check][2]
+
+
+def assert_judged_as_theory_predicts(lesson, case, *stopped_says):
+    """The report's judge on one of the lesson's hard cases: the verdict theory predicts, never
+    "not caught" (past the guard); where the guard stopped it, its message says each of
+    ``stopped_says`` (the limit it names)."""
+    from sandbox.report import judge
+    outcome = judge(lesson, case)
+    assert outcome.verdict != "not caught", (case.method, case.case, outcome.detail)
+    assert outcome.verdict == case.expect, (case.method, case.case, outcome.detail)
+    if outcome.verdict == "stopped":
+        for said in stopped_says:
+            assert said in outcome.detail, outcome.detail

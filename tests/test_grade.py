@@ -6,19 +6,14 @@ import shutil
 
 import pytest
 
-from helpers import REPO, run_cli
+from helpers import REPO, assert_not_implemented, feedback, grade_lab, lost_scores, run_cli
 from sandbox.grade import grade, grade_folder
 
 SUBMISSIONS = os.path.join(REPO, "tests", "submissions", "particles")
-STUBS = os.path.join(REPO, "lessons", "particles", "exercise.py")
 
 
 def scores(report):
     return {t["name"]: t["score"] for t in report["tests"]}
-
-
-def feedback(report, name_start):
-    return next(t["output"] for t in report["tests"] if t["name"].startswith(name_start))
 
 
 def test_the_lessons_own_functions_get_full_marks_in_gradescope_format(tmp_path):
@@ -31,10 +26,9 @@ def test_the_lessons_own_functions_get_full_marks_in_gradescope_format(tmp_path)
 
 
 def test_untouched_stubs_get_zero_with_their_hints():
-    report = grade("particles", STUBS, stream=None)
-    assert report["score"] == 0
+    report = grade_lab("particles", "stubs")
+    assert_not_implemented(report)
     assert "dt squared" in feedback(report, "verlet_step")
-    assert all(t["output"].startswith("not implemented yet") for t in report["tests"])
 
 
 @pytest.mark.parametrize("name, lost, symptom", [
@@ -46,10 +40,8 @@ def test_untouched_stubs_get_zero_with_their_hints():
     ("swapped_euler", {"symplectic_euler_step", "scene: Euler errs by g t dt/2"}, "update order swapped"),
 ])
 def test_broken_submissions_lose_what_their_mistake_breaks(name, lost, symptom):
-    report = grade("particles", os.path.join(SUBMISSIONS, f"{name}.py"), stream=None)
-    marks = {t["name"]: (t["score"], t["max_score"]) for t in report["tests"]}
-    failed = {n for n, (s, m) in marks.items() if s < m}
-    assert failed == lost
+    report = grade_lab("particles", name)
+    assert set(lost_scores(report)) == lost
     assert any(symptom in t["output"] for t in report["tests"])
 
 

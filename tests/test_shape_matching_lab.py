@@ -2,18 +2,13 @@
 zero with their hints; each broken submission loses exactly the checks its mistake breaks, with
 feedback naming the symptom; the hard cases are stable or stopped as theory says, and never slip
 past the guard."""
-import os
-
 import pytest
 
-from helpers import REPO
+from helpers import (assert_full_marks, assert_judged_as_theory_predicts, assert_lost_scores, assert_not_implemented,
+                     grade_lab, marks)
 from lessons.shape_matching import stability
-from sandbox.grade import grade
-from sandbox.report import judge
 
 LESSON = "shape_matching"
-SUBMISSIONS = os.path.join(REPO, "tests", "submissions", LESSON)
-STUBS = os.path.join(REPO, "lessons", LESSON, "exercise.py")
 
 ROTATION = "optimal_rotation: R of A_pq, always a rotation"
 GOAL = "goal_position: g = T q + x_cm"
@@ -24,20 +19,13 @@ MIRRORED = "scene: a mirrored body turns back, R a rotation"
 SQUASH = "scene: squash: the box recovers within 1 %"
 
 
-def marks(report):
-    return {t["name"]: (t["score"], t["max_score"], t["output"]) for t in report["tests"]}
-
-
 def test_the_lessons_own_functions_get_full_marks():
-    report = grade(LESSON, os.path.join(SUBMISSIONS, "reference.py"), stream=None)
-    assert report["score"] == report["max_score"] == 13, marks(report)
-    assert len(report["tests"]) == 9
+    assert_full_marks(grade_lab(LESSON, "reference"), score=13, checks=9)
 
 
 def test_untouched_stubs_get_zero_with_their_hints():
-    report = grade(LESSON, STUBS, stream=None)
-    assert report["score"] == 0
-    assert all(t["output"].startswith("not implemented yet") for t in report["tests"]), marks(report)
+    report = grade_lab(LESSON, "stubs")
+    assert_not_implemented(report)
     assert "divided by dt" in marks(report)[PULL][2]
     assert "p first, then q" in marks(report)["moment_matrix: A_pq = Σ w p qᵀ"][2]
 
@@ -51,16 +39,9 @@ def test_untouched_stubs_get_zero_with_their_hints():
      {GOAL: "lacks the centre of mass", ONE_STEP: "placed at the origin (0, 0)", MOMENTUM: "pushes the bodies as a whole"}),
 ])
 def test_broken_submissions_lose_what_their_mistake_breaks(name, lost, symptoms):
-    report = grade(LESSON, os.path.join(SUBMISSIONS, f"{name}.py"), stream=None)
-    got = marks(report)
-    assert {n: s for n, (s, m, _) in got.items() if s < m} == lost, got
-    for check, symptom in symptoms.items():
-        assert symptom in got[check][2], got[check][2]
+    assert_lost_scores(grade_lab(LESSON, name), lost, symptoms)
 
 
 @pytest.mark.parametrize("case", stability.cases(quick=True), ids=lambda c: f"{c.method}: {c.case}")
 def test_the_hard_cases_are_stable_or_stopped_by_the_energy_guard(case):
-    outcome = judge(LESSON, case)
-    assert outcome.verdict == case.expect, outcome.detail
-    if outcome.verdict == "stopped":
-        assert "energy.total" in outcome.detail, outcome.detail
+    assert_judged_as_theory_predicts(LESSON, case, "energy.total")
