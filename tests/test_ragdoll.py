@@ -312,7 +312,8 @@ def test_a_feature_that_is_off_allocates_nothing():
 def test_determinism_across_runs_and_threads():
     # Twelve ragdolls thrown at each other (±6 m/s): their contacts, through the grid, and their
     # bodies come out bit-identical for one thread and two.
-    overrides = dict(ragdolls=12, box_width=30.0, stairs=10, step_depth=2.0, start_x=-10.0, start_y=4.0, jitter=6.0)
+    overrides = dict(ragdolls=12, box_width=30.0, stairs=10, step_depth=2.0, start_x=-10.0, start_y=4.0,
+                     jitter=6.0)
     assert sandbox.load("ragdoll", "crowd", **overrides).run(10)["contact.count"].sum() >= 3
     one = state_digest("ragdoll", "crowd", overrides, frames=10, threads=1)
     assert one == state_digest("ragdoll", "crowd", overrides, frames=10, threads=2)
@@ -416,6 +417,7 @@ def test_contact_projections_keep_the_momentum_of_two_free_colliding_bodies():
 def test_contacts_are_off_for_one_body_and_when_switched_off():
     names = lambda scene: {f["name"] for f in scene.fields}                         # noqa: E731
     assert {"bucket_start", "partners", "contact_delta"} <= names(sandbox.load("ragdoll", "crowd", ragdolls=4))
-    for scene in (sandbox.load("ragdoll", "default"), sandbox.load("ragdoll", "crowd", ragdolls=4, body_contacts=False)):
+    for scene in (sandbox.load("ragdoll", "default"),
+                  sandbox.load("ragdoll", "crowd", ragdolls=4, body_contacts=False)):
         assert not names(scene) & {"body_of", "bucket_start", "partners", "contact_delta"}
         assert "contact.count" not in scene.metrics()

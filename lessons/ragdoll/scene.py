@@ -10,10 +10,16 @@ Per substep (UpdateParticles, UpdateSticks, UpdateForces of the slides):
      same old positions and each point moves to the mean of its candidates (Jacobi) — or one
      constraint after the other (Gauss–Seidel, the variant the lecture warns about).
 
-Bodies (ragdolls, the rope) do not touch each other, so the outermost loop of the kernel runs over
-bodies in parallel and each body does all its substeps inside: one kernel launch per frame, and
-every update inside a body is in a fixed order — the results are bit-identical for any number of
-threads.
+  3. with several bodies (body_contacts): the particles of different bodies push each other
+     apart — a uniform grid, hashed, built each substep; each particle lists its partners by
+     gathering from four cells; ``contact_passes`` Jacobi passes with split masses project
+     them:                                         contact_correction
+
+Where bodies do not touch (one body, or body_contacts off) the outermost loop of the kernel runs
+over bodies in parallel and each body does all its substeps inside: one kernel launch per frame.
+Where they do, each substep is a launch: the bodies in parallel, then the grid, the search and
+the contact passes over all particles. Every update is in a fixed order and nothing is scattered
+with atomics — the results are bit-identical for any number of threads.
 """
 import math
 
@@ -780,7 +786,8 @@ class Ragdoll(sandbox.Scene):
         "standing": "the same with tight angle constraints (±0.15 rad): it can almost stand by itself",
         "heavy_head": "the default drop with a head 1000 times heavier than a hand",
         "thrown": "launched at 50 m/s into a wall: no tunnelling, no explosion",
-        "crowd": "1,000 ragdolls (11,000 particles, 10,000 sticks) raining on a staircase",
+        "crowd": "1,000 ragdolls (11,000 particles, 10,000 sticks) raining on a staircase and piling up "
+                 "on each other",
         "rope": "a pinned rope of 100 max-distance links swinging onto an obstacle",
     }
     METRICS = {
@@ -891,7 +898,7 @@ class Ragdoll(sandbox.Scene):
         return 1 << max(4, int(2 * len(self.bodies.x) - 1).bit_length())
 
     @property
-    def grid_cell(self):
+    def cell_size(self):
         """h, the grid's spacing: twice the largest reach, 2 · contact_scale · 2 max r."""
         return float(4.0 * self.p.contact_scale * self.bodies.radius.max())
 
@@ -946,7 +953,7 @@ class Ragdoll(sandbox.Scene):
                     not jacobi, self.angles_on, *self._geometry(), p.contact_passes,
                     p.iterations, p.dt, p.gravity, p.damping, p.friction, *self._shapes(),
                     self.drag_index, float(self.drag_target[0]), float(self.drag_target[1]), p.substeps - step,
-                    p.contact_scale, self.grid_cell, self.grid_buckets - 1)
+                    p.contact_scale, self.cell_size, self.grid_buckets - 1)
             return p.substeps * p.dt
         advance_bodies(
             self.x, self.x_prev, self.inv_mass, self.radius, self.body_start,
@@ -994,8 +1001,8 @@ class Ragdoll(sandbox.Scene):
         return out
 
     def _survey(self, mode, listing):
-        survey_contacts(self.x, self.radius, self.body_start, self.body_of, self.cell_of, self.bucket_start, self.bucket_items,
-                        self.contact_terms, listing, mode, self.p.contact_scale, self.grid_cell,
+        survey_contacts(self.x, self.radius, self.body_start, self.body_of, self.cell_of, self.bucket_start,
+                        self.bucket_items, self.contact_terms, listing, mode, self.p.contact_scale, self.cell_size,
                         self.grid_buckets - 1)
 
     def contact_pairs(self, most=32):
