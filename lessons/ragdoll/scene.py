@@ -451,7 +451,7 @@ def chains_in_parallel(x: ti.template(), w: ti.template(), chains: ti.template()
 
 # -- the phases of a substep, for the contacts between bodies ---------------------------------------
 MEASURE, LIST = 0, 1     # what contacts_of does with each contact it finds
-MOST_PARTNERS = 16       # partners a particle's list holds in a substep
+MOST_PARTNERS = 32       # partners a particle's list holds in a substep (18 seen in the crowd's pile)
 
 
 @ti.func
