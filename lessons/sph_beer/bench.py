@@ -28,7 +28,7 @@ def seconds_per_substep(scene, substeps):
     return median_seconds(run, repeats=3) / substeps
 
 
-# -- the NumPy reference: the same substep as solvers.wcsph_density + wcsph_forces ---------------------
+# -- the NumPy reference: the same substep as solvers.wcsph_substep ----------------------------------------
 def numpy_wcsph_substep(x, v, dt, s):
     """One WCSPH substep in vectorised NumPy: poly6 density with the glass's share, Tait pressure,
     the poly6-gradient pressure force, Müller viscosity, the wall's push, gravity, symplectic
