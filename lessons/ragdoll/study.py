@@ -13,6 +13,10 @@ FRAME = 1 / 30       # seconds per frame, kept while dt changes
 FRAMES = 15          # timed: the default ragdoll has reached the stairs at 0.5 s ...
 CROWD_FRAMES = 24    # ... and the crowd's lowest row at 0.8 s
 WINDOW = 15          # frames over which the error is then averaged
+# The crowd of the study: 100 ragdolls, passing through each other. With body_contacts the contact
+# passes, which come after the iterations, stretch the joints by about 1.5% whatever the
+# iterations, and the study would measure them instead of the solvers.
+CROWD = dict(ragdolls=100, body_contacts=False)
 
 
 def constraint_error(scene, case):
@@ -39,10 +43,10 @@ def cases(preset, frames, iteration_values, dts, overrides=None):
 def study(quick=False):
     if quick:
         runs = cases("default", FRAMES, [1, 4, 16, 64], [1 / 150, 1 / 600, 1 / 2400])
-        runs += cases("crowd", CROWD_FRAMES, [2, 8, 32], [1 / 300, 1 / 1200], dict(ragdolls=100))
+        runs += cases("crowd", CROWD_FRAMES, [2, 8, 32], [1 / 300, 1 / 1200], CROWD)
     else:
         runs = cases("default", FRAMES, [1, 2, 4, 8, 16, 32, 64], [1 / 150, 1 / 300, 1 / 600, 1 / 1200, 1 / 2400])
-        runs += cases("crowd", CROWD_FRAMES, [1, 2, 4, 8, 16, 32, 64], [1 / 300, 1 / 600, 1 / 1200])
+        runs += cases("crowd", CROWD_FRAMES, [1, 2, 4, 8, 16, 32, 64], [1 / 300, 1 / 600, 1 / 1200], CROWD)
     return Study(
         lesson="ragdoll",
         title="ragdoll: constraint error after the projection against run time",
@@ -55,4 +59,6 @@ def study(quick=False):
         notes=["Per iteration Gauss–Seidel reduces the error much faster than Jacobi (each projection sees "
                "the previous ones); Jacobi is order-independent, so it keeps symmetric bodies symmetric "
                "and parallelises over the constraints of a body.",
-               "The dt sweep runs 8 iterations per substep, the iterations sweep dt = 1/600 s."])
+               "The dt sweep runs 8 iterations per substep, the iterations sweep dt = 1/600 s.",
+               "The crowd's 100 ragdolls pass through each other here (body_contacts=false): the contact "
+               "passes after the iterations would stretch the joints by about 1.5% whatever the iterations."])
