@@ -421,3 +421,16 @@ def test_contacts_are_off_for_one_body_and_when_switched_off():
                   sandbox.load("ragdoll", "crowd", ragdolls=4, body_contacts=False)):
         assert not names(scene) & {"body_of", "bucket_start", "partners", "contact_delta"}
         assert "contact.count" not in scene.metrics()
+
+
+def test_dragging_with_contacts_moves_the_hand_in_equal_steps_to_the_mouse():
+    # With several bodies each substep is a launch of its own: the held hand still moves along the
+    # straight line, 1/n of what is left each substep, and is at the mouse at the end of the frame.
+    scene = sandbox.load("ragdoll", "standing", ragdolls=2, box_width=8.0)
+    hand = scene.state()["x"][model.HANDS[0]]
+    assert scene.grab(hand + 0.01) == model.HANDS[0]
+    target = hand + np.array([-0.3, 0.5])
+    scene.drag(target)
+    scene.run(1)
+    np.testing.assert_allclose(scene.state()["x"][model.HANDS[0]], target, atol=1e-12)
+    np.testing.assert_allclose(scene.state()["v"][model.HANDS[0]], (target - hand) / 20 / scene.p.dt, rtol=1e-9)
