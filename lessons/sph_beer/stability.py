@@ -6,8 +6,8 @@ compressed start is stiffer still. The bound is a conservative one: the dam brea
 (on the 400 particles of the quick cases) still runs at 1.2 h/c_s and blows up at 1.6 h/c_s in
 the first frame, so the cases sit well on either side of it, at 0.3 and 3.2 h/c_s.
 
-The position-based solvers project positions onto the density constraints instead of
-integrating a stiff force: they stay stable at any substep, even one per frame, and the
+The position-based solvers project positions onto the density constraints (or relax them, ddr)
+instead of integrating a stiff force: they stay stable at any substep, even one per frame, and the
 projection onto the glass keeps every particle in it however hard it is shaken.
 """
 import numpy as np
@@ -57,7 +57,7 @@ def cases(quick=False):
     out.append(HardCase("pbf_gs", "shaken ±0.9 rad every 1.5 s", "shake", shake, shake_frames, "stable",
                         "projection onto the glass: nothing leaves", error=_escaped,
                         error_name="particles.escaped", bound=0.0))
-    for solver in ("pbf", "pbf_gs"):
+    for solver in ("pbf", "pbf_gs", "ddr"):
         out.append(HardCase(solver, "shaken at one 1/30 s substep a frame", "shake",
                             dict(shake, solver=solver, substeps=1), shake_frames, "stable",
                             "position projection: no step limit", error=_escaped,
