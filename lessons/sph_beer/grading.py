@@ -13,7 +13,8 @@ import math
 import numpy as np
 
 import sandbox
-from sandbox.exercise import Check, Exercise, compare, map_function
+from sandbox.exercise import Check, Exercise, compare_function, map_function
+from sandbox.submission import load_with
 
 from . import solvers
 from .kernels import TINY
@@ -69,14 +70,16 @@ def _ratio_hint(got, want, h, inside):
             "In 2D the disc's area makes it h⁸ (poly6) or h⁵ (spiky)") if k == -1 else ""
 
 
-def _unit(name, arg_names, out_shape, hint=None):
+def _unit(name, arg_names, out_shape, hint):
+    """The unit check of exercise ``name`` on the arguments ``arg_names`` of _cases(); where it
+    fails, ``hint(got, want, cases)`` adds what the results say about the mistake (it needs the
+    results, which compare_function does not return, so a failing check evaluates both again)."""
     def run(sub):
         c = _cases()
         args = [c[a] for a in arg_names]
-        got = map_function(getattr(sub, name), args, [out_shape])[0]
-        want = map_function(REFERENCE[name], args, [out_shape])[0]
-        score, text = compare(name, got, want)
-        if score < 1 and hint is not None:
+        score, text = compare_function(name, getattr(sub, name), REFERENCE[name], args, [out_shape])
+        if score < 1:
+            got, want = (map_function(f, args, [out_shape])[0] for f in (getattr(sub, name), REFERENCE[name]))
             text += hint(got, want, c)
         return score, text
     return run
@@ -114,18 +117,6 @@ def _pressure_hint(got, want, c):
 
 
 # -- scene checks ----------------------------------------------------------------------------------
-def _load(sub, preset, **overrides):
-    from sandbox.submission import install
-    install("sph_beer", sub)
-    return sandbox.load("sph_beer", preset, **overrides)
-
-
-def _advance(scene, frames):
-    """Frames without the guard: a wrong formula should be diagnosed, not just stopped."""
-    for _ in range(frames):
-        scene.step(checked=False)
-
-
 def _reference_density(scene):
     """ρ_i = Σ_j m W_poly6 over the fluid alone (no glass's share), in NumPy with the 2D kernel."""
     from scipy.spatial import cKDTree
@@ -139,9 +130,9 @@ def _reference_density(scene):
 
 def _rest_lattice_density(sub, spacing_scale):
     """ρ/ρ0 in the interior of a 24 × 24 lattice at the rest spacing Δx, with the student's poly6."""
-    scene = _load(sub, "still", walls=False, gravity=0.0, n_particles=24 * 24,
-                  glass_bottom=0.3 * spacing_scale, glass_top=0.3 * spacing_scale,
-                  glass_height=0.4 * spacing_scale)
+    scene = load_with("sph_beer", sub, "still", walls=False, gravity=0.0, n_particles=24 * 24,
+                      glass_bottom=0.3 * spacing_scale, glass_top=0.3 * spacing_scale,
+                      glass_height=0.4 * spacing_scale)
     dx = scene.spacing
     k = (np.arange(24) - 11.5) * dx
     x = np.stack(np.meshgrid(k, k), -1).reshape(-1, 2)
@@ -178,15 +169,17 @@ def _density_at_rest(scene):
 def check_hydrostatic(sub):
     """The still column (WCSPH, fixed dt = 0.3 h/c_s) settles: ∫ p dA is ρ0 g W D²/2 within 5%,
     and nothing clumps (the reference density of 95% of the particles stays below 1.05 ρ0)."""
-    probe = _load(sub, "still")
+    probe = load_with("sph_beer", sub, "still")
     dt = 0.3 * probe.support / probe.p.sound_speed
     wrong = _density_at_rest(probe)
     if wrong:
         return 0.0, wrong
-    scene = _load(sub, "still", adaptive=False, dt=dt)
+    scene = load_with("sph_beer", sub, "still", adaptive=False, dt=dt)
     ratios, clumped = [], 0.0
     for frame in range(24):
-        _advance(scene, 1)
+        # Unguarded (a wrong formula is diagnosed, not just stopped), and not sandbox's advance():
+        # its metrics() would overwrite scene.rho, the solver's densities that the ratio uses.
+        scene.step(checked=False)
         st = scene.state()
         if not np.isfinite(st["x"]).all():
             return 0.0, f"the column's positions became NaN or infinite after {frame + 1} frames"
@@ -217,7 +210,7 @@ def _hydrostatic_ratio(scene, rho):
 def check_momentum(sub):
     """In free space without gravity, a compressed block pushed apart by its pressure keeps
     Σ m v = 0 to round-off: a_ij = -a_ji."""
-    scene = _load(sub, "still", walls=False, gravity=0.0, compression=2.0, n_particles=400)
+    scene = load_with("sph_beer", sub, "still", walls=False, gravity=0.0, compression=2.0, n_particles=400)
     rng = np.random.default_rng(3)
     v = rng.normal(0.0, 0.1, (scene.p.n_particles, 2))
     scene.v.from_numpy((v - v.mean(axis=0)).astype(sandbox.runtime.np_float()))
@@ -245,7 +238,7 @@ def check_position_based(sub):
     notes = []
     score = 0.0
     for solver, substeps in (("pbf", 16), ("pbf_gs", 8)):
-        scene = _load(sub, "still", solver=solver, iterations=4, substeps=substeps)
+        scene = load_with("sph_beer", sub, "still", solver=solver, iterations=4, substeps=substeps)
         wrong = _density_at_rest(scene)
         if wrong:
             return 0.0, wrong
