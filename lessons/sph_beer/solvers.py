@@ -308,29 +308,52 @@ def finish_step(x: ti.types.ndarray(), v: ti.types.ndarray(), kind: ti.types.nda
 
 
 # -- PBF ---------------------------------------------------------------------------------------------
+@ti.func
+def pbf_density_lambda(i, xi, x_pred: ti.template(), nbr: ti.template(), nbr_count: ti.template(), m: float,
+                       h: float, rho0: float, relaxation: float, walls: ti.template(), hb: float, slope: float,
+                       height: float, gradient: ti.template()):
+    """ρ_i (the glass's share and i's own m W(0) included), λ_i = -C_i / (Σ_k |∇_k C_i|² + ε/h²),
+    C_i = max(ρ_i/ρ0 - 1, 0) (Macklin & Müller, eq. 11) over the substep's neighbour list, and
+    ∇_i C_i; ∇_j C_i = -(m/ρ0) ``gradient``(x_i - x_j, h), the kernel gradient of the solver
+    (pbf: spiky_gradient, pbf_gs: poly6_gradient)."""
+    rho_i, grad_i = wall_density_and_gradient(xi, h, rho0, walls, hb, slope, height)
+    rho_i += m * poly6(0.0, h)
+    grad_i /= rho0
+    sum_grad2 = 0.0
+    for n in range(ti.min(nbr_count[i], nbr.shape[1])):
+        r = xi - x_pred[nbr[i, n]]
+        rho_i += m * poly6(r.dot(r), h)
+        grad_j = m / rho0 * gradient(r, h)
+        grad_i += grad_j
+        sum_grad2 += grad_j.dot(grad_j)
+    lam = -pbf_constraint(rho_i, rho0) / (sum_grad2 + grad_i.dot(grad_i) + relaxation / (h * h))
+    return rho_i, lam, grad_i
+
+
+@ti.func
+def kept_in_planes(x, margin: float, walls: ti.template(), normals, offsets):
+    """Position x, kept in the glass (its planes ``normals``, ``offsets``) where there is one: what
+    the sweeps do to each position they move."""
+    y = x
+    if ti.static(walls):
+        y, _ = keep_in_planes(x, vec2(0.0, 0.0), margin, normals, offsets)
+    return y
+
+
 @ti.kernel
 def pbf_lambda(x_pred: ti.types.ndarray(), birth: ti.types.ndarray(), pouring: ti.template(), t: float,
                nbr: ti.types.ndarray(), nbr_count: ti.types.ndarray(),
                rho: ti.types.ndarray(), lam: ti.types.ndarray(),
                m: float, h: float, rho0: float, relaxation: float,
                walls: ti.template(), hb: float, slope: float, height: float):
-    """λ_i = -C_i / (Σ_k |∇_k C_i|² + ε/h²), C_i = max(ρ_i/ρ0 - 1, 0) (Macklin & Müller, eq. 11),
-    over the substep's neighbour list (the particle's own share m W(0) added to ρ_i)."""
+    """ρ_i and λ_i of every particle (pbf_density_lambda with the spiky gradient), from the
+    predicted positions: the Jacobi half of an iteration that pbf_project completes."""
     for i in x_pred:
         if is_active(birth, pouring, i, t):
-            xi = x_pred[i]
-            rho_i, grad_i = wall_density_and_gradient(xi, h, rho0, walls, hb, slope, height)
-            rho_i += m * poly6(0.0, h)
-            grad_i /= rho0
-            sum_grad2 = 0.0
-            for n in range(ti.min(nbr_count[i], nbr.shape[1])):
-                r = xi - x_pred[nbr[i, n]]
-                rho_i += m * poly6(r.dot(r), h)
-                grad_j = m / rho0 * spiky_gradient(r, h)
-                grad_i += grad_j
-                sum_grad2 += grad_j.dot(grad_j)
+            rho_i, lam_i, _ = pbf_density_lambda(i, x_pred[i], x_pred, nbr, nbr_count, m, h, rho0, relaxation,
+                                                 walls, hb, slope, height, spiky_gradient)
             rho[i] = rho_i
-            lam[i] = -pbf_constraint(rho_i, rho0) / (sum_grad2 + grad_i.dot(grad_i) + relaxation / (h * h))
+            lam[i] = lam_i
 
 
 @ti.kernel
@@ -365,33 +388,18 @@ def gs_project(i, x_pred: ti.template(), nbr: ti.template(), nbr_count: ti.templ
     substep's list, all in the 3 x 3 cells around i's cell of the sort, so a projection touches
     only the columns of cells next to its own (what lets columns three apart run in parallel)."""
     xi = x_pred[i]
-    rho_i, grad_i = wall_density_and_gradient(xi, h, rho0, walls, hb, slope, height)
-    rho_i += m * poly6(0.0, h)  # its own share
-    grad_i /= rho0
-    sum_grad2 = 0.0
-    count = ti.min(nbr_count[i], nbr.shape[1])
-    for n in range(count):
-        r = xi - x_pred[nbr[i, n]]
-        rho_i += m * poly6(r.dot(r), h)
-        grad_j = m / rho0 * poly6_gradient(r, h)
-        grad_i += grad_j
-        sum_grad2 += grad_j.dot(grad_j)
+    rho_i, lam, grad_i = pbf_density_lambda(i, xi, x_pred, nbr, nbr_count, m, h, rho0, relaxation, walls, hb,
+                                            slope, height, poly6_gradient)
     rho[i] = rho_i
-    lam = -pbf_constraint(rho_i, rho0) / (sum_grad2 + grad_i.dot(grad_i) + relaxation / (h * h))
     if lam < 0.0:
         normals, offsets = glass_planes(hb, slope, height)
-        for n in range(count):
+        for n in range(ti.min(nbr_count[i], nbr.shape[1])):
             j = nbr[i, n]
             r = xi - x_pred[j]
             if r.dot(r) < h * h:
-                xj = x_pred[j] - lam * m / rho0 * poly6_gradient(r, h)
-                if ti.static(walls):
-                    xj, _ = keep_in_planes(xj, vec2(0.0, 0.0), margin, normals, offsets)
-                x_pred[j] = xj
-        xi += lam * grad_i
-        if ti.static(walls):
-            xi, _ = keep_in_planes(xi, vec2(0.0, 0.0), margin, normals, offsets)
-        x_pred[i] = xi
+                x_pred[j] = kept_in_planes(x_pred[j] - lam * m / rho0 * poly6_gradient(r, h), margin, walls,
+                                           normals, offsets)
+        x_pred[i] = kept_in_planes(xi + lam * grad_i, margin, walls, normals, offsets)
 
 
 @ti.kernel
@@ -466,15 +474,9 @@ def ddr_relax(i, x_pred: ti.template(), nbr: ti.template(), nbr_count: ti.templa
     for n in range(count):
         j = nbr[i, n]
         d = ddr_displacement(pressure, near_pressure, x_pred[j] - xi, h, dt)
-        xj = x_pred[j] + 0.5 * d
-        if ti.static(walls):
-            xj, _ = keep_in_planes(xj, vec2(0.0, 0.0), margin, normals, offsets)
-        x_pred[j] = xj
+        x_pred[j] = kept_in_planes(x_pred[j] + 0.5 * d, margin, walls, normals, offsets)
         dx -= 0.5 * d
-    xi += dx
-    if ti.static(walls):
-        xi, _ = keep_in_planes(xi, vec2(0.0, 0.0), margin, normals, offsets)
-    x_pred[i] = xi
+    x_pred[i] = kept_in_planes(xi + dx, margin, walls, normals, offsets)
 
 
 @ti.kernel
