@@ -30,7 +30,7 @@ def shape_points(shape, size, spacing):
         "ell": (x <= 0) | (y <= 0),
     }[shape]
     pts = np.stack([x[keep], y[keep]], axis=1)
-    return pts - pts.mean(axis=0)
+    return pts - pts.mean(axis=0) if len(pts) else pts  # (none: the scene refuses such a body_size)
 
 
 def rotation(angle):
