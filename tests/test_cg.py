@@ -106,7 +106,8 @@ def test_warm_start_takes_fewer_iterations_and_an_exact_guess_none(serial):
     exact = np.linalg.solve(a, b)
     _, cold, _ = solve(a, b, np.zeros(2 * N), tolerance=1e-8, serial=serial)
     rng = np.random.default_rng(2)
-    _, warm, residual = solve(a, b, exact + 1e-4 * rng.normal(size=2 * N) * np.abs(exact).max(), tolerance=1e-8, serial=serial)
+    guess = exact + 1e-4 * rng.normal(size=2 * N) * np.abs(exact).max()
+    _, warm, residual = solve(a, b, guess, tolerance=1e-8, serial=serial)
     assert residual <= 1e-8
     assert warm < cold
     _, none, residual = solve(a, b, exact, tolerance=1e-8, serial=serial)
