@@ -175,10 +175,11 @@ def test_still_column_pressure_depth_by_depth(settled_column):
     scene, _, _, (depths, ratio) = settled_column
     ok = np.isfinite(ratio)
     assert ok.sum() >= 30  # probes over most of the column's ~28 Δx
-    assert 0.75 < ratio[ok].min() and ratio[ok].max() < 1.30
+    # A pressure force 13% too weak reaches 1.30, one 15% too strong 0.56 and a slope of 0.68.
+    assert 0.78 < ratio[ok].min() and ratio[ok].max() < 1.27
     pressure = ratio[ok] * scene.p.rest_density * scene.p.gravity * depths[ok]
     slope, _ = np.polyfit(depths[ok], pressure, 1)
-    assert slope / (scene.p.rest_density * scene.p.gravity) == pytest.approx(1.0, abs=0.1)
+    assert slope / (scene.p.rest_density * scene.p.gravity) == pytest.approx(1.0, abs=0.08)
 
 
 @pytest.mark.xfail(strict=True, reason="issue 7's 5% depth by depth: poly6 pairs the particles (README)")
