@@ -3,9 +3,10 @@ counting sort (Ihmsen et al. 2011): every neighbour of a particle lies in its ow
 eight around it.
 
 The sort is deterministic: integer atomics count the particles per cell (a count is the same
-whatever the order), a serial prefix sum gives each cell its slice, and each slice is sorted by
-particle index after the scatter, so the kernels that gather over neighbours always add them up in
-the same order — bit-identical results on any number of threads.
+whatever the order), a serial prefix sum gives each cell its slice, and each slice is sorted from
+the bottom up (by height, then by particle index) after the scatter, so the kernels always add
+neighbours up in the same order — bit-identical results on any number of threads. Cells are
+numbered column by column, so a whole column of cells is one slice sorted by height.
 """
 import taichi as ti
 
@@ -31,11 +32,18 @@ def cell_index(x, birth: ti.template(), pouring: ti.template(), t: float, i, x0:
 
 
 @ti.func
+def sorts_after(x: ti.template(), i, j):
+    """Particle i comes after j in a cell: higher up, or as high and of a higher index."""
+    return x[i][1] > x[j][1] or (x[i][1] == x[j][1] and i > j)
+
+
+@ti.func
 def sort_into_cells(x: ti.template(), birth: ti.template(), pouring: ti.template(), t: float,
                     cell_count: ti.template(), cell_start: ti.template(), order: ti.template(),
                     x0: float, y0: float, h: float, nx: int, ny: int):
     """Counting sort of the particles into cells: cell c holds order[cell_start[c] :
-    cell_start[c + 1]], ascending particle indices. Particles not yet poured go to an extra last
+    cell_start[c + 1]], from the bottom up (by height, then index; so a whole column of cells is
+    sorted by height). Particles not yet poured go to an extra last
     cell that no neighbour window visits, so ``order`` is a permutation of all particles: the
     kernels loop over it, and particles of one cell, sharing their neighbours, run together.
     Five loops, to be called at the top level of a kernel (build_grid, or a solver's substep)."""
@@ -56,10 +64,24 @@ def sort_into_cells(x: ti.template(), birth: ti.template(), pouring: ti.template
         for k in range(first + 1, last):
             item = order[k]
             m = k - 1
-            while m >= first and order[m] > item:
+            while m >= first and sorts_after(x, order[m], item):
                 order[m + 1] = order[m]
                 m -= 1
             order[m + 1] = item
+
+
+@ti.func
+def later_windows(x_s, cell_start: ti.template(), s, x0: float, y0: float, h: float, nx: int, ny: int):
+    """The slots that can hold a neighbour of slot s coming after it in the sort: the rest of its
+    column's window (slots s+1 ... the end of the cell above its own) and the window's three
+    cells of the next column; [first, last) each. Every pair within h lies in exactly one of its
+    two slots' later windows, so looping over them meets each pair once."""
+    ci, cj = cell_of(x_s, x0, y0, h, nx, ny)
+    b0, b1 = ti.max(cj - 1, 0), ti.min(cj + 2, ny)
+    first, last = cell_start[ci * ny + b1], cell_start[ci * ny + b1]  # nothing in the next column
+    if ci + 1 < nx:
+        first, last = cell_start[(ci + 1) * ny + b0], cell_start[(ci + 1) * ny + b1]
+    return s + 1, cell_start[ci * ny + b1], first, last
 
 
 @ti.kernel

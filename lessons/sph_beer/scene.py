@@ -212,11 +212,14 @@ class BeerGlass(sandbox.Scene):
         self.submerged = self.array("submerged", n if position_based_foam else 1)
         if p.solver == "wcsph":
             self.pressure = self.array("pressure_over_rho2", n)  # q = p/ρ², what the force needs
+            self.rho_sorted = self.array("rho_sorted", n)
+            self.acceleration = self.array("acceleration", n, "vec2")
         elif p.solver == "pbf":
             self.lam = self.array("lambda", n)
         # The neighbours of each particle within h, listed once a substep: room for twice the
-        # π (h/Δx)² of the start's spacing (grow_neighbour_list makes room where a particle has more).
-        room = int(2 * math.pi * p.h ** 2 * p.compression) + 8
+        # π (h/Δx)² of the start's spacing (grow_neighbour_list makes room where a particle has more);
+        # WCSPH lists only the later half of each pair.
+        room = int((1 if p.solver == "wcsph" else 2) * math.pi * p.h ** 2 * p.compression) + 8
         self.neighbour_list = self.array("neighbour_list", (n, room), "int")
         self.neighbour_count = self.array("neighbour_count", n, "int")
         self.ddr_rest = self.ddr_rest_density(p.h)
@@ -368,12 +371,11 @@ class BeerGlass(sandbox.Scene):
         p = self.p
         gx, gy = self.gravity_vector(self.time)
         solvers.wcsph_substep(self.x, self.v, self.kind, *self.active(), self.cell_count, *self.grid(),
-                              self.neighbour_list, self.neighbour_count, self.rho, self.pressure,
-                              self.x_next, self.v_next, self.stats, self.decay_at, self.has_foam,
+                              self.neighbour_list, self.neighbour_count, self.rho, self.rho_sorted,
+                              self.pressure, self.x_next, self.v_next, self.acceleration, self.stats,
+                              self.decay_at, self.has_foam,
                               dt, gx, gy, p.foam_weight, self.mass, self.support, p.rest_density,
                               p.sound_speed, p.viscosity, self.margin, *self.glass(), *self.drag())
-        self.x, self.x_next = self.x_next, self.x
-        self.v, self.v_next = self.v_next, self.v
         most = int(self.stats.to_numpy()[3])
         if most > self.neighbour_list.shape[1]:  # gathered from the cells this time; room for next
             self.grow_neighbour_list(most)

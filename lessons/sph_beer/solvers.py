@@ -1,9 +1,11 @@
 """The kernels of the three pressure solvers, the bubbles, the metrics and the rendered field.
 
-Every parallel kernel loops over particles and gathers over neighbours (the 3 x 3 cells of the grid
-in neighbours.py); nothing is scattered with float atomics, and every parallel update that reads
-neighbours writes into a second buffer (Jacobi), so results do not depend on thread timing. The
-one sequential kernel, the Gauss-Seidel sweep of pbf_gs, runs on one thread in a fixed order.
+Nothing is scattered with float atomics, so results do not depend on thread timing. The kernels
+of the position-based solvers loop over particles and gather over neighbours (the 3 x 3 cells of
+the grid in neighbours.py), and every parallel update that reads neighbours writes into a second
+buffer (Jacobi); their Gauss-Seidel sweeps and WCSPH's pair loops, which write to both particles
+of a pair, give each thread whole columns of cells, coloured so that no two threads of one pass
+reach the same particle, and add up every sum in a fixed order.
 
     wcsph   (Becker & Teschner 2007)  density -> Tait pressure -> forces -> symplectic Euler
     pbf     (Macklin & Müller 2013)   predict -> Jacobi iterations [λ_i; Δx_i] -> v = (x* - x)/dt -> XSPH
@@ -15,7 +17,7 @@ import sandbox
 from .kernels import (TINY, glass_distance, glass_planes, keep_in_glass, keep_in_planes, poly6,
                       poly6_gradient, spiky, spiky_gradient, tait_energy, tait_pressure, viscosity_gradient, viscosity_kernel,
                       viscosity_laplacian, wall_fraction, wall_fraction_slope, wall_plane)
-from .neighbours import cell_of, sort_into_cells
+from .neighbours import cell_of, later_windows, sort_into_cells
 
 vec2 = sandbox.vec2
 
@@ -162,84 +164,146 @@ def raise_to(stats: ti.template(), k: ti.template(), value: float):
         ti.atomic_max(stats[k], value)
 
 
+@ti.func
+def share_densities(s, x_s, first, last, n, x_sorted: ti.template(), rho_sorted: ti.template(),
+                    nbr: ti.template(), m: float, h: float):
+    """For each slot k in [first, last) within h of slot s: w = m W_poly6(|x_s - x_k|) added to
+    ρ_k, and k listed as s's n-th later neighbour. Returns (Σ w, the new n): s's side of the pairs."""
+    rho_s = 0.0
+    for k in range(first, last):
+        r = x_s - x_sorted[k]
+        r2 = r.dot(r)
+        if r2 < h * h:
+            w = m * poly6(r2, h)
+            rho_s += w
+            rho_sorted[k] = rho_sorted[k] + w  # not +=, which Taichi makes atomic (see wcsph_substep)
+            if n < nbr.shape[1]:
+                nbr[s, n] = k
+            n += 1
+    return rho_s, n
+
+
+@ti.func
+def share_acceleration(s, k, x_sorted: ti.template(), v_sorted: ti.template(), rho_sorted: ti.template(),
+                       pressure: ti.template(), acc: ti.template(), m: float, mu: float, h: float):
+    """The pair (s, k) once: a_sk = wcsph_pair_acceleration, -a_sk added to a_k (Newton's third
+    law), a_sk returned for s."""
+    a_sk = wcsph_pair_acceleration(m, mu, pressure[s], pressure[k], v_sorted[s], rho_sorted[s], v_sorted[k],
+                                   rho_sorted[k], x_sorted[s] - x_sorted[k], h)
+    acc[k] = acc[k] - a_sk  # not -=, which Taichi makes atomic (see wcsph_substep)
+    return a_sk
+
+
 @ti.kernel
 def wcsph_substep(x: ti.types.ndarray(), v: ti.types.ndarray(), kind: ti.types.ndarray(),
                   birth: ti.types.ndarray(), pouring: ti.template(), t: float,
                   cell_count: ti.types.ndarray(), cell_start: ti.types.ndarray(), order: ti.types.ndarray(),
                   x0: float, y0: float, nx: int, ny: int,
                   nbr: ti.types.ndarray(), nbr_count: ti.types.ndarray(),
-                  rho: ti.types.ndarray(), pressure: ti.types.ndarray(),
-                  x_out: ti.types.ndarray(), v_out: ti.types.ndarray(), stats: ti.types.ndarray(),
-                  decay_at: ti.types.ndarray(), foam: ti.template(),
+                  rho: ti.types.ndarray(), rho_sorted: ti.types.ndarray(), pressure: ti.types.ndarray(),
+                  x_sorted: ti.types.ndarray(), v_sorted: ti.types.ndarray(), acc: ti.types.ndarray(),
+                  stats: ti.types.ndarray(), decay_at: ti.types.ndarray(), foam: ti.template(),
                   dt: float, gx: float, gy: float, foam_weight: float, m: float, h: float, rho0: float,
                   sound_speed: float, mu: float, margin: float, walls: ti.template(), hb: float,
                   slope: float, height: float, drag_index: int, drag_x: float, drag_y: float):
-    """One WCSPH substep in one launch: the grid, then per particle (cell by cell) the density
-    ρ_i = ρ_wall + Σ_j m W_poly6 and q_i = p_i/ρ_i² (listing the neighbours within h on the way),
-    then over that list the accelerations and the symplectic Euler step v += dt a, x += dt v, kept
-    in the glass. A particle with more neighbours than the list holds gathers from the cells again
+    """One WCSPH substep in one launch, each pair of neighbours evaluated once (Newton's third law):
+
+    1. the grid, and copies of x and v in its order (slot s holds particle order[s]: a column of
+       cells lies in memory bottom to top); ρ_s starts at its own share m W(0) + ρ_wall;
+    2. for every pair within h, once: w = m W_poly6 is added to both densities, and the later slot
+       listed. The later neighbours of s lie above it in its own column or within h in height in
+       the next column: windows that only move up as s does;
+    3. per slot q_s = p_s/ρ_s², and a_s starts at gravity + the glass's push;
+    4. for every listed pair, once: a_sk goes to s and -a_sk to k (exactly opposite);
+    5. per particle the symplectic Euler step v += dt a, x += dt v, kept in the glass.
+
+    Steps 2 and 4 write to both slots of a pair, so threads take whole columns of cells, first the
+    even ones, then the odd: a column's pairs reach only into itself and the next column, so two
+    columns of one colour never touch the same slot, and every sum is added up in the same order
+    on any number of threads. (The updates are written a = a + b: Taichi turns += on an array into
+    an atomic, which the colouring makes unnecessary and which doubles the cost of the pass.) A slot
+    with more later neighbours than the list holds finds them in the cells again in step 4
     (stats[3] reports the most, and the scene makes the list longer)."""
     sort_into_cells(x, birth, pouring, t, cell_count, cell_start, order, x0, y0, h, nx, ny)
-    for s in order:  # cell by cell: neighbours shared by consecutive particles stay in cache
-        i = order[s]
-        if s == 0:  # the loop after this one takes the maxima of |v|, |a|, ρ and neighbours anew
-            stats[0], stats[1], stats[2], stats[3] = 0.0, 0.0, 0.0, 0.0
-        if is_active(birth, pouring, i, t):
-            xi = x[i]
-            rho_i = wall_density(xi, h, rho0, walls, hb, slope, height)
-            n = 0
-            a0, a1, b0, b1 = cell_window(xi, x0, y0, h, nx, ny)
-            for a in range(a0, a1):  # the window's cells of one column are contiguous in the sort
-                for k in range(cell_start[a * ny + b0], cell_start[a * ny + b1]):
-                    j = order[k]
-                    r = xi - x[j]
-                    r2 = r.dot(r)
-                    if r2 < h * h:
-                        rho_i += m * poly6(r2, h)
-                        if j != i:
-                            if n < nbr.shape[1]:
-                                nbr[i, n] = j
-                            n += 1
-            nbr_count[i] = n
-            rho[i] = rho_i
-            pressure[i] = tait_pressure(rho_i, rho0, sound_speed) / rho_i ** 2  # q_i = p_i/ρ_i²
     for s in order:
         i = order[s]
-        xi, vi = x[i], v[i]
+        x_sorted[s], v_sorted[s] = x[i], v[i]
+        rho_sorted[s] = m * poly6(0.0, h) + wall_density(x[i], h, rho0, walls, hb, slope, height)
+        if s == 0:  # step 5 takes the maxima of |v|, |a|, ρ and neighbours anew
+            stats[0], stats[1], stats[2], stats[3] = 0.0, 0.0, 0.0, 0.0
+    for colour in ti.static(range(2)):
+        ti.loop_config(block_dim=1)
+        for c in range((nx + 1 - colour) // 2):
+            a = 2 * c + colour
+            column_end = cell_start[(a + 1) * ny]
+            next_end = column_end
+            if a + 1 < nx:
+                next_end = cell_start[(a + 2) * ny]
+            # A column is sorted by height, so the slots within h in height of slot s are [s + 1,
+            # top) of its own column and [low, high) of the next, and all three only move up with s.
+            top, low, high = cell_start[a * ny], column_end, column_end
+            for s in range(cell_start[a * ny], column_end):
+                xi = x_sorted[s]
+                top = ti.max(top, s + 1)
+                while top < column_end and x_sorted[top][1] < xi[1] + h:
+                    top += 1
+                while low < next_end and x_sorted[low][1] <= xi[1] - h:
+                    low += 1
+                while high < next_end and x_sorted[high][1] < xi[1] + h:
+                    high += 1
+                rho_own, n = share_densities(s, xi, s + 1, top, 0, x_sorted, rho_sorted, nbr, m, h)
+                rho_next, n = share_densities(s, xi, low, high, n, x_sorted, rho_sorted, nbr, m, h)
+                rho_sorted[s] = rho_sorted[s] + rho_own + rho_next
+                nbr_count[s] = n
+    for s in order:
+        i = order[s]
+        rho_i = rho_sorted[s]
+        rho[i] = rho_i
+        q_i = tait_pressure(rho_i, rho0, sound_speed) / rho_i ** 2
+        pressure[s] = q_i
+        acc[s] = gravity_on(kind[i], gx, gy, foam_weight) + wall_pressure_acceleration(
+            q_i, wall_density_gradient(x_sorted[s], h, rho0, walls, hb, slope, height))
+    for colour in ti.static(range(2)):
+        ti.loop_config(block_dim=1)
+        for c in range((nx + 1 - colour) // 2):
+            a = 2 * c + colour
+            for s in range(cell_start[a * ny], cell_start[(a + 1) * ny]):
+                xi = x_sorted[s]
+                acc_i = vec2(0.0, 0.0)
+                if nbr_count[s] <= nbr.shape[1]:
+                    for n in range(nbr_count[s]):
+                        acc_i += share_acceleration(s, nbr[s, n], x_sorted, v_sorted, rho_sorted, pressure, acc,
+                                                    m, mu, h)
+                else:
+                    own_first, own_last, next_first, next_last = later_windows(xi, cell_start, s, x0, y0, h,
+                                                                               nx, ny)
+                    for window in ti.static(range(2)):
+                        first, last = (own_first, own_last) if ti.static(window == 0) else (next_first, next_last)
+                        for k in range(first, last):
+                            r = xi - x_sorted[k]
+                            if r.dot(r) < h * h:
+                                acc_i += share_acceleration(s, k, x_sorted, v_sorted, rho_sorted, pressure, acc,
+                                                            m, mu, h)
+                acc[s] = acc[s] + acc_i
+    for s in order:
+        i = order[s]
+        xi, vi = x_sorted[s], v_sorted[s]
         if is_active(birth, pouring, i, t):
-            q_i, rho_i = pressure[i], rho[i]
-            acc = gravity_on(kind[i], gx, gy, foam_weight)
-            acc += wall_pressure_acceleration(q_i,
-                                              wall_density_gradient(xi, h, rho0, walls, hb, slope, height))
-            if nbr_count[i] <= nbr.shape[1]:
-                for n in range(nbr_count[i]):
-                    j = nbr[i, n]
-                    acc += wcsph_pair_acceleration(m, mu, q_i, pressure[j], vi, rho_i, v[j], rho[j],
-                                                   xi - x[j], h)
-            else:
-                a0, a1, b0, b1 = cell_window(xi, x0, y0, h, nx, ny)
-                for a in range(a0, a1):
-                    for k in range(cell_start[a * ny + b0], cell_start[a * ny + b1]):
-                        j = order[k]
-                        r = xi - x[j]
-                        if j != i and r.dot(r) < h * h:
-                            acc += wcsph_pair_acceleration(m, mu, q_i, pressure[j], vi, rho_i, v[j],
-                                                           rho[j], r, h)
-            vi = vi + dt * acc
+            vi = vi + dt * acc[s]
             xi = xi + dt * vi
             if i == drag_index:
                 target = vec2(drag_x, drag_y)
-                xi, vi = target, (target - x[i]) / dt
+                xi, vi = target, (target - x_sorted[s]) / dt
             if ti.static(walls):
                 xi, vi = keep_in_glass(xi, vi, margin, hb, slope, height)
             raise_to(stats, 0, vi.norm())
-            raise_to(stats, 1, acc.norm())
-            raise_to(stats, 2, rho_i)
-            raise_to(stats, 3, ti.cast(nbr_count[i], float))
+            raise_to(stats, 1, acc[s].norm())
+            raise_to(stats, 2, rho_sorted[s])
+            raise_to(stats, 3, ti.cast(nbr_count[s], float))
             if ti.static(foam):
                 if kind[i] == FOAM and t + dt >= decay_at[i]:
                     kind[i] = BEER  # the foam collapses back into beer
-        x_out[i], v_out[i] = xi, vi
+        x[i], v[i] = xi, vi
 
 
 # -- position-based solvers (shared steps) ------------------------------------------------------------
