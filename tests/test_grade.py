@@ -60,7 +60,10 @@ def test_nan_and_a_flood_of_prints_are_contained():
 
 
 def test_an_infinite_loop_costs_its_checks_and_the_others_still_run():
-    report = grade("particles", os.path.join(SUBMISSIONS, "infinite_loop.py"), timeout=12, stream=None)
+    # Three checks loop forever and each costs the whole time limit; the grader's default (60 s)
+    # stays as it is. 4 s is over 3x the slowest honest check here, a fresh worker's start-up
+    # and compile on an empty kernel cache included (1.3 s measured on the 2-core machine).
+    report = grade("particles", os.path.join(SUBMISSIONS, "infinite_loop.py"), timeout=4, stream=None)
     s = scores(report)
     assert s["verlet_step"] == 0 and "timed out" in feedback(report, "verlet_step")
     assert s["acceleration: a = g - k v"] == 1 and s["symplectic_euler_step"] == 1
