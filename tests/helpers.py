@@ -32,6 +32,34 @@ def state_digest(lesson, scene="default", overrides=None, frames=10, threads=Non
     return out.stdout.strip().splitlines()[-1]
 
 
+_DIGESTS_SCRIPT = r"""
+import hashlib, json, sys
+import numpy as np
+import sandbox
+runs, threads, precision = json.loads(sys.argv[1])
+sandbox.init(precision=precision, threads=threads)
+for lesson, scene, overrides, frames in runs:
+    s = sandbox.load(lesson, scene, **overrides)
+    s.run(frames)
+    h = hashlib.sha256()
+    for k, v in sorted(s.state().items()):
+        h.update(k.encode()); h.update(np.ascontiguousarray(v).tobytes())
+    print("digest", h.hexdigest())
+"""
+
+
+def state_digests(runs, threads=None, precision="f64"):
+    """:func:`state_digest` of several runs, ``(lesson, scene, overrides, frames)`` each, made one
+    after the other in one fresh process (one Python and Taichi start-up for all); a list."""
+    arg = json.dumps([[list(run) for run in runs], threads, precision])
+    out = subprocess.run([sys.executable, "-c", _DIGESTS_SCRIPT, arg], capture_output=True, text=True,
+                         cwd=REPO, timeout=300)
+    assert out.returncode == 0, out.stderr
+    digests = [line.split()[1] for line in out.stdout.splitlines() if line.startswith("digest ")]
+    assert len(digests) == len(runs), out.stdout
+    return digests
+
+
 def run_cli(*args, cwd=None, timeout=300, env=None):
     """Run ``sandbox ARGS...`` in a subprocess; returns the CompletedProcess (text)."""
     full_env = dict(os.environ, **(env or {}))

@@ -6,7 +6,7 @@ import pytest
 import taichi as ti
 
 import sandbox
-from helpers import numerical_gradient, run_cli, state_digest
+from helpers import numerical_gradient, run_cli, state_digests
 
 from lessons.fem import materials as mat
 from lessons.fem.scene import lame
@@ -347,11 +347,12 @@ def test_a_mesh_with_a_degenerate_triangle_is_refused(tmp_path):
 
 
 def test_runs_are_deterministic_across_runs_and_thread_counts():
-    crush = dict(lesson="fem", scene="crush", frames=15)
-    assert state_digest(**crush, threads=1) == state_digest(**crush, threads=2)
-    implicit = dict(lesson="fem", scene="beam", overrides=dict(integrator="implicit_euler", dt=1 / 60, substeps=1),
-                    frames=5)
-    assert state_digest(**implicit, threads=1) == state_digest(**implicit, threads=2)
+    # Both runs in one fresh process a thread count (two start-ups instead of four).
+    runs = [("fem", "crush", {}, 15),
+            ("fem", "beam", dict(integrator="implicit_euler", dt=1 / 60, substeps=1), 5)]
+    one, two = state_digests(runs, threads=1), state_digests(runs, threads=2)
+    for run, a, b in zip(runs, one, two):
+        assert a == b, run
 
 
 def test_cli_reports_the_stiff_instability(tmp_path):

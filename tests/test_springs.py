@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import sandbox
-from helpers import numerical_gradient, run_cli, state_digest
+from helpers import numerical_gradient, run_cli, state_digests
 from lessons.springs import Network
 
 K, M = 100.0, 0.01                       # the chain preset's spring and point mass
@@ -337,12 +337,14 @@ def test_a_pin_dragged_and_released_stays_where_the_mouse_left_it():
 
 
 # -- determinism and the command line --------------------------------------------------------------
-@pytest.mark.parametrize("preset, overrides", [("jelly", dict(serial_points=0)),
-                                               ("cloth", dict(integrator="implicit_euler", nx=12, ny=12))])
-def test_deterministic_across_runs_and_thread_counts(preset, overrides):
-    one = state_digest("springs", preset, overrides, frames=5, threads=1)
-    two = state_digest("springs", preset, overrides, frames=5, threads=2)
-    assert one == two
+def test_deterministic_across_runs_and_thread_counts():
+    # The jelly's parallel spring loop and the implicit cloth, both in one fresh process a thread
+    # count (two start-ups instead of four).
+    runs = [("springs", "jelly", dict(serial_points=0), 5),
+            ("springs", "cloth", dict(integrator="implicit_euler", nx=12, ny=12), 5)]
+    one, two = state_digests(runs, threads=1), state_digests(runs, threads=2)
+    for run, a, b in zip(runs, one, two):
+        assert a == b, run
 
 
 @pytest.mark.parametrize("integrator", ["symplectic_euler", "verlet", "rk4"])
