@@ -6,7 +6,7 @@ import shutil
 import pytest
 
 import sandbox
-from helpers import run_cli
+from helpers import REPO, run_cli
 
 
 def _browser():
@@ -64,3 +64,15 @@ def test_no_hard_case_is_left_uncaught(report):
     md = (report / "index.md").read_text()
     assert "| not caught |" not in md
     assert "| stopped |" in md and "| stable |" in md
+
+
+def test_every_study_and_bench_ran(report):
+    """The report survives a study or bench that fails (it lists the error); here none may."""
+    md = (report / "index.md").read_text()
+    for failed in ("study failed:", "bench failed:", "core bench failed:"):
+        assert failed not in md
+    sections = {part.split("\n", 1)[0]: part for part in md.split("\n## ")[1:]}
+    assert "| canvas frame |" in sections["The sandbox's own figures"]
+    for lesson in sandbox.lessons():
+        if os.path.exists(os.path.join(REPO, "lessons", lesson, "bench.py")):
+            assert "### Benchmark" in sections[lesson], lesson
