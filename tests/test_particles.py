@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 import sandbox
-from helpers import state_digest
+from helpers import digest_of, state_digest
 from sandbox.study import run_study
 
 G = np.array([0.0, -9.81])
@@ -124,4 +124,6 @@ def test_states_are_bit_identical_across_runs_and_thread_counts():
     args = dict(lesson="particles", scene="default", overrides={"n_particles": 3000}, frames=40)
     one = state_digest(threads=1, **args)
     assert one == state_digest(threads=2, **args)
-    assert one == state_digest(threads=2, **args)
+    here = sandbox.load("particles", "default", n_particles=3000)
+    here.run(40)
+    assert one == digest_of(here.state())  # a third run: this process, on its own thread count

@@ -7,7 +7,7 @@ import pytest
 import taichi as ti
 
 import sandbox
-from helpers import numerical_gradient, run_cli, state_digest
+from helpers import digest_of, numerical_gradient, run_cli, state_digest
 from lessons.pressure import scene as pressure
 
 vec2 = sandbox.vec2
@@ -303,11 +303,12 @@ def test_bad_parameters_are_refused(bad):
 
 def test_deterministic_across_runs_and_threads():
     overrides = dict(n_balloons=6, drop_height=0.4)
-    assert load("pile", **overrides).run(30)["contact.max_depth"].max() > 0  # contacts are exercised
+    here = load("pile", **overrides)
+    assert here.run(30)["contact.max_depth"].max() > 0  # contacts are exercised
     args = ("pressure", "pile", overrides, 30)
     one = state_digest(*args, threads=1)
     assert state_digest(*args, threads=2) == one
-    assert state_digest(*args, threads=2) == one
+    assert digest_of(here.state()) == one  # a third run: this process, on its own thread count
 
 
 # -- the other presets, the mouse, allocation and the command line --------------------------------

@@ -9,7 +9,7 @@ import taichi as ti
 import sandbox
 from lessons.ragdoll import model
 from lessons.ragdoll import scene as ragdoll
-from helpers import run_cli, state_digest
+from helpers import digest_of, run_cli, state_digest
 
 vec2 = sandbox.vec2
 
@@ -314,10 +314,11 @@ def test_determinism_across_runs_and_threads():
     # bodies come out bit-identical for one thread and two.
     overrides = dict(ragdolls=12, box_width=30.0, stairs=10, step_depth=2.0, start_x=-10.0, start_y=4.0,
                      jitter=6.0)
-    assert sandbox.load("ragdoll", "crowd", **overrides).run(10)["contact.count"].sum() >= 3
+    here = sandbox.load("ragdoll", "crowd", **overrides)
+    assert here.run(10)["contact.count"].sum() >= 3
     one = state_digest("ragdoll", "crowd", overrides, frames=10, threads=1)
     assert one == state_digest("ragdoll", "crowd", overrides, frames=10, threads=2)
-    assert one == state_digest("ragdoll", "crowd", overrides, frames=10, threads=2)
+    assert one == digest_of(here.state())  # a third run: this process, on its own thread count
 
 
 def test_cli_render_and_a_refused_parameter(tmp_path):
