@@ -15,8 +15,8 @@ H = 0.1  # support radius of the kernel tests (m)
 
 def kernel_table(points, h=H):
     points = np.ascontiguousarray(points, dtype=np.float64)
-    values = np.zeros((len(points), 5))
-    gradients = np.zeros((len(points), 4, 2))
+    values = np.zeros((len(points), 7))
+    gradients = np.zeros((len(points), 6, 2))
     solvers.evaluate_kernels(points, h, values, gradients)
     return values, gradients
 
@@ -29,7 +29,7 @@ def test_each_kernel_integrates_to_one_over_its_disc():
     s, w = 0.5 * (s + 1), 0.5 * w
     r = H * s ** 2
     values, _ = kernel_table(np.stack([r, np.zeros_like(r)], axis=1))
-    for k, name in enumerate(("poly6", "spiky", "viscosity")):
+    for k, name in ((0, "poly6"), (1, "spiky"), (2, "viscosity"), (5, "wendland_c2")):
         integral = 2 * math.pi * np.sum(w * values[:, k] * r * 2 * H * s)
         assert integral == pytest.approx(1.0, abs=1e-6), name
 
@@ -40,26 +40,43 @@ def test_kernel_gradients_match_central_differences():
     radius = rng.uniform(0.05, 0.95, 40) * H
     points = np.stack([radius * np.cos(angle), radius * np.sin(angle)], axis=1)
     _, gradients = kernel_table(points)
-    for k in range(3):
+    for k, value in ((0, 0), (1, 1), (2, 2), (4, 5)):  # (gradient, value) columns; 4, 5: Wendland C2
         for p, g in zip(points, gradients[:, k]):
-            numeric = numerical_gradient(lambda q: kernel_table(q[None])[0][0, k], p, eps=1e-7)
+            numeric = numerical_gradient(lambda q: kernel_table(q[None])[0][0, value], p, eps=1e-7)
             assert np.allclose(g, numeric, rtol=1e-5, atol=1e-6 * np.abs(g).max()), k
 
 
-def test_wall_fraction_is_the_half_plane_integral_and_its_slope():
-    # Φ(d) against a brute-force 2D quadrature of poly6 beyond the wall, Φ' against differences.
-    d = np.array([0.0, 0.1, 0.3, 0.6, 0.9, 1.0]) * H
+def poly6_reference(r2):
+    return np.where(r2 < H * H, 4 / (math.pi * H ** 8) * (H * H - r2) ** 3, 0.0)
+
+
+def wendland_reference(r2):
+    q = np.sqrt(np.minimum(r2, H * H)) / H
+    return np.where(r2 < H * H, 7 / (math.pi * H ** 2) * (1 - q) ** 4 * (1 + 4 * q), 0.0)
+
+
+@pytest.mark.parametrize("column, kernel", [(3, poly6_reference), (6, wendland_reference)], ids=["poly6", "wendland_c2"])
+def test_wall_fraction_is_the_half_plane_integral_and_its_slope(column, kernel):
+    # Φ(d) against a brute-force 2D quadrature of the kernel beyond the wall, Φ' against central
+    # differences and against -∫ W along the wall's chord (Gauss-Legendre): the closed forms.
+    d = np.array([0.0, 1e-4, 0.1, 0.3, 0.6, 0.9, 0.99, 1.0]) * H
     values, gradients = kernel_table(np.stack([d, np.zeros_like(d)], axis=1))
     n = 600
     y, x = np.meshgrid((np.arange(n) + 0.5) / n * H, (np.arange(2 * n) + 0.5) / n * H - H, indexing="ij")
-    for di, phi in zip(d, values[:, 3]):
-        r2 = x ** 2 + (y + di) ** 2  # points beyond the wall, which lies at distance di
-        w = np.where(r2 < H * H, 4 / (math.pi * H ** 8) * (H * H - r2) ** 3, 0.0)
+    for di, phi in zip(d, values[:, column]):
+        w = kernel(x ** 2 + (y + di) ** 2)  # points beyond the wall, which lies at distance di
         assert phi == pytest.approx(w.sum() * (H / n) ** 2, abs=1e-4)
-    assert values[0, 3] == pytest.approx(0.5, abs=1e-12) and values[-1, 3] == pytest.approx(0.0, abs=1e-12)
-    for di, slope in zip(d[1:-1], gradients[1:-1, 3, 0]):
-        numeric = numerical_gradient(lambda q: kernel_table([[q[0], 0.0]])[0][0, 3], [di], eps=1e-7)[0]
-        assert slope == pytest.approx(numeric, rel=1e-5)
+    assert values[0, column] == pytest.approx(0.5, abs=1e-12) and values[-1, column] == pytest.approx(0.0, abs=1e-12)
+    t, wt = np.polynomial.legendre.leggauss(200)
+    slopes = gradients[:, (column - 3) // 3 * 2 + 3, 0]  # column 3 -> gradient 3, column 6 -> gradient 5
+    for di, slope in zip(d[1:-1], slopes[1:-1]):
+        if di < 0.95 * H:  # nearer h, Φ ~ (1 - d/h)^4.5 is below what a difference resolves
+            numeric = numerical_gradient(lambda q: kernel_table([[q[0], 0.0]])[0][0, column], [di], eps=1e-7)[0]
+            assert slope == pytest.approx(numeric, rel=1e-5)
+        half = math.sqrt(H * H - di * di)
+        u = 0.5 * half * (t + 1)  # the half chord [0, half], twice: the integrand is smooth there
+        chord = half * np.sum(wt * kernel(di * di + u ** 2))
+        assert slope == pytest.approx(-chord, rel=1e-9, abs=1e-12 / H)
 
 
 # -- neighbour search ------------------------------------------------------------------------------
@@ -146,15 +163,22 @@ def pressure_at_depths(scene, depths):
     return estimate / (p.rest_density * p.gravity * depths), surface
 
 
+#: Samples per frame of the still column: its acoustic period 4 D/c_s (0.032 s) is about one frame,
+#: so sampling once a frame aliases the ringing into a slow beat (measured: the integral drifted
+#: from 0.86 to 1.04 over 20 frames) instead of averaging it out.
+SAMPLES_PER_FRAME = 5
+
+
 @pytest.fixture(scope="module")
 def settled_column():
-    scene = sandbox.load("sph_beer", "still")
-    rec = scene.run(10)
+    k = SAMPLES_PER_FRAME
+    scene = sandbox.load("sph_beer", "still", frame_time=1 / (30 * k))
+    rec = scene.run(20 * k)  # 20 frames of 1/30 s to settle
     # Probe depths from h below the surface to h above the bottom, Δx/2 apart.
     depths = np.arange(scene.support, 0.9 * scene.p.fill * scene.p.glass_height - scene.support,
                        0.5 * scene.spacing)
     ratios, profiles = [], []
-    for _ in range(10):  # average over the acoustic ringing (period 4 D/c_s ~ one frame)
+    for _ in range(10 * k):  # average over 10 frames, ~10 periods of the acoustic ringing
         scene.step()
         ratios.append(hydrostatic_ratio(scene))
         profile, surface = pressure_at_depths(scene, depths)
@@ -167,32 +191,36 @@ def test_still_column_is_hydrostatic(settled_column):
     assert ratios.mean() == pytest.approx(1.0, abs=0.05)
 
 
-def test_still_column_pressure_depth_by_depth(settled_column):
-    # p(d) against ρ0 g d probe by probe (pressure_at_depths), averaged over 10 frames. Measured:
-    # 0.82-1.20, a frozen pattern, because poly6's pressure force draws ~99% of the particles
-    # into coincident pairs (README): the band is stated both ways, and so is the slope of the
-    # least-squares line p = a + b d, which must be ρ0 g.
+def test_still_column_pressure_within_5_percent_depth_by_depth(settled_column):
+    # Issue 7: p(d) against ρ0 g d probe by probe (pressure_at_depths), averaged over 10 frames,
+    # within 5% both ways, and the least-squares line p = a + b d has the slope ρ0 g within 5%.
+    # Measured 1.012-1.036 and a slope of 1.011 ρ0 g (Wendland C2 for the density and the force:
+    # no pairs; README); a pressure force 10% too weak gives 1.14-1.17 (slope 1.13), one 10% too
+    # strong 0.92-0.94 (slope 0.92): both fail.
     scene, _, _, (depths, ratio) = settled_column
     ok = np.isfinite(ratio)
-    assert ok.sum() >= 30  # probes over most of the column's ~28 Δx
-    # A pressure force 13% too weak reaches 1.30, one 15% too strong 0.56 and a slope of 0.68.
-    assert 0.78 < ratio[ok].min() and ratio[ok].max() < 1.27
+    assert ok.sum() >= 50  # probes over most of the column's ~40 Δx
+    assert 0.95 < ratio[ok].min() and ratio[ok].max() < 1.05
     pressure = ratio[ok] * scene.p.rest_density * scene.p.gravity * depths[ok]
     slope, _ = np.polyfit(depths[ok], pressure, 1)
-    assert slope / (scene.p.rest_density * scene.p.gravity) == pytest.approx(1.0, abs=0.08)
+    assert slope / (scene.p.rest_density * scene.p.gravity) == pytest.approx(1.0, abs=0.05)
 
 
-@pytest.mark.xfail(strict=True, reason="issue 7's 5% depth by depth: poly6 pairs the particles (README)")
-def test_still_column_pressure_within_5_percent_depth_by_depth(settled_column):
-    _, _, _, (_, ratio) = settled_column
-    ratio = ratio[np.isfinite(ratio)]
-    assert np.abs(ratio - 1.0).max() < 0.05
+def test_still_column_has_no_paired_particles(settled_column):
+    # poly6's pressure force drew ~99% of the particles into coincident pairs (nearest neighbour
+    # < 0.3 Δx); Wendland C2's gradient peaks inside the nearest neighbour and leaves none or a few.
+    from scipy.spatial import cKDTree
+    scene, _, _, _ = settled_column
+    x = scene.state()["x"]
+    nearest, _ = cKDTree(x).query(x, 2)
+    assert np.mean(nearest[:, 1] < 0.3 * scene.spacing) < 0.01
 
 
 def test_still_column_settles_with_small_density_error(settled_column):
     scene, rec, _, _ = settled_column
     kinetic = rec["energy.kinetic"]
-    assert kinetic[-3:].max() < 0.5 * kinetic[1:4].max()
+    k = SAMPLES_PER_FRAME  # records per frame of 1/30 s
+    assert kinetic[-3 * k:].max() < 0.5 * kinetic[k:4 * k].max()
     v_max = math.sqrt(2 * scene.p.gravity * scene.p.fill * scene.p.glass_height)
     assert scene.p.sound_speed == pytest.approx(10 * v_max, rel=0.3)  # c_s ≈ 10 v_max
     assert rec["density.mean_rel_error"][-5:].max() <= 0.01
@@ -230,7 +258,8 @@ def test_compressed_relaxes_with_the_guard_silent():
     rec = scene.run(4)  # the guard runs every frame
     assert first > 1.5  # it does start at about 3 ρ0
     assert rec["density.mean_rel_error"][-1] < 0.02
-    # A few particles stay paired (the poly6 gradient vanishes at r = 0, README): under 3%.
+    # A few particles squeezed together may stay paired (WCSPH's Wendland C2 gradient, like poly6's,
+    # vanishes at r = 0, README): under 3%.
     rho = scene.state()["rho"] / scene.p.rest_density
     assert np.count_nonzero(rho > 1.1) < 0.03 * len(rho)
     assert rec["particles.escaped"].max() == 0

@@ -30,9 +30,10 @@ def seconds_per_substep(scene, substeps):
 
 # -- the NumPy reference: the same substep as solvers.wcsph_substep ----------------------------------------
 def numpy_wcsph_substep(x, v, dt, s):
-    """One WCSPH substep in vectorised NumPy: poly6 density with the glass's share, Tait pressure,
-    the poly6-gradient pressure force, Müller viscosity, the wall's push, gravity, symplectic
-    Euler and the glass projection — the arithmetic of solvers.py, pair by pair from a cKDTree."""
+    """One WCSPH substep in vectorised NumPy: Wendland C2 density with the glass's share of that
+    kernel, Tait pressure, the Wendland C2-gradient pressure force, Müller viscosity, the wall's
+    push, gravity, symplectic Euler and the glass projection — the arithmetic of solvers.py, pair
+    by pair from a cKDTree."""
     from scipy.spatial import cKDTree
     p, h, m, rho0 = s.p, s.support, s.mass, s.p.rest_density
     pairs = cKDTree(x).query_pairs(h, output_type="ndarray")
@@ -40,23 +41,24 @@ def numpy_wcsph_substep(x, v, dt, s):
     r = x[i] - x[j]
     r2 = (r * r).sum(1)
     n = len(x)
-    w = 4 / (math.pi * h ** 8) * (h * h - r2) ** 3
+    q = np.sqrt(r2) / h
+    w = 7 / (math.pi * h * h) * (1 - q) ** 4 * (1 + 4 * q)
     _, hb, slope, height = s.glass()
     normals, offsets = wall_planes(hb, slope, height)
     d = x @ normals.T - offsets  # (n, 4) distances to the walls
     phi = np.where(d < h, wall_fraction(np.clip(d, 0, h), h), 0.0)
-    rho = m * 4 / (math.pi * h ** 2) + m * (np.bincount(i, w, n) + np.bincount(j, w, n))
+    rho = m * 7 / (math.pi * h ** 2) + m * (np.bincount(i, w, n) + np.bincount(j, w, n))
     rho += rho0 * (phi.sum(1) - (phi[:, 0] + phi[:, 1]) * (phi[:, 2] + phi[:, 3]))
     b = rho0 * p.sound_speed ** 2 / 7
     pressure = np.maximum(b * ((rho / rho0) ** 7 - 1), 0)
-    grad = (-24 / (math.pi * h ** 8) * (h * h - r2) ** 2)[:, None] * r
+    grad = (-140 / (math.pi * h ** 4) * (1 - q) ** 3)[:, None] * r
     f = -m * (pressure[i] / rho[i] ** 2 + pressure[j] / rho[j] ** 2)[:, None] * grad
     lap = 40 / (math.pi * h ** 5) * (h - np.sqrt(r2))
     f += (p.viscosity * m * lap / (rho[i] * rho[j]))[:, None] * (v[j] - v[i])
     acc = np.zeros_like(x)
     for k in range(2):
         acc[:, k] = np.bincount(i, f[:, k], n) - np.bincount(j, f[:, k], n)
-    slope_d = np.where(d < h, -128 / (35 * math.pi * h ** 8) * (h * h - np.clip(d, 0, h) ** 2) ** 3.5, 0.0)
+    slope_d = np.where(d < h, wall_fraction_slope(np.clip(d, 0, h), h), 0.0)
     other = np.stack([phi[:, 2] + phi[:, 3]] * 2 + [phi[:, 0] + phi[:, 1]] * 2, axis=1)
     grad_wall = rho0 * ((slope_d * (1 - other)) @ normals)
     acc += -(pressure / rho ** 2)[:, None] * grad_wall
@@ -81,10 +83,19 @@ def wall_planes(hb, slope, height):
 
 
 def wall_fraction(d, h):
-    phi = np.arcsin(d / h)
-    f = (35 * phi / 128 + 7 * np.sin(2 * phi) / 32 + 7 * np.sin(4 * phi) / 128 + np.sin(6 * phi) / 96
-         + np.sin(8 * phi) / 1024)
-    return 128 / (35 * math.pi) * (35 * math.pi / 256 - f)
+    """kernels.wendland_wall_fraction: Φ(d) of Wendland C2."""
+    u = np.clip(d / h, 0.0, 1.0)
+    ell = np.sqrt(1 - u * u)
+    a = np.log((1 + ell) / np.maximum(u, 1e-6))
+    return (np.arccos(u) + ell * u * (97 * u ** 4 / 6 + 10 * u ** 2 - 11 / 3) - a * u ** 5 * (2.5 * u * u + 21)) / math.pi
+
+
+def wall_fraction_slope(d, h):
+    """kernels.wendland_wall_fraction_slope: Φ'(d) of Wendland C2, for d < h."""
+    u = np.clip(d / h, 0.0, 1.0)
+    ell = np.sqrt(1 - u * u)
+    a = np.log((1 + ell) / np.maximum(u, 1e-6))
+    return -7 / (math.pi * h) * (ell * (2 / 3 - 14 * u * u / 3 - 13.5 * u ** 4) + a * u ** 4 * (15 + 2.5 * u * u))
 
 
 # -- Taichi's pbf2d.py -------------------------------------------------------------------------------

@@ -7,6 +7,8 @@ that integrates to 1; the density field is the sum of the smeared masses (Mülle
     poly6      W(r) = 4/(π h⁸) (h² - r²)³                          density (smooth, flat top)
     spiky      W(r) = 10/(π h⁵) (h - r)³,  ∇W = -30/(π h⁵) (h - r)² r̂   pressure (sharp gradient)
     viscosity  W(r) = 40/(π h⁵) (h r²/4 - r³/9 - 5h³/36 - h³/6 ln(r/h)),  ∇²W = 40/(π h⁵) (h - r)
+    Wendland C2  W(r) = 7/(π h²) (1 - q)⁴ (1 + 4q), q = r/h,  ∇W = -140/(π h⁴) (1 - q)³ r
+                                                   WCSPH's density and pressure (no pairing)
 
 Each formula is one ``@ti.func``; ``r`` is the vector x_i - x_j, so gradients are with respect to x_i.
 """
@@ -93,6 +95,30 @@ def viscosity_laplacian(r2: float, h: float):
     return w
 
 
+@ti.func
+def wendland_c2(r2: float, h: float):
+    """W_C2 = 7/(π h²) (1 - q)⁴ (1 + 4q), q = r/h < 1, else 0 (Wendland's C2 function in 2D, support
+    h; Dehnen & Aly 2012). WCSPH's density: its gradient peaks at q = 1/4, inside the nearest
+    neighbour, so pressure does not draw particles into pairs (poly6's peaks at q = 1/√5)."""
+    w = 0.0
+    if r2 < h * h:
+        q = ti.sqrt(r2) / h
+        w = 7.0 / (math.pi * h * h) * (1.0 - q) ** 4 * (1.0 + 4.0 * q)
+    return w
+
+
+@ti.func
+def wendland_c2_gradient(r, h: float):
+    """∇W_C2 = -140/(π h⁴) (1 - q)³ r for |r| < h (dW/dr = -140/(π h³) q (1 - q)³): smooth, no r̂
+    needed, 0 at r = 0 and at r = h. WCSPH's pressure force."""
+    g = vec2(0.0, 0.0)
+    r2 = r.dot(r)
+    if r2 < h * h:
+        q = ti.sqrt(r2) / h
+        g = -140.0 / (math.pi * h ** 4) * (1.0 - q) ** 3 * r
+    return g
+
+
 # -- the glass wall as a continuum of kernel mass ------------------------------------------------
 @ti.func
 def wall_fraction(d: float, h: float):
@@ -114,6 +140,36 @@ def wall_fraction_slope(d: float, h: float):
     if d < h:
         dd = ti.max(d, 0.0)
         s = -128.0 / (35.0 * math.pi * h ** 8) * (h * h - dd * dd) ** 3.5
+    return s
+
+
+@ti.func
+def wendland_wall_fraction(d: float, h: float):
+    """Φ(d) = ∫ W_C2 over the half-plane beyond a flat wall at distance d = u h (0 <= u <= 1):
+    Φ = ∫_d^h 2 r acos(d/r) W(r) dr, in closed form
+    Φ(u) = 1/π [acos u + ℓ (97u⁵/6 + 10u³ - 11u/3) - A (5u⁷/2 + 21u⁵)],
+    ℓ = sqrt(1 - u²), A = acosh(1/u) = ln((1 + ℓ)/u);  Φ(0) = 1/2, Φ(h) = 0. WCSPH's share of
+    the glass (wall_fraction is poly6's, for the position-based solvers)."""
+    u = ti.math.clamp(d / h, 0.0, 1.0)
+    ell = ti.sqrt(1.0 - u * u)
+    a = ti.log((1.0 + ell) / ti.max(u, 1e-6))  # u⁵ A -> 0 as u -> 0: the clamp changes nothing
+    u2 = u * u
+    return (ti.acos(u) + ell * u * (97.0 * u2 * u2 / 6.0 + 10.0 * u2 - 11.0 / 3.0)
+            - a * u2 * u2 * u * (2.5 * u2 + 21.0)) / math.pi
+
+
+@ti.func
+def wendland_wall_fraction_slope(d: float, h: float):
+    """dΦ/dd = -∫ W_C2 along the wall's chord at distance d = u h, for 0 <= u < 1:
+    -7/(π h) [ℓ (2/3 - 14u²/3 - 27u⁴/2) + A (15u⁴ + 5u⁶/2)] (ℓ, A as in wendland_wall_fraction)."""
+    s = 0.0
+    if d < h:
+        u = ti.max(d / h, 0.0)
+        ell = ti.sqrt(1.0 - u * u)
+        a = ti.log((1.0 + ell) / ti.max(u, 1e-6))
+        u2 = u * u
+        s = -7.0 / (math.pi * h) * (ell * (2.0 / 3.0 - 14.0 * u2 / 3.0 - 13.5 * u2 * u2)
+                                          + a * u2 * u2 * (15.0 + 2.5 * u2))
     return s
 
 

@@ -22,7 +22,8 @@ LAYOUTS = ("glass", "column", "pour")
 
 #: Density error measured as compression, as SPlisHSPlasH does: the free surface is short of
 #: neighbours (ρ < ρ0) by the kernel's truncation, which no pressure solver can or should fix.
-DENSITY_ERROR = "max(ρ/ρ0 - 1, 0), ρ by poly6 summation including the glass's share"
+DENSITY_ERROR = ("max(ρ/ρ0 - 1, 0), ρ summed with the solver's kernel (WCSPH: Wendland C2, the others: poly6) "
+                 "including the glass's share")
 
 #: Courant number above which WCSPH is unstable (Becker & Teschner: dt <= 0.4 h / c_s).
 CFL_LIMIT = 0.4
@@ -119,8 +120,8 @@ class BeerGlass(sandbox.Scene):
         "pour": dict(layout="pour", fill=0.65, n_particles=5000, bubbles=40),
         "dam_break": dict(solver="wcsph", layout="column", column=0.4, fill=0.6, n_particles=1800,
                           glass_bottom=0.5, glass_top=0.5, glass_height=0.5, sound_speed=30.0),
-        "still": dict(solver="wcsph", layout="column", column=1.0, fill=0.5, n_particles=1200,
-                      glass_bottom=0.3, glass_top=0.3, glass_height=0.4, sound_speed=25.0),
+        "still": dict(solver="wcsph", layout="column", column=1.0, fill=0.5, n_particles=2400, h=3.0,
+                      viscosity=10.0, glass_bottom=0.3, glass_top=0.3, glass_height=0.4, sound_speed=25.0),
         "compressed": dict(solver="wcsph", compression=3.0, fill=0.5, n_particles=1500,
                            glass_bottom=0.3, glass_top=0.4, glass_height=0.5, sound_speed=25.0),
         "shake": dict(foam=0.14, slosh=0.9, slosh_period=1.5, bubbles=30),
@@ -485,7 +486,8 @@ class BeerGlass(sandbox.Scene):
         self.rebuild_grid(self.x)
         gx, gy = self.gravity_vector(self.time)
         solvers.measure_terms(self.x, self.v, *self.active(), *self.grid(), self.rho, self.terms, gx, gy,
-                              self.mass, self.support, p.rest_density, p.sound_speed, *self.glass())
+                              self.mass, self.support, p.rest_density, p.sound_speed, *self.glass(),
+                              p.solver == "wcsph")
         terms = self.terms.to_numpy().astype(np.float64)
         active = terms[:, 6] > 0
         kinetic, potential, internal = terms[:, :3].sum(axis=0)

@@ -16,7 +16,8 @@ import taichi as ti
 import sandbox
 from .kernels import (TINY, glass_distance, glass_planes, keep_in_glass, keep_in_planes, poly6,
                       poly6_gradient, spiky, spiky_gradient, tait_energy, tait_pressure, viscosity_gradient, viscosity_kernel,
-                      viscosity_laplacian, wall_fraction, wall_fraction_slope, wall_plane)
+                      viscosity_laplacian, wall_fraction, wall_fraction_slope, wall_plane, wendland_c2,
+                      wendland_c2_gradient, wendland_wall_fraction, wendland_wall_fraction_slope)
 from .neighbours import cell_of, later_windows, sort_into_cells
 
 vec2 = sandbox.vec2
@@ -41,33 +42,41 @@ def cell_window(x, x0: float, y0: float, h: float, nx: int, ny: int):
 
 
 @ti.func
-def wall_shares(x, h: float, hb: float, slope: float, height: float):
-    """Φ(d_k) and Φ'(d_k) n_k for the four walls at distances d_k = n_k·x - c_k; both are 0 for
-    d_k >= h (most particles: a wall beyond the kernel's reach costs no asin or sine)."""
+def wall_shares(x, h: float, hb: float, slope: float, height: float, wendland: ti.template()):
+    """Φ(d_k) and Φ'(d_k) n_k for the four walls at distances d_k = n_k·x - c_k, of WCSPH's kernel
+    (Wendland C2) if ``wendland``, else poly6's; both are 0 for d_k >= h (most particles: a wall
+    beyond the kernel's reach costs no asin, sine or logarithm)."""
     phi = ti.Vector([0.0, 0.0, 0.0, 0.0], dt=float)
     dphi = ti.Matrix.zero(float, 4, 2)
     for k in ti.static(range(4)):
         n, c = wall_plane(k, hb, slope, height)
         d = n.dot(x) - c
         if d < h:
-            phi[k] = wall_fraction(d, h)
-            slope_k = wall_fraction_slope(d, h) * n
+            slope_k = vec2(0.0, 0.0)
+            if ti.static(wendland):
+                phi[k] = wendland_wall_fraction(d, h)
+                slope_k = wendland_wall_fraction_slope(d, h) * n
+            else:
+                phi[k] = wall_fraction(d, h)
+                slope_k = wall_fraction_slope(d, h) * n
             dphi[k, 0], dphi[k, 1] = slope_k[0], slope_k[1]
     return phi, dphi
 
 
 @ti.func
 def wall_density_and_gradient(x, h: float, rho0: float, walls: ti.template(), hb: float, slope: float,
-                              height: float):
+                              height: float, wendland: ti.template()):
     """ρ_wall = ρ0 (Σ_k Φ(d_k) - Σ_corners Φ(d_a) Φ(d_b)): the kernel mass the glass adds at
     distances d_k from its walls, less the corner quadrants beyond two walls that the sum counts
     twice (Φ(d_a) Φ(d_b) is exact at the corner, 1/4, and vanishes with either factor); and
     ∇ρ_wall = ρ0 (Σ_k Φ'(d_k) n_k - Σ_corners (Φ'(d_a) Φ(d_b) n_a + Φ(d_a) Φ'(d_b) n_b)), pointing
-    out of the fluid, towards the glass. The corners are the pairs (bottom or rim) x (a side)."""
+    out of the fluid, towards the glass. The corners are the pairs (bottom or rim) x (a side).
+    Φ is the share of the density's kernel: Wendland C2's for WCSPH (``wendland``), poly6's for the
+    position-based solvers."""
     rho = 0.0
     g = vec2(0.0, 0.0)
     if ti.static(walls):
-        phi, dphi = wall_shares(x, h, hb, slope, height)
+        phi, dphi = wall_shares(x, h, hb, slope, height, wendland)
         rho = rho0 * (phi.sum() - (phi[0] + phi[1]) * (phi[2] + phi[3]))
         for k in ti.static(range(4)):
             # d(Φa Φb) = Φa' Φb + Φa Φb'
@@ -77,17 +86,18 @@ def wall_density_and_gradient(x, h: float, rho0: float, walls: ti.template(), hb
 
 
 @ti.func
-def wall_density(x, h: float, rho0: float, walls: ti.template(), hb: float, slope: float, height: float):
+def wall_density(x, h: float, rho0: float, walls: ti.template(), hb: float, slope: float, height: float,
+                 wendland: ti.template()):
     """ρ_wall alone (see wall_density_and_gradient)."""
-    rho, _ = wall_density_and_gradient(x, h, rho0, walls, hb, slope, height)
+    rho, _ = wall_density_and_gradient(x, h, rho0, walls, hb, slope, height, wendland)
     return rho
 
 
 @ti.func
 def wall_density_gradient(x, h: float, rho0: float, walls: ti.template(), hb: float, slope: float,
-                          height: float):
+                          height: float, wendland: ti.template()):
     """∇ρ_wall alone (see wall_density_and_gradient)."""
-    _, g = wall_density_and_gradient(x, h, rho0, walls, hb, slope, height)
+    _, g = wall_density_and_gradient(x, h, rho0, walls, hb, slope, height, wendland)
     return g
 
 
@@ -111,13 +121,13 @@ def buoyant_gravity(gx: float, gy: float, foam_weight: float, submerged: float):
 
 @ti.func
 def pressure_acceleration(m: float, q_i: float, q_j: float, r, h: float):
-    """a_ij = -m (q_i + q_j) ∇W_poly6(x_i - x_j), q = p/ρ² (kept per particle: no division per
+    """a_ij = -m (q_i + q_j) ∇W_C2(x_i - x_j), q = p/ρ² (kept per particle: no division per
     pair): a_ij = -m (p_i/ρ_i² + p_j/ρ_j²) ∇W, symmetric in i, j, so a_ij = -a_ji and
-    the pressure forces conserve momentum exactly. With the density's own kernel it is exactly
-    -∇ Σ_k m e(ρ_k) / m, so the pressure forces conserve energy too; Müller's spiky gradient here
-    would pump energy into the beer (the two kernels disagree) and, at h = 2.2 Δx, makes the
-    discrete gradient 11% too weak."""
-    return -m * (q_i + q_j) * poly6_gradient(r, h)
+    the pressure forces conserve momentum exactly. With the density's own kernel (WCSPH sums ρ with
+    Wendland C2) it is exactly -∇ Σ_k m e(ρ_k) / m, so the pressure forces conserve energy too;
+    Müller's spiky gradient with another kernel's density would pump energy into the beer, and
+    poly6's gradient, which peaks outside the nearest neighbour, draws the particles into pairs."""
+    return -m * (q_i + q_j) * wendland_c2_gradient(r, h)
 
 
 @ti.func
@@ -167,14 +177,14 @@ def raise_to(stats: ti.template(), k: ti.template(), value: float):
 @ti.func
 def share_densities(s, x_s, first, last, n, x_sorted: ti.template(), rho_sorted: ti.template(),
                     nbr: ti.template(), m: float, h: float):
-    """For each slot k in [first, last) within h of slot s: w = m W_poly6(|x_s - x_k|) added to
+    """For each slot k in [first, last) within h of slot s: w = m W_C2(|x_s - x_k|) added to
     ρ_k, and k listed as s's n-th later neighbour. Returns (Σ w, the new n): s's side of the pairs."""
     rho_s = 0.0
     for k in range(first, last):
         r = x_s - x_sorted[k]
         r2 = r.dot(r)
         if r2 < h * h:
-            w = m * poly6(r2, h)
+            w = m * wendland_c2(r2, h)
             rho_s += w
             rho_sorted[k] = rho_sorted[k] + w  # not +=, which Taichi makes atomic (see wcsph_substep)
             if n < nbr.shape[1]:
@@ -210,7 +220,7 @@ def wcsph_substep(x: ti.types.ndarray(), v: ti.types.ndarray(), kind: ti.types.n
 
     1. the grid, and copies of x and v in its order (slot s holds particle order[s]: a column of
        cells lies in memory bottom to top); ρ_s starts at its own share m W(0) + ρ_wall;
-    2. for every pair within h, once: w = m W_poly6 is added to both densities, and the later slot
+    2. for every pair within h, once: w = m W_C2 is added to both densities, and the later slot
        listed. The later neighbours of s lie above it in its own column or within h in height in
        the next column: windows that only move up as s does;
     3. per slot q_s = p_s/ρ_s², and a_s starts at gravity + the glass's push;
@@ -228,7 +238,7 @@ def wcsph_substep(x: ti.types.ndarray(), v: ti.types.ndarray(), kind: ti.types.n
     for s in order:
         i = order[s]
         x_sorted[s], v_sorted[s] = x[i], v[i]
-        rho_sorted[s] = m * poly6(0.0, h) + wall_density(x[i], h, rho0, walls, hb, slope, height)
+        rho_sorted[s] = m * wendland_c2(0.0, h) + wall_density(x[i], h, rho0, walls, hb, slope, height, True)
         if s == 0:  # step 5 takes the maxima of |v|, |a|, ρ and neighbours anew
             stats[0], stats[1], stats[2], stats[3] = 0.0, 0.0, 0.0, 0.0
     for colour in ti.static(range(2)):
@@ -262,7 +272,7 @@ def wcsph_substep(x: ti.types.ndarray(), v: ti.types.ndarray(), kind: ti.types.n
         q_i = tait_pressure(rho_i, rho0, sound_speed) / rho_i ** 2
         pressure[s] = q_i
         acc[s] = gravity_on(kind[i], gx, gy, foam_weight) + wall_pressure_acceleration(
-            q_i, wall_density_gradient(x_sorted[s], h, rho0, walls, hb, slope, height))
+            q_i, wall_density_gradient(x_sorted[s], h, rho0, walls, hb, slope, height, True))
     for colour in ti.static(range(2)):
         ti.loop_config(block_dim=1)
         for c in range((nx + 1 - colour) // 2):
@@ -380,7 +390,7 @@ def pbf_density_lambda(i, xi, x_pred: ti.template(), nbr: ti.template(), nbr_cou
     C_i = max(ρ_i/ρ0 - 1, 0) (Macklin & Müller, eq. 11) over the substep's neighbour list, and
     ∇_i C_i; ∇_j C_i = -(m/ρ0) ``gradient``(x_i - x_j, h), the kernel gradient of the solver
     (pbf: spiky_gradient, pbf_gs: poly6_gradient)."""
-    rho_i, grad_i = wall_density_and_gradient(xi, h, rho0, walls, hb, slope, height)
+    rho_i, grad_i = wall_density_and_gradient(xi, h, rho0, walls, hb, slope, height, False)
     rho_i += m * poly6(0.0, h)
     grad_i /= rho0
     sum_grad2 = 0.0
@@ -432,7 +442,7 @@ def pbf_project(x_pred: ti.types.ndarray(), birth: ti.types.ndarray(), pouring: 
         xi = x_pred[i]
         if is_active(birth, pouring, i, t):
             lam_i = lam[i]
-            dx = lam_i * wall_density_gradient(xi, h, rho0, walls, hb, slope, height) / rho0
+            dx = lam_i * wall_density_gradient(xi, h, rho0, walls, hb, slope, height, False) / rho0
             for n in range(ti.min(nbr_count[i], nbr.shape[1])):
                 j = nbr[i, n]
                 dx += m / rho0 * (lam_i + lam[j]) * spiky_gradient(xi - x_pred[j], h)
@@ -632,16 +642,17 @@ def measure_terms(x: ti.types.ndarray(), v: ti.types.ndarray(),
                   x0: float, y0: float, nx: int, ny: int,
                   rho: ti.types.ndarray(), out: ti.types.ndarray(),
                   gx: float, gy: float, m: float, h: float, rho0: float, sound_speed: float,
-                  walls: ti.template(), hb: float, slope: float, height: float):
+                  walls: ti.template(), hb: float, slope: float, height: float, wendland: ti.template()):
     """Per particle: kinetic ½ m v², potential -m g·x, internal m e(ρ), compression
-    max(ρ/ρ0 - 1, 0), neighbour count, outside the glass (1/0), active (1/0)."""
+    max(ρ/ρ0 - 1, 0), neighbour count, outside the glass (1/0), active (1/0); ρ summed with the
+    solver's kernel and its share of the glass: Wendland C2 for WCSPH (``wendland``), else poly6."""
     for s in order:  # cell by cell: neighbours shared by consecutive particles stay in cache
         i = order[s]
         for q in ti.static(range(7)):
             out[i, q] = 0.0
         if is_active(birth, pouring, i, t):
             xi = x[i]
-            rho_i = wall_density(xi, h, rho0, walls, hb, slope, height)
+            rho_i = wall_density(xi, h, rho0, walls, hb, slope, height, wendland)
             count = 0
             a0, a1, b0, b1 = cell_window(xi, x0, y0, h, nx, ny)
             for a in range(a0, a1):
@@ -651,7 +662,10 @@ def measure_terms(x: ti.types.ndarray(), v: ti.types.ndarray(),
                         j = order[k]
                         r = xi - x[j]
                         r2 = r.dot(r)
-                        rho_i += m * poly6(r2, h)
+                        if ti.static(wendland):
+                            rho_i += m * wendland_c2(r2, h)
+                        else:
+                            rho_i += m * poly6(r2, h)
                         if j != i and r2 < h * h:
                             count += 1
             rho[i] = rho_i
@@ -698,8 +712,10 @@ def liquid_field(x: ti.types.ndarray(), kind: ti.types.ndarray(),
 @ti.kernel
 def evaluate_kernels(r: ti.types.ndarray(), h: float, values: ti.types.ndarray(),
                      gradients: ti.types.ndarray()):
-    """W and ∇W of poly6, spiky and viscosity, and Φ, Φ' of the wall (for r[i, 0] as d), at
-    points r (N, 2): for the tests and the README's plots."""
+    """W and ∇W of poly6, spiky, viscosity and Wendland C2, and Φ, Φ' of the wall for poly6 and
+    Wendland C2 (for r[i, 0] as d), at points r (N, 2): for the tests and the README's plots.
+    values: poly6, spiky, viscosity, Φ_poly6, ∇²W_visc, W_C2, Φ_C2; gradients: poly6, spiky,
+    viscosity, (Φ'_poly6, 0), ∇W_C2, (Φ'_C2, 0)."""
     for i in range(r.shape[0]):
         ri = vec2(r[i, 0], r[i, 1])
         r2 = ri.dot(ri)
@@ -715,3 +731,10 @@ def evaluate_kernels(r: ti.types.ndarray(), h: float, values: ti.types.ndarray()
             gradients[i, 2, d] = g2[d]
         gradients[i, 3, 0] = wall_fraction_slope(r[i, 0], h)
         gradients[i, 3, 1] = 0.0
+        values[i, 5] = wendland_c2(r2, h)
+        values[i, 6] = wendland_wall_fraction(r[i, 0], h)
+        g3 = wendland_c2_gradient(ri, h)
+        for d in ti.static(range(2)):
+            gradients[i, 4, d] = g3[d]
+        gradients[i, 5, 0] = wendland_wall_fraction_slope(r[i, 0], h)
+        gradients[i, 5, 1] = 0.0
