@@ -24,10 +24,12 @@ def test_untouched_stubs_get_zero_with_their_hints():
     assert "TINY * TINY < r2" in feedback(report, "spiky")
 
 
+# A wrong poly6 breaks the densities of the lattice (pbf_gs's) and of the position-based solvers,
+# not the still column's: WCSPH sums its density with Wendland C2.
 @pytest.mark.parametrize("name, expected_lost, symptoms", [
-    ("unnormalised_kernel", {"poly6", REST, HYDROSTATIC, POSITION_BASED},
+    ("unnormalised_kernel", {"poly6", REST, POSITION_BASED},
      ["is the normalisation missing?", "× ρ0 at rest: is the kernel's normalisation missing?"]),
-    ("kernel_3d_constant", {"poly6", REST, HYDROSTATIC, POSITION_BASED},
+    ("kernel_3d_constant", {"poly6", REST, POSITION_BASED},
      ["a 3D constant (h⁹ in its denominator) in a 2D kernel?",
       "× ρ0 at rest: is the kernel's normalisation missing? It goes as 1/h"]),
     ("flipped_pressure", {"pressure_acceleration", HYDROSTATIC},

@@ -16,6 +16,8 @@ import taichi as ti
 import sandbox
 from sandbox.exercise import todo
 
+from lessons.sph_beer.kernels import wendland_c2_gradient  # noqa: F401  (the lesson's, for exercise 5)
+
 vec2 = sandbox.vec2
 
 #: r below this (metres) counts as zero where a direction r̂ is needed (coincident particles).
@@ -41,8 +43,8 @@ def poly6_gradient(r, h: float):
 
         ∇W(r) = -24/(π h⁸) (h² - |r|²)² r   for |r| < h,   0 otherwise
 
-    (differentiate exercise 1: d/dr (h² - r²)³ = -6 r (h² - r²)²). WCSPH's pressure force and the
-    Gauss-Seidel PBF use it. Returns a vec2."""
+    (differentiate exercise 1: d/dr (h² - r²)³ = -6 r (h² - r²)²). The Gauss-Seidel PBF uses it.
+    Returns a vec2."""
     todo("r2 = r.dot(r); inside the support return -24.0 / (math.pi * h ** 8) * (h * h - r2) ** 2 * r")
     return r
 
@@ -78,10 +80,13 @@ def pressure_acceleration(m: float, q_i: float, q_j: float, r, h: float):
     """Exercise 5. The acceleration of particle i by the pressure of its neighbour j, with
     q = p/ρ² per particle and r = x_i - x_j (the symmetric SPH pressure force per unit mass):
 
-        a_ij = -m (p_i/ρ_i² + p_j/ρ_j²) ∇W(r) = -m (q_i + q_j) ∇W_poly6(r)
+        a_ij = -m (p_i/ρ_i² + p_j/ρ_j²) ∇W(r) = -m (q_i + q_j) ∇W_C2(r)
 
-    Use your poly6_gradient. Pressure pushes particles APART: ∇W(r) points from i towards j
+    ∇W is the gradient of the kernel WCSPH sums its density with, Wendland C2 (the lesson's
+    ``wendland_c2_gradient``, imported above; README): the same kernel, so the force conserves
+    energy, and not poly6, whose gradient peaks outside the nearest neighbour and draws the
+    particles into pairs. Pressure pushes particles APART: ∇W(r) points from i towards j
     (W falls with distance), so -∇W points away from j. Symmetric in i and j, so a_ij = -a_ji
     and Σ m a conserves momentum. Returns a vec2."""
-    todo("return -m * (q_i + q_j) * poly6_gradient(r, h)")
+    todo("return -m * (q_i + q_j) * wendland_c2_gradient(r, h)")
     return r

@@ -113,7 +113,7 @@ def _pressure_hint(got, want, c):
     ok = np.abs(want).max(axis=1) > 0
     if ok.any() and np.allclose(got[ok], -want[ok], rtol=1e-9):
         return " — every result has the wrong sign: pressure would pull the particles together, not push them apart"
-    return " (it uses your poly6_gradient: if that check fails, fix it first)"
+    return " (it is -m (q_i + q_j) times the lesson's wendland_c2_gradient, WCSPH's kernel)"
 
 
 # -- scene checks ----------------------------------------------------------------------------------
@@ -129,8 +129,9 @@ def _reference_density(scene):
 
 
 def _rest_lattice_density(sub, spacing_scale):
-    """ρ/ρ0 in the interior of a 24 × 24 lattice at the rest spacing Δx, with the student's poly6."""
-    scene = load_with("sph_beer", sub, "still", walls=False, gravity=0.0, n_particles=24 * 24,
+    """ρ/ρ0 in the interior of a 24 × 24 lattice at the rest spacing Δx, with the student's poly6
+    (pbf_gs's density: WCSPH sums it with Wendland C2)."""
+    scene = load_with("sph_beer", sub, "still", solver="pbf_gs", walls=False, gravity=0.0, n_particles=24 * 24,
                       glass_bottom=0.3 * spacing_scale, glass_top=0.3 * spacing_scale,
                       glass_height=0.4 * spacing_scale)
     dx = scene.spacing
@@ -168,28 +169,33 @@ def _density_at_rest(scene):
 
 def check_hydrostatic(sub):
     """The still column (WCSPH, fixed dt = 0.3 h/c_s) settles: ∫ p dA is ρ0 g W D²/2 within 5%,
-    and nothing clumps (the reference density of 95% of the particles stays below 1.05 ρ0)."""
+    averaged over frames 12-24 sampled five times a frame (its acoustic period 4 D/c_s is about a
+    frame: once a frame would alias the ringing), and nothing clumps (the reference density of 95%
+    of the particles stays below 1.05 ρ0)."""
     probe = load_with("sph_beer", sub, "still")
     dt = 0.3 * probe.support / probe.p.sound_speed
     wrong = _density_at_rest(probe)
     if wrong:
         return 0.0, wrong
-    scene = load_with("sph_beer", sub, "still", adaptive=False, dt=dt)
-    ratios, clumped = [], 0.0
-    for frame in range(24):
+    samples = 5
+    scene = load_with("sph_beer", sub, "still", adaptive=False, dt=dt, frame_time=probe.p.frame_time / samples)
+    ratios = []
+    for step in range(24 * samples):
         # Unguarded (a wrong formula is diagnosed, not just stopped), and not sandbox's advance():
         # its metrics() would overwrite scene.rho, the solver's densities that the ratio uses.
         scene.step(checked=False)
         st = scene.state()
+        frame = step // samples
         if not np.isfinite(st["x"]).all():
             return 0.0, f"the column's positions became NaN or infinite after {frame + 1} frames"
-        rho = _reference_density(scene) / scene.p.rest_density
-        clumped = max(clumped, float(np.mean(rho > 1.05)))
+        if step % samples == samples - 1:
+            rho = _reference_density(scene) / scene.p.rest_density
+            clumped = float(np.mean(rho > 1.05))
+            if clumped > 0.05:  # decided: a clumping column costs ever more neighbours a step
+                return 0.0, (f"the fluid clumps: {100 * clumped:.0f}% of the column is packed above 1.05 ρ0 — "
+                             "does the pressure force pull the particles together (its sign)?")
         if frame >= 12:  # past the first sloshes of the start
             ratios.append(_hydrostatic_ratio(scene, st["rho"]))
-    if clumped > 0.05:
-        return 0.0, (f"the fluid clumps: {100 * clumped:.0f}% of the column is packed above 1.05 ρ0 — "
-                     "does the pressure force pull the particles together (its sign)?")
     ratio = float(np.mean(ratios))
     if abs(ratio - 1.0) > 0.05:
         return 0.0, f"the column's pressure is {ratio:.3g}× the hydrostatic ρ0 g d: check the equation of state"
@@ -238,7 +244,8 @@ def check_position_based(sub):
     notes = []
     score = 0.0
     for solver, substeps in (("pbf", 16), ("pbf_gs", 8)):
-        scene = load_with("sph_beer", sub, "still", solver=solver, iterations=4, substeps=substeps)
+        scene = load_with("sph_beer", sub, "still", solver=solver, iterations=4, substeps=substeps,
+                          n_particles=1200, h=2.5)  # their resolution, not the WCSPH preset's
         wrong = _density_at_rest(scene)
         if wrong:
             return 0.0, wrong
