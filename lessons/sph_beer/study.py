@@ -31,8 +31,8 @@ def study(quick=False):
     return Study(
         lesson="sph_beer",
         title="sph_beer: density error against run time (dam break)",
-        error_measure=("density.mean_rel_error, the mean over particles of max(ρ/ρ0 - 1, 0) (ρ by poly6 "
-                       f"summation with the glass's share) after {frames / 30:.2g} s of the dam break."),
+        error_measure=("density.mean_rel_error, the mean over particles of max(ρ/ρ0 - 1, 0) (ρ summed with "
+                       f"the solver's kernel, WCSPH's Wendland C2 or poly6, with the glass's share) after {frames / 30:.2g} s of the dam break."),
         cases=cases,
         error=density_error,
         notes=["WCSPH's error falls as c_s rises (about v²/c_s²) at a cost ~ c_s; the CFL number barely "
