@@ -299,13 +299,23 @@ def test_double_density_relaxation_holds_the_shaken_beer():
 
 
 def test_the_foam_head_stays_on_the_beer_while_sloshed():
+    # Foam is lighter than beer, not lighter than air: thrown up by the slosh it falls back onto the
+    # beer. Measured: at most 1.3% of the foam is ever farther than 3 h from the beer; with foam
+    # falling at w g in the air (the old g_foam = (w - c) g) a third of it drifted above the beer.
+    from scipy.spatial import cKDTree
     scene = sandbox.load("sph_beer", "default", n_particles=1500, bubbles=0, foam_life=1e6)
-    scene.run(30)
-    x, kind = scene.state()["x"], scene.state()["kind"]
-    gx, gy = scene.gravity_vector(scene.time)
-    height = x @ -np.array([gx, gy]) / scene.p.gravity  # along -g: "up" in the tilted glass
-    foam, beer = height[kind == 1], height[kind == 0]
-    assert foam.size and np.median(foam) > np.quantile(beer, 0.9)
+    adrift = []
+    for frame in range(60):
+        scene.step()
+        x, kind = scene.state()["x"], scene.state()["kind"]
+        distance, _ = cKDTree(x[kind == 0]).query(x[kind == 1])
+        adrift.append(np.mean(distance > 3 * scene.support))
+        if frame == 29:
+            gx, gy = scene.gravity_vector(scene.time)
+            height = x @ -np.array([gx, gy]) / scene.p.gravity  # along -g: "up" in the tilted glass
+            foam, beer = height[kind == 1], height[kind == 0]
+            assert foam.size and np.median(foam) > np.quantile(beer, 0.9)  # a head, on top
+    assert max(adrift) < 0.05
 
 
 # -- the guard at the CFL limit ---------------------------------------------------------------------------

@@ -112,11 +112,13 @@ def gravity_on(kind, gx: float, gy: float, foam_weight: float):
 
 @ti.func
 def buoyant_gravity(gx: float, gy: float, foam_weight: float, submerged: float):
-    """g_foam = (w - c) g for the position-based solvers, c the beer fraction around the foam: a
-    submerged bubble of foam (c ~ 1) rises at (1 - w) g, foam above the beer (c ~ 0) settles at w g,
-    and it floats where c = w, on the beer. (Their equal-mass projections push a light particle no
-    harder than a heavy one, so buoyancy must be put in; WCSPH gets it from the pressure.)"""
-    return (foam_weight - submerged) * vec2(gx, gy)
+    """g_foam = (1 - c/w) g for the position-based solvers (Archimedes): foam of density w ρ0 where
+    a fraction c of its surroundings is beer is pushed up by c ρ0 g per unit volume and pulled down
+    by w ρ0 g. In the air (c ~ 0) it falls like everything else; submerged (c ~ 1) it rises at
+    (1/w - 1) g; it floats where c = w, on the beer. (Their equal-mass projections push a light
+    particle no harder than a heavy one, so buoyancy must be put in; WCSPH gets it from the
+    pressure.)"""
+    return (1.0 - submerged / foam_weight) * vec2(gx, gy)
 
 
 @ti.func
