@@ -513,8 +513,14 @@ class BeerGlass(sandbox.Scene):
         return f"CFL number dt·(c + v_max)/h = {courant:.3g} {sign} {CFL_LIMIT} (Becker & Teschner)"
 
     def energy_scale(self):
-        """M g H: the energy of lifting all the beer by the glass's height."""
-        return self.mass * self.p.n_particles * max(self.p.gravity, 1e-3) * self.p.glass_height
+        """M (g H + u²/2): the energy of lifting all the beer by the glass's height, plus what the
+        sloshing tilt can give it: tilted by θ for half a period T/2, gravity's pull along the glass
+        accelerates the beer to u = g sin θ T/2 (the tilt does work on the beer; without it the
+        shaken glass would be stopped for the energy it is driven to)."""
+        p = self.p
+        g = max(p.gravity, 1e-3)
+        u = g * math.sin(min(p.slosh, math.pi / 2)) * p.slosh_period / 2
+        return self.mass * p.n_particles * (g * p.glass_height + u * u / 2)
 
     def state(self):
         s = {"x": self.x.to_numpy(), "v": self.v.to_numpy(), "kind": self.kind.to_numpy(),
