@@ -316,7 +316,8 @@ class BeerGlass(sandbox.Scene):
         # The first substep's limits: the initial speeds and densities (a compressed start is stiff).
         self.measure()
         speed = np.linalg.norm(v, axis=1).max() if len(v) else 0.0
-        self.stats.from_numpy(np.array([speed, 0.0, self.rho.to_numpy().max(), 0.0], f))
+        self.maxima = (float(speed), 0.0, float(self.rho.to_numpy().max()), 0.0)
+        self.stats.from_numpy(np.array(self.maxima, f))
 
     # -- the pieces of a substep ---------------------------------------------------------------------
     def gravity_vector(self, t):
@@ -355,7 +356,7 @@ class BeerGlass(sandbox.Scene):
         dt = min(λ h/(c + v_max), 0.25 sqrt(h/a_max), 0.125 h² ρ0/μ), where c = c_s (ρ_max/ρ0)³ is
         the Tait sound speed at the densest particle (c² = dp/dρ), c_s at rest."""
         p = self.p
-        v_max, a_max, rho_max = (float(s) for s in self.stats.to_numpy()[:3])
+        v_max, a_max, rho_max, _ = self.maxima
         h = self.support
         limit = p.cfl * h / (self.sound_speed_at(rho_max) + v_max)
         if a_max > 0:
@@ -371,13 +372,14 @@ class BeerGlass(sandbox.Scene):
     def wcsph_substep(self, dt):
         p = self.p
         gx, gy = self.gravity_vector(self.time)
-        solvers.wcsph_substep(self.x, self.v, self.kind, *self.active(), self.cell_count, *self.grid(),
-                              self.neighbour_list, self.neighbour_count, self.rho, self.rho_sorted,
-                              self.pressure, self.x_next, self.v_next, self.acceleration, self.stats,
-                              self.decay_at, self.has_foam,
-                              dt, gx, gy, p.foam_weight, self.mass, self.support, p.rest_density,
-                              p.sound_speed, p.viscosity, self.margin, *self.glass(), *self.drag())
-        most = int(self.stats.to_numpy()[3])
+        maxima = solvers.wcsph_substep(self.x, self.v, self.kind, *self.active(), self.cell_count, *self.grid(),
+                                       self.neighbour_list, self.neighbour_count, self.rho, self.rho_sorted,
+                                       self.pressure, self.x_next, self.v_next, self.acceleration, self.stats,
+                                       self.decay_at, self.has_foam,
+                                       dt, gx, gy, p.foam_weight, self.mass, self.support, p.rest_density,
+                                       p.sound_speed, p.viscosity, self.margin, *self.glass(), *self.drag())
+        self.maxima = tuple(float(value) for value in maxima)
+        most = int(self.maxima[3])
         if most > self.neighbour_list.shape[1]:  # gathered from the cells this time; room for next
             self.grow_neighbour_list(most)
 
@@ -507,7 +509,7 @@ class BeerGlass(sandbox.Scene):
     def stability_limit(self):
         if self.p.solver != "wcsph":
             return None
-        v_max, _, rho_max = (float(s) for s in self.stats.to_numpy()[:3])
+        v_max, _, rho_max, _ = self.maxima
         courant = self.last_dt * (self.sound_speed_at(rho_max) + v_max) / self.support
         sign = ">" if courant > CFL_LIMIT else "<="
         return f"CFL number dt·(c + v_max)/h = {courant:.3g} {sign} {CFL_LIMIT} (Becker & Teschner)"

@@ -5,7 +5,10 @@ of the position-based solvers loop over particles and gather over neighbours (th
 the grid in neighbours.py), and every parallel update that reads neighbours writes into a second
 buffer (Jacobi); their Gauss-Seidel sweeps and WCSPH's pair loops, which write to both particles
 of a pair, give each thread whole columns of cells, coloured so that no two threads of one pass
-reach the same particle, and add up every sum in a fixed order.
+reach the same particle, and add up every sum in a fixed order. (Taichi's CPU backend hands a
+parallel loop to its threads at least 512 iterations at a time, so a loop over the ~60-120 columns
+runs on one thread there. Measured: giving each column a task of its own did not speed up the
+two cores of our CI machine; on a GPU, or many cores, the columns run at once.)
 
     wcsph   (Becker & Teschner 2007)  density -> Tait pressure -> forces -> symplectic Euler
     pbf     (Macklin & Müller 2013)   predict -> Jacobi iterations [λ_i; Δx_i] -> v = (x* - x)/dt -> XSPH
@@ -217,7 +220,8 @@ def wcsph_substep(x: ti.types.ndarray(), v: ti.types.ndarray(), kind: ti.types.n
                   stats: ti.types.ndarray(), decay_at: ti.types.ndarray(), foam: ti.template(),
                   dt: float, gx: float, gy: float, foam_weight: float, m: float, h: float, rho0: float,
                   sound_speed: float, mu: float, margin: float, walls: ti.template(), hb: float,
-                  slope: float, height: float, drag_index: int, drag_x: float, drag_y: float):
+                  slope: float, height: float, drag_index: int, drag_x: float,
+                  drag_y: float) -> ti.types.vector(4, float):
     """One WCSPH substep in one launch, each pair of neighbours evaluated once (Newton's third law):
 
     1. the grid, and copies of x and v in its order (slot s holds particle order[s]: a column of
@@ -235,7 +239,8 @@ def wcsph_substep(x: ti.types.ndarray(), v: ti.types.ndarray(), kind: ti.types.n
     on any number of threads. (The updates are written a = a + b: Taichi turns += on an array into
     an atomic, which the colouring makes unnecessary and which doubles the cost of the pass.) A slot
     with more later neighbours than the list holds finds them in the cells again in step 4
-    (stats[3] reports the most, and the scene makes the list longer)."""
+    (stats[3] reports the most, and the scene makes the list longer). Returns the maxima in stats
+    (a kernel's return is ~7x cheaper than reading the array back afterwards)."""
     sort_into_cells(x, birth, pouring, t, cell_count, cell_start, order, x0, y0, h, nx, ny)
     for s in order:
         i = order[s]
@@ -244,7 +249,6 @@ def wcsph_substep(x: ti.types.ndarray(), v: ti.types.ndarray(), kind: ti.types.n
         if s == 0:  # step 5 takes the maxima of |v|, |a|, ρ and neighbours anew
             stats[0], stats[1], stats[2], stats[3] = 0.0, 0.0, 0.0, 0.0
     for colour in ti.static(range(2)):
-        ti.loop_config(block_dim=1)
         for c in range((nx + 1 - colour) // 2):
             a = 2 * c + colour
             column_end = cell_start[(a + 1) * ny]
@@ -276,7 +280,6 @@ def wcsph_substep(x: ti.types.ndarray(), v: ti.types.ndarray(), kind: ti.types.n
         acc[s] = gravity_on(kind[i], gx, gy, foam_weight) + wall_pressure_acceleration(
             q_i, wall_density_gradient(x_sorted[s], h, rho0, walls, hb, slope, height, True))
     for colour in ti.static(range(2)):
-        ti.loop_config(block_dim=1)
         for c in range((nx + 1 - colour) // 2):
             a = 2 * c + colour
             for s in range(cell_start[a * ny], cell_start[(a + 1) * ny]):
@@ -316,6 +319,7 @@ def wcsph_substep(x: ti.types.ndarray(), v: ti.types.ndarray(), kind: ti.types.n
                 if kind[i] == FOAM and t + dt >= decay_at[i]:
                     kind[i] = BEER  # the foam collapses back into beer
         x[i], v[i] = xi, vi
+    return ti.Vector([stats[0], stats[1], stats[2], stats[3]])
 
 
 # -- position-based solvers (shared steps) ------------------------------------------------------------
@@ -491,7 +495,6 @@ def pbf_sweep(x_pred: ti.types.ndarray(), cell_start: ti.types.ndarray(), order:
     result does not depend on the threads. Every other sweep runs backwards (top to bottom, the
     passes 2, 1, 0: symmetric Gauss-Seidel)."""
     for p in ti.static(range(3)):
-        ti.loop_config(block_dim=1)
         for a in range(nx):
             if a % 3 == (2 - p if backwards else p):
                 first, last = cell_start[a * ny], cell_start[a * ny + ny]  # the column, bottom to top
@@ -563,7 +566,6 @@ def ddr_sweep(x_pred: ti.types.ndarray(), cell_start: ti.types.ndarray(), order:
     """One sweep of double density relaxation in pbf_sweep's order: columns of cells bottom to top,
     columns three apart in parallel (each relaxation moves only i and its listed neighbours)."""
     for p in ti.static(range(3)):
-        ti.loop_config(block_dim=1)
         for a in range(nx):
             if a % 3 == (2 - p if backwards else p):
                 first, last = cell_start[a * ny], cell_start[a * ny + ny]
