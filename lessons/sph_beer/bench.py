@@ -13,8 +13,17 @@ from sandbox.bench import figure, median_seconds
 WCSPH_SIZES = (20_000, 80_000)
 
 
+#: Substeps run before timing: enough to compile and to leave the start lattice (a whole frame at
+#: 80,000 particles is ~1,000 substeps, 15 s of the bench for nothing).
+WARM_UP_SUBSTEPS = 20
+
+
 def wcsph_scene(n):
-    return sandbox.load("sph_beer", "dam_break", n_particles=n)
+    """The dam break of n particles, warmed up by WARM_UP_SUBSTEPS at its CFL step."""
+    scene = sandbox.load("sph_beer", "dam_break", n_particles=n)
+    for _ in range(WARM_UP_SUBSTEPS):
+        scene.wcsph_substep(scene.wcsph_limit())
+    return scene
 
 
 def seconds_per_substep(scene, substeps):
@@ -139,9 +148,9 @@ def bench(quick=False):
     figures = []
     note = "median; the 2-core machine is shared, so figures are noisy"
     per_substep = {}
+    scenes = {}
     for n in WCSPH_SIZES:
-        scene = wcsph_scene(n)
-        scene.run_unchecked(1)
+        scene = scenes[n] = wcsph_scene(n)
         per_substep[n] = seconds_per_substep(scene, 5 if quick else 20)
         figures.append(figure(f"wcsph dam_break, {scene.p.n_particles} particles", n / per_substep[n],
                               "particle-substeps/s", note + ("; target ≥ 2,000,000" if n == 20_000 else "")))
@@ -157,8 +166,7 @@ def bench(quick=False):
                           f"{glass.p.substeps} substeps x {glass.p.iterations} sweeps)",
                           1.0 / glass_frame, "frames of 1/30 s per wall s", note + "; real time ≥ 30"))
 
-    scene = wcsph_scene(small)
-    scene.run_unchecked(1)
+    scene = scenes[small]
     dt = scene.wcsph_limit()
     x = scene.x.to_numpy().astype(np.float64)
     v = scene.v.to_numpy().astype(np.float64)
