@@ -125,7 +125,11 @@ class BeerGlass(sandbox.Scene):
         "compressed": dict(solver="wcsph", compression=3.0, fill=0.5, n_particles=1500,
                            glass_bottom=0.3, glass_top=0.4, glass_height=0.5, sound_speed=25.0),
         "shake": dict(foam=0.14, slosh=0.9, slosh_period=1.5, bubbles=30),
-        "large": dict(n_particles=80_000, foam=0.14, slosh=0.3, bubbles=200, bubble_radius=0.008),
+        # 16 substeps: with 3.7x the rows of the default glass, 4 substeps x 2 sweeps let the settling
+        # beer crush to 2.5x the rest density (measured, mean compression) and spray back up; 16 hold it
+        # under 0.35 on the way down and under 1% settled, as 4 do for the default glass.
+        "large": dict(n_particles=80_000, substeps=16, foam=0.14, slosh=0.3, bubbles=200,
+                      bubble_radius=0.008),
     }
     PRESET_DOCS = {
         "default": "a glass of beer with a foam head and bubbles, sloshed back and forth (PBF)",
@@ -134,7 +138,7 @@ class BeerGlass(sandbox.Scene):
         "still": "a column at rest in a box: hydrostatic pressure p = ρ0 g d (WCSPH)",
         "compressed": "particles placed at 3× the rest density: must relax without leaking (WCSPH)",
         "shake": "violent tilting, ±0.9 rad every 1.5 s: no particle may leave (PBF)",
-        "large": "the default glass with 80,000 particles (PBF)",
+        "large": "the default glass with 80,000 particles (PBF, 16 substeps a frame)",
     }
     METRICS = {
         "time": "simulated seconds",
@@ -153,9 +157,9 @@ class BeerGlass(sandbox.Scene):
     #: Far too heavy for the quick report's 24 frames: the compressed start's CFL step is ~1/800 of a
     #: frame (c = c_s (ρ/ρ0)³), and the large glass has 80,000 particles.
     REPORT_QUICK_SKIP = {"compressed", "large"}
-    #: The gallery's frames for those two, 20-30 s each (measured 1.7 and 1.9 s a frame at 320 px on
-    #: the shared 2 cores): the compressed beer has relaxed after four frames.
-    GALLERY_FRAMES = {"compressed": 12, "large": 8}
+    #: The gallery's frames for those two, ~7 and ~35 s (measured 0.2 and 1.1 s a frame at 320 px on
+    #: the 2 cores): the compressed beer has relaxed after four frames.
+    GALLERY_FRAMES = {"compressed": 30, "large": 30}
 
     # -- parameters ---------------------------------------------------------------------------
     def validate(self, p):
