@@ -40,16 +40,15 @@ def sorts_after(x: ti.template(), i, j):
 @ti.func
 def sort_into_cells(x: ti.template(), birth: ti.template(), pouring: ti.template(), t: float,
                     cell_count: ti.template(), cell_start: ti.template(), order: ti.template(),
-                    x0: float, y0: float, h: float, nx: int, ny: int):
+                    slot_column: ti.template(), x0: float, y0: float, h: float, nx: int, ny: int):
     """Counting sort of the particles into cells: cell c holds order[cell_start[c] :
     cell_start[c + 1]], from the bottom up (by height, then index; so a whole column of cells is
-    sorted by height). Particles not yet poured go to an extra last
-    cell that no neighbour window visits, so ``order`` is a permutation of all particles: the
-    kernels loop over it, and particles of one cell, sharing their neighbours, run together.
-    Five loops, to be called at the top level of a kernel (build_grid, or a solver's substep)."""
-    for c in cell_count:
-        cell_count[c] = 0
-    for i in x:
+    sorted by height), and slot_column[s] is the column of cells that slot s lies in. Particles
+    not yet poured go to an extra last cell (column nx) that no neighbour window visits, so
+    ``order`` is a permutation of all particles: the kernels loop over it, and particles of one
+    cell, sharing their neighbours, run together. Four loops, to be called at the top level of a
+    kernel (build_grid, or a solver's substep)."""
+    for i in x:  # cell_count is zero here: a new array, or the last sort's last loop cleared it
         ti.atomic_add(cell_count[cell_index(x[i], birth, pouring, t, i, x0, y0, h, nx, ny)], 1)
     ti.loop_config(serialize=True)
     for c in range(nx * ny + 1):
@@ -68,6 +67,25 @@ def sort_into_cells(x: ti.template(), birth: ti.template(), pouring: ti.template
                 order[m + 1] = order[m]
                 m -= 1
             order[m + 1] = item
+        for k in range(first, last):
+            slot_column[k] = c // ny
+        cell_count[c] = 0
+
+
+@ti.func
+def column_head(s, slot_column: ti.template(), colours: ti.template(), colour, nx: int):
+    """The column of cells a if slot s is its first slot and a ≡ colour (mod colours), else -1.
+
+    The solvers that walk whole columns (two columns of one colour never touch the same
+    particle) loop over the slots and walk each column from its first slot. Taichi's CPU backend
+    gives each thread one equal run of a loop's iterations (and a loop of fewer than 1,024 to one
+    thread): a loop over the slots hands the columns out by the particles in them, where a loop
+    over the columns would give one thread all the beer of a dam break, in the left of the box."""
+    a = slot_column[s]
+    head = -1
+    if a < nx and a % colours == colour and (s == 0 or slot_column[s - 1] != a):
+        head = a
+    return head
 
 
 @ti.func
@@ -87,20 +105,23 @@ def later_windows(x_s, cell_start: ti.template(), s, x0: float, y0: float, h: fl
 @ti.kernel
 def build_grid(x: ti.types.ndarray(), birth: ti.types.ndarray(), pouring: ti.template(), t: float,
                cell_count: ti.types.ndarray(), cell_start: ti.types.ndarray(),
-               order: ti.types.ndarray(), x0: float, y0: float, h: float, nx: int, ny: int):
+               order: ti.types.ndarray(), slot_column: ti.types.ndarray(), x0: float, y0: float, h: float,
+               nx: int, ny: int):
     """The grid of cells for x (sort_into_cells)."""
-    sort_into_cells(x, birth, pouring, t, cell_count, cell_start, order, x0, y0, h, nx, ny)
+    sort_into_cells(x, birth, pouring, t, cell_count, cell_start, order, slot_column, x0, y0, h, nx, ny)
 
 
 @ti.kernel
 def list_neighbours(x: ti.types.ndarray(), birth: ti.types.ndarray(), pouring: ti.template(), t: float,
                     cell_start: ti.types.ndarray(), order: ti.types.ndarray(),
                     x0: float, y0: float, h: float, nx: int, ny: int,
-                    out: ti.types.ndarray(), count: ti.types.ndarray()):
+                    out: ti.types.ndarray(), count: ti.types.ndarray()) -> int:
     """For each active particle i, the particles j != i with |x_i - x_j| < h, in gather order
     (out[i, :count[i]], at most out.shape[1]; count may exceed it): what the position-based
     solvers loop over, listed once a substep as Macklin & Müller do. The 3 cells of a column
-    in the window are contiguous in the sort, so a column of the window is one loop."""
+    in the window are contiguous in the sort, so a column of the window is one loop. Returns the
+    most neighbours a particle has (a kernel's return is cheaper than reading count back)."""
+    most = 0
     for s in order:  # cell by cell: neighbours shared by consecutive particles stay in cache
         i = order[s]
         n = 0
@@ -118,3 +139,5 @@ def list_neighbours(x: ti.types.ndarray(), birth: ti.types.ndarray(), pouring: t
                                 out[i, n] = j
                             n += 1
         count[i] = n
+        ti.atomic_max(most, n)
+    return most

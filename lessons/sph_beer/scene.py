@@ -238,6 +238,7 @@ class BeerGlass(sandbox.Scene):
         self.cell_count = self.array("cell_count", self.nx * self.ny + 1, "int")
         self.cell_start = self.array("cell_start", self.nx * self.ny + 2, "int")
         self.order = self.array("order", n, "int")
+        self.slot_column = self.array("slot_column", n, "int")
         self.terms = self.array("terms", (n, 7))
         if p.bubbles:
             self.bubble_x = self.array("bubble_x", p.bubbles, "vec2")
@@ -350,7 +351,8 @@ class BeerGlass(sandbox.Scene):
 
     def rebuild_grid(self, x):
         neighbours.build_grid(x, *self.active(), self.cell_count, self.cell_start, self.order,
-                              self.grid_origin[0], self.grid_origin[1], self.support, self.nx, self.ny)
+                              self.slot_column, self.grid_origin[0], self.grid_origin[1], self.support,
+                              self.nx, self.ny)
 
     def drag(self):
         return (self.drag_index, float(self.drag_target[0]), float(self.drag_target[1]))
@@ -376,7 +378,9 @@ class BeerGlass(sandbox.Scene):
     def wcsph_substep(self, dt):
         p = self.p
         gx, gy = self.gravity_vector(self.time)
-        maxima = solvers.wcsph_substep(self.x, self.v, self.kind, *self.active(), self.cell_count, *self.grid(),
+        maxima = solvers.wcsph_substep(self.x, self.v, self.kind, *self.active(), self.cell_count,
+                                       self.cell_start, self.order, self.slot_column, self.grid_origin[0],
+                                       self.grid_origin[1], self.nx, self.ny,
                                        self.neighbour_list, self.neighbour_count, self.rho, self.rho_sorted,
                                        self.pressure, self.x_next, self.v_next, self.acceleration, self.stats,
                                        self.decay_at, self.has_foam,
@@ -406,10 +410,9 @@ class BeerGlass(sandbox.Scene):
         position-based solvers list them once a substep and every iteration loops over the list.
         The list grows (and is made again) if a particle has more neighbours than it holds."""
         while True:
-            neighbours.list_neighbours(x, *self.active(), self.cell_start, self.order, self.grid_origin[0],
-                                       self.grid_origin[1], self.support, self.nx, self.ny,
-                                       self.neighbour_list, self.neighbour_count)
-            most = int(self.neighbour_count.to_numpy().max())
+            most = neighbours.list_neighbours(x, *self.active(), self.cell_start, self.order, self.grid_origin[0],
+                                              self.grid_origin[1], self.support, self.nx, self.ny,
+                                              self.neighbour_list, self.neighbour_count)
             if most <= self.neighbour_list.shape[1]:
                 return
             self.grow_neighbour_list(most)
@@ -435,12 +438,12 @@ class BeerGlass(sandbox.Scene):
                 pred, spare = spare, pred
             elif p.solver == "ddr":
                 stiff = self.support / dt ** 2  # k = κ h/dt²
-                solvers.ddr_sweep(pred, self.cell_start, self.order, *lists, sweep % 2, self.nx, self.ny,
-                                  self.rho, self.support, dt, self.ddr_rest, p.ddr_stiffness * stiff,
+                solvers.ddr_sweep(pred, self.cell_start, self.order, self.slot_column, *lists, sweep % 2,
+                                  self.nx, self.ny, self.rho, self.support, dt, self.ddr_rest, p.ddr_stiffness * stiff,
                                   p.ddr_near_stiffness * stiff, self.margin, *walls)
             else:
-                solvers.pbf_sweep(pred, self.cell_start, self.order, *lists, sweep % 2, self.nx, self.ny,
-                                  self.rho, self.mass, self.support, p.rest_density, p.relaxation,
+                solvers.pbf_sweep(pred, self.cell_start, self.order, self.slot_column, *lists, sweep % 2,
+                                  self.nx, self.ny, self.rho, self.mass, self.support, p.rest_density, p.relaxation,
                                   self.margin, *walls)
         solvers.finish_step(self.x, self.v, self.kind, *self.active(), *lists, pred, spare, self.stats,
                             self.decay_at, self.submerged, self.has_foam, dt, self.mass, self.support,

@@ -5,10 +5,9 @@ of the position-based solvers loop over particles and gather over neighbours (th
 the grid in neighbours.py), and every parallel update that reads neighbours writes into a second
 buffer (Jacobi); their Gauss-Seidel sweeps and WCSPH's pair loops, which write to both particles
 of a pair, give each thread whole columns of cells, coloured so that no two threads of one pass
-reach the same particle, and add up every sum in a fixed order. (Taichi's CPU backend hands a
-parallel loop to its threads at least 512 iterations at a time, so a loop over the ~60-120 columns
-runs on one thread there. Measured: giving each column a task of its own did not speed up the
-two cores of our CI machine; on a GPU, or many cores, the columns run at once.)
+reach the same particle, and add up every sum in a fixed order. Those loops run over the slots of
+the sort and start a column at its first slot (neighbours.column_head), so the threads share the
+columns by the particles in them.
 
     wcsph   (Becker & Teschner 2007)  density -> Tait pressure -> forces -> symplectic Euler
     pbf     (Macklin & Müller 2013)   predict -> Jacobi iterations [λ_i; Δx_i] -> v = (x* - x)/dt -> XSPH
@@ -21,7 +20,7 @@ from .kernels import (TINY, glass_distance, glass_planes, keep_in_glass, keep_in
                       poly6_gradient, spiky, spiky_gradient, tait_energy, tait_pressure, viscosity_gradient, viscosity_kernel,
                       viscosity_laplacian, wall_fraction, wall_fraction_slope, wall_plane, wendland_c2,
                       wendland_c2_gradient, wendland_wall_fraction, wendland_wall_fraction_slope)
-from .neighbours import cell_of, later_windows, sort_into_cells
+from .neighbours import cell_of, column_head, later_windows, sort_into_cells
 
 vec2 = sandbox.vec2
 
@@ -213,7 +212,7 @@ def share_acceleration(s, k, x_sorted: ti.template(), v_sorted: ti.template(), r
 def wcsph_substep(x: ti.types.ndarray(), v: ti.types.ndarray(), kind: ti.types.ndarray(),
                   birth: ti.types.ndarray(), pouring: ti.template(), t: float,
                   cell_count: ti.types.ndarray(), cell_start: ti.types.ndarray(), order: ti.types.ndarray(),
-                  x0: float, y0: float, nx: int, ny: int,
+                  slot_column: ti.types.ndarray(), x0: float, y0: float, nx: int, ny: int,
                   nbr: ti.types.ndarray(), nbr_count: ti.types.ndarray(),
                   rho: ti.types.ndarray(), rho_sorted: ti.types.ndarray(), pressure: ti.types.ndarray(),
                   x_sorted: ti.types.ndarray(), v_sorted: ti.types.ndarray(), acc: ti.types.ndarray(),
@@ -233,15 +232,15 @@ def wcsph_substep(x: ti.types.ndarray(), v: ti.types.ndarray(), kind: ti.types.n
     4. for every listed pair, once: a_sk goes to s and -a_sk to k (exactly opposite);
     5. per particle the symplectic Euler step v += dt a, x += dt v, kept in the glass.
 
-    Steps 2 and 4 write to both slots of a pair, so threads take whole columns of cells, first the
-    even ones, then the odd: a column's pairs reach only into itself and the next column, so two
+    Steps 2 and 4 write to both slots of a pair, so threads take whole columns of cells (each from
+    its first slot, column_head), first the even ones, then the odd: a column's pairs reach only into itself and the next column, so two
     columns of one colour never touch the same slot, and every sum is added up in the same order
     on any number of threads. (The updates are written a = a + b: Taichi turns += on an array into
     an atomic, which the colouring makes unnecessary and which doubles the cost of the pass.) A slot
     with more later neighbours than the list holds finds them in the cells again in step 4
     (stats[3] reports the most, and the scene makes the list longer). Returns the maxima in stats
     (a kernel's return is ~7x cheaper than reading the array back afterwards)."""
-    sort_into_cells(x, birth, pouring, t, cell_count, cell_start, order, x0, y0, h, nx, ny)
+    sort_into_cells(x, birth, pouring, t, cell_count, cell_start, order, slot_column, x0, y0, h, nx, ny)
     for s in order:
         i = order[s]
         x_sorted[s], v_sorted[s] = x[i], v[i]
@@ -249,8 +248,10 @@ def wcsph_substep(x: ti.types.ndarray(), v: ti.types.ndarray(), kind: ti.types.n
         if s == 0:  # step 5 takes the maxima of |v|, |a|, ρ and neighbours anew
             stats[0], stats[1], stats[2], stats[3] = 0.0, 0.0, 0.0, 0.0
     for colour in ti.static(range(2)):
-        for c in range((nx + 1 - colour) // 2):
-            a = 2 * c + colour
+        for head in range(order.shape[0]):
+            a = column_head(head, slot_column, 2, colour, nx)
+            if a < 0:
+                continue
             column_end = cell_start[(a + 1) * ny]
             next_end = column_end
             if a + 1 < nx:
@@ -280,8 +281,10 @@ def wcsph_substep(x: ti.types.ndarray(), v: ti.types.ndarray(), kind: ti.types.n
         acc[s] = gravity_on(kind[i], gx, gy, foam_weight) + wall_pressure_acceleration(
             q_i, wall_density_gradient(x_sorted[s], h, rho0, walls, hb, slope, height, True))
     for colour in ti.static(range(2)):
-        for c in range((nx + 1 - colour) // 2):
-            a = 2 * c + colour
+        for head in range(order.shape[0]):
+            a = column_head(head, slot_column, 2, colour, nx)
+            if a < 0:
+                continue
             for s in range(cell_start[a * ny], cell_start[(a + 1) * ny]):
                 xi = x_sorted[s]
                 acc_i = vec2(0.0, 0.0)
@@ -484,6 +487,7 @@ def gs_project(i, x_pred: ti.template(), nbr: ti.template(), nbr_count: ti.templ
 
 @ti.kernel
 def pbf_sweep(x_pred: ti.types.ndarray(), cell_start: ti.types.ndarray(), order: ti.types.ndarray(),
+              slot_column: ti.types.ndarray(),
               nbr: ti.types.ndarray(), nbr_count: ti.types.ndarray(), backwards: int, nx: int, ny: int,
               rho: ti.types.ndarray(), m: float, h: float, rho0: float, relaxation: float, margin: float,
               walls: ti.template(), hb: float, slope: float, height: float):
@@ -495,8 +499,9 @@ def pbf_sweep(x_pred: ti.types.ndarray(), cell_start: ti.types.ndarray(), order:
     result does not depend on the threads. Every other sweep runs backwards (top to bottom, the
     passes 2, 1, 0: symmetric Gauss-Seidel)."""
     for p in ti.static(range(3)):
-        for a in range(nx):
-            if a % 3 == (2 - p if backwards else p):
+        for head in range(order.shape[0]):
+            a = column_head(head, slot_column, 3, 2 - p if backwards else p, nx)
+            if a >= 0:
                 first, last = cell_start[a * ny], cell_start[a * ny + ny]  # the column, bottom to top
                 for u in range(last - first):
                     k = last - 1 - u if backwards else first + u
@@ -560,14 +565,16 @@ def ddr_relax(i, x_pred: ti.template(), nbr: ti.template(), nbr_count: ti.templa
 
 @ti.kernel
 def ddr_sweep(x_pred: ti.types.ndarray(), cell_start: ti.types.ndarray(), order: ti.types.ndarray(),
+              slot_column: ti.types.ndarray(),
               nbr: ti.types.ndarray(), nbr_count: ti.types.ndarray(), backwards: int, nx: int, ny: int,
               rho: ti.types.ndarray(), h: float, dt: float, rest: float, k: float, k_near: float,
               margin: float, walls: ti.template(), hb: float, slope: float, height: float):
     """One sweep of double density relaxation in pbf_sweep's order: columns of cells bottom to top,
     columns three apart in parallel (each relaxation moves only i and its listed neighbours)."""
     for p in ti.static(range(3)):
-        for a in range(nx):
-            if a % 3 == (2 - p if backwards else p):
+        for head in range(order.shape[0]):
+            a = column_head(head, slot_column, 3, 2 - p if backwards else p, nx)
+            if a >= 0:
                 first, last = cell_start[a * ny], cell_start[a * ny + ny]
                 for u in range(last - first):
                     kk = last - 1 - u if backwards else first + u
