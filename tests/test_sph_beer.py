@@ -318,6 +318,47 @@ def test_the_foam_head_stays_on_the_beer_while_sloshed():
     assert max(adrift) < 0.05
 
 
+#: The default glass's mean compression at rest (4 substeps x 2 sweeps): 0.155 after 300 damped
+#: substeps with the slosh off; the settled start's first 30 frames, sloshed, 0.142-0.159 (measured).
+SETTLED_COMPRESSION = 0.15
+
+
+def stays_settled(compression):
+    """Every frame's mean compression within 20% of the settled value."""
+    return bool(np.all(np.abs(np.asarray(compression) / SETTLED_COMPRESSION - 1.0) <= 0.2))
+
+
+@pytest.fixture(scope="module")
+def settled_glass():
+    scene = sandbox.load("sph_beer", "default")
+    start = scene.state()
+    return scene, start, scene.metrics()
+
+
+def test_the_settled_glass_starts_at_rest_in_the_glass_with_the_foam_on_top(settled_glass):
+    scene, start, first = settled_glass
+    assert scene.p.settle > 0 and first["energy.kinetic"] == 0.0 and first["particles.escaped"] == 0
+    x, kind = start["x"], start["kind"]
+    foam, beer = x[kind == 1], x[kind == 0]
+    assert len(foam) == np.count_nonzero(sandbox.load("sph_beer", "default", settle=0).state()["kind"] == 1)
+    # Above the beer column by column: no beer particle within Δx sideways lies higher than a foam one.
+    beer_above = [beer[np.abs(beer[:, 0] - f[0]) < scene.spacing, 1].max(initial=-np.inf) for f in foam]
+    assert np.all(np.array(beer_above) < foam[:, 1])
+    assert start["bubble_x"][:, 1].max() < beer[:, 1].max()  # the bubbles start in the beer
+
+
+def test_the_settled_glass_stays_near_its_settled_compression_and_the_rest_lattice_does_not(settled_glass):
+    # From the square lattice at the rest spacing the beer falls into the solver's compression and
+    # bounces: 0.0001 at frame 0, 0.40 at frame 12, 0.003 at frame 22 (measured); settled, 0.142-0.159.
+    scene, start, _ = settled_glass
+    settled = scene.run(30)["density.mean_rel_error"]  # frames 0-30
+    assert stays_settled(settled), settled
+    lattice = sandbox.load("sph_beer", "default", settle=0).run(30)["density.mean_rel_error"]
+    assert not stays_settled(lattice) and max(lattice) > 2 * SETTLED_COMPRESSION
+    scene.reset()  # the window's r key: the same settled start
+    assert all(np.array_equal(value, start[key]) for key, value in scene.state().items())
+
+
 # -- the guard at the CFL limit ---------------------------------------------------------------------------
 def test_wcsph_beyond_the_cfl_limit_is_stopped_by_the_guard():
     stable_dt = 0.4 * sandbox.load("sph_beer", "dam_break", n_particles=400).support / 30.0

@@ -28,6 +28,12 @@ DENSITY_ERROR = ("max(ρ/ρ0 - 1, 0), ρ summed with the solver's kernel (WCSPH:
 #: Courant number above which WCSPH is unstable (Becker & Teschner: dt <= 0.4 h / c_s).
 CFL_LIMIT = 0.4
 
+#: Settling frames of the position-based presets (the `settle` parameter) and the time constant τ
+#: the velocities are damped with in them, v ← exp(-dt/τ) v a substep (0.9 at the default 1/120 s):
+#: about critical for the beer's slowest mode, its bounce of about a second (BeerGlass.settle).
+SETTLE_FRAMES = 15
+SETTLE_TIME = 0.08
+
 #: How far one press of an arrow key tilts the glass (5°).
 TILT_STEP = math.radians(5.0)
 
@@ -101,6 +107,10 @@ class BeerGlass(sandbox.Scene):
               high=1.0, low_open=True),
         Param("compression", 1.0, "initial density as a multiple of ρ0 (particles placed closer)",
               low=1.0, high=10.0),
+        Param("settle", 0, "position-based solvers, layout=glass: frames of substeps run before t = 0 "
+              "(gravity straight down, the velocities damped with a time constant SETTLE_TIME, then "
+              "cleared) from a lattice squeezed as the solver squeezes the beer, so the beer starts "
+              "settled and at rest; 0: the square lattice at the rest spacing", "frames", low=0, high=1000),
         Param("foam", 0.0, "fraction of the beer column that starts as foam (the head)", low=0.0, high=1.0),
         Param("foam_weight", 0.3, "density of the foam as a fraction of the beer's (foam is mostly air)",
               low=0.0, high=1.0, low_open=True),
@@ -116,7 +126,9 @@ class BeerGlass(sandbox.Scene):
         Param("bubble_growth", 0.01, "growth of a bubble's radius", "m/s", low=0.0, high=1.0),
     )
     PRESETS = {
-        "default": dict(foam=0.14, slosh=0.3, bubbles=60),
+        # settle: the solver's beer at rest is compressed (mean ~0.15 at 4 substeps x 2 sweeps); from
+        # the rest lattice it falls into that and bounces between 0 and 0.4 (measured). See settle().
+        "default": dict(foam=0.14, slosh=0.3, bubbles=60, settle=SETTLE_FRAMES),
         "pour": dict(layout="pour", fill=0.65, n_particles=5000, bubbles=40),
         "dam_break": dict(solver="wcsph", layout="column", column=0.4, fill=0.6, n_particles=1800,
                           glass_bottom=0.5, glass_top=0.5, glass_height=0.5, sound_speed=30.0),
@@ -124,12 +136,13 @@ class BeerGlass(sandbox.Scene):
                       viscosity=10.0, glass_bottom=0.3, glass_top=0.3, glass_height=0.4, sound_speed=25.0),
         "compressed": dict(solver="wcsph", compression=3.0, fill=0.5, n_particles=1500,
                            glass_bottom=0.3, glass_top=0.4, glass_height=0.5, sound_speed=25.0),
-        "shake": dict(foam=0.14, slosh=0.9, slosh_period=1.5, bubbles=30),
+        "shake": dict(foam=0.14, slosh=0.9, slosh_period=1.5, bubbles=30, settle=SETTLE_FRAMES),
         # 16 substeps: with 3.7x the rows of the default glass, 4 substeps x 2 sweeps let the settling
-        # beer crush to 2.5x the rest density (measured, mean compression) and spray back up; 16 hold it
-        # under 0.35 on the way down and under 1% settled, as 4 do for the default glass.
+        # beer crush to 2.5x the rest density (measured, mean compression) and spray back up; from the
+        # rest lattice 16 hold it under 0.37 on the way down; settled, it starts and stays at 0.12-0.13
+        # (measured over 12 frames; settling the 80,000 particles takes ~23 s of the load).
         "large": dict(n_particles=80_000, substeps=16, foam=0.14, slosh=0.3, bubbles=200,
-                      bubble_radius=0.008),
+                      bubble_radius=0.008, settle=SETTLE_FRAMES),
     }
     PRESET_DOCS = {
         "default": "a glass of beer with a foam head and bubbles, sloshed back and forth (PBF)",
@@ -203,6 +216,7 @@ class BeerGlass(sandbox.Scene):
         self.mass = p.rest_density * self.spacing ** 2
         self.margin = 0.5 * self.spacing
         self.pouring = p.layout == "pour"
+        self.settles = p.settle > 0 and p.solver != "wcsph" and p.layout == "glass"
         self.has_foam = p.foam > 0 or (self.pouring and p.pour_foam > 0)
         n = p.n_particles
         self.x = self.array("x", n, "vec2")
@@ -257,20 +271,26 @@ class BeerGlass(sandbox.Scene):
             x, v, birth = self.tap(n)
             kind[rng.random(n) < p.pour_foam] = FOAM
         else:
-            x = self.lattice(n, self.spacing / math.sqrt(p.compression))
-            if p.foam > 0:
-                kind[x[:, 1] > (1.0 - p.foam) * x[:, 1].max()] = FOAM
+            s = self.spacing / math.sqrt(p.compression)
+            x = self.lattice(n, s)
+            heads = np.count_nonzero(x[:, 1] > (1.0 - p.foam) * x[:, 1].max()) if p.foam > 0 else 0
+            if self.settles:
+                x = self.lattice(n, s, (self.settled_squeeze(), x[:, 1].max()))
+            # The head: the highest particles, as many as the top `foam` of the rest lattice holds.
+            kind[np.argsort(-x[:, 1], kind="stable")[:heads]] = FOAM
         decay_at = birth + rng.exponential(p.foam_life, n)
         return x, v, kind, birth, decay_at
 
-    def lattice(self, n, s):
-        """n points on a square lattice of spacing s filling the layout's region from the bottom
-        up, row by row (the top row may be part-filled)."""
+    def lattice(self, n, s, squeeze=(0.0, 0.0)):
+        """n points on a lattice filling the layout's region from the bottom up, row by row (the top
+        row may be part-filled): s apart in a row, the rows s apart too, or, with squeeze = (β, H),
+        s/(1 + c) apart where c = β d, d = H - y_0 the depth of the row's place y_0 in the square
+        lattice, whose top row is at H (`squeezed_height`)."""
         p = self.p
         points = []
         row = 0
         while len(points) < n:
-            y = (row + 0.5) * s
+            y = self.squeezed_height((row + 0.5) * s, *squeeze)
             if p.layout == "column":
                 left = -0.5 * p.glass_bottom
                 xs = left + (np.arange(max(int(p.column * p.glass_bottom / s), 1)) + 0.5) * s
@@ -283,6 +303,45 @@ class BeerGlass(sandbox.Scene):
             if row * s > 10 * p.glass_height:
                 raise sandbox.ParamError(f"n_particles={n} does not fit into the glass")
         return np.array(points[:n], dtype=np.float64)
+
+    @staticmethod
+    def squeezed_height(y0, beta, top):
+        """Where the lattice's row at y_0 goes when squeezed by c = β d, d = H - y_0 its depth in the
+        square lattice (the beer above it; none above H): y = ∫_0^y_0 dy'/(1 + β max(H - y', 0))
+        = ln((1 + β H)/(1 + β (H - y_0)))/β below H, and y_0 - H more above it."""
+        if beta <= 0.0:
+            return y0
+        below = min(y0, top)
+        return math.log((1.0 + beta * top) / (1.0 + beta * (top - below))) / beta + max(y0 - top, 0.0)
+
+    def settled_squeeze(self):
+        """β of the squeezed lattice the settling starts from: c = β d with β = g dt²/h², the
+        compression the substep's sweeps leave at depth d where each substep they must lift the beer
+        by the g dt² that gravity moved it (README, "why dt is limited": it grows like g dt² D/h²).
+        The default glass: β = 0.18/m; the heights of its settled beer fit β = 0.20/m (measured)."""
+        p = self.p
+        dt = p.frame_time / p.substeps
+        return p.gravity * dt * dt / self.support ** 2
+
+    def settle(self):
+        """The settled start: `settle` frames of the frame's own substeps before t = 0, with gravity
+        straight down (the phone upright, no slosh) and the velocities damped after each substep,
+        v ← exp(-dt/τ) v, τ = SETTLE_TIME, then cleared. The beer at rest is the solver's fixed
+        point, where the sweeps lift each particle by what gravity moved it in the substep, so it is
+        compressed (mean ~0.15 at 4 substeps x 2 sweeps): a start at the rest spacing falls into that
+        and bounces, mean compression 0 to 0.4 and back, and rings on (measured). The squeezed lattice starts near the fixed point
+        (`settled_squeeze`); the damped substeps take up the rest, the slowest mode last (its period
+        is about a second, so a start from the rest lattice would need a second or more of them).
+        The clock runs from -settle frames to 0, so no foam collapses before the start."""
+        p = self.p
+        dt = p.frame_time / p.substeps
+        count = p.settle * p.substeps
+        for k in range(count):
+            self.time = -(count - k) * dt
+            self.position_based_substep(dt, gravity=(0.0, -p.gravity))
+            solvers.damp(self.v, math.exp(-dt / SETTLE_TIME))
+        self.v.fill(0.0)
+        self.time = 0.0
 
     def tap(self, n):
         """The stream from a tap near the rim, left of the centre: rows of tap_width particles
@@ -307,6 +366,9 @@ class BeerGlass(sandbox.Scene):
             self.birth.from_numpy(birth.astype(f))
         if self.has_foam:
             self.decay_at.from_numpy(decay_at.astype(f))
+        self.submerged.fill(0.0)  # the foam's beer fraction, set by each substep: none left from a run
+        if self.settles:
+            self.settle()
         self.last_dt = 0.0
         if self.p.bubbles:
             rng = np.random.default_rng(sandbox.settings()["seed"] + 1)
@@ -414,9 +476,10 @@ class BeerGlass(sandbox.Scene):
                 return
             self.grow_neighbour_list(most)
 
-    def position_based_substep(self, dt):
+    def position_based_substep(self, dt, gravity=None):
+        """One substep of pbf, pbf_gs or ddr, under g(t) or the given (gx, gy)."""
         p = self.p
-        gx, gy = self.gravity_vector(self.time)
+        gx, gy = gravity or self.gravity_vector(self.time)
         walls = self.glass()
         solvers.predict(self.x, self.v, self.kind, *self.active(), self.x_next, self.submerged, self.has_foam,
                         dt, gx, gy, p.foam_weight,

@@ -387,6 +387,19 @@ def finish_step(x: ti.types.ndarray(), v: ti.types.ndarray(), kind: ti.types.nda
             raise_to(stats, 0, v[i].norm())
 
 
+@ti.func
+def damped(v, factor: float):
+    """v ← f v: the settling substeps' damping (scene.settle)."""
+    return factor * v
+
+
+@ti.kernel
+def damp(v: ti.types.ndarray(), factor: float):
+    """Every velocity damped, v ← f v."""
+    for i in v:
+        v[i] = damped(v[i], factor)
+
+
 # -- PBF ---------------------------------------------------------------------------------------------
 @ti.func
 def pbf_density_lambda(i, xi, x_pred: ti.template(), nbr: ti.template(), nbr_count: ti.template(), m: float,
