@@ -330,9 +330,10 @@ class BeerGlass(sandbox.Scene):
         v ← exp(-dt/τ) v, τ = SETTLE_TIME, then cleared. The beer at rest is the solver's fixed
         point, where the sweeps lift each particle by what gravity moved it in the substep, so it is
         compressed (mean ~0.15 at 4 substeps x 2 sweeps): a start at the rest spacing falls into that
-        and bounces, mean compression 0 to 0.4 and back, and rings on (measured). The squeezed lattice starts near the fixed point
-        (`settled_squeeze`); the damped substeps take up the rest, the slowest mode last (its period
-        is about a second, so a start from the rest lattice would need a second or more of them).
+        and bounces, mean compression 0 to 0.4 and back, and rings on (measured). The squeezed
+        lattice starts near the fixed point (`settled_squeeze`); the damped substeps take up the
+        rest, the slowest mode last (its period is about a second, so a start from the rest lattice
+        would need a second or more of them).
         The clock runs from -settle frames to 0, so no foam collapses before the start."""
         p = self.p
         dt = p.frame_time / p.substeps
