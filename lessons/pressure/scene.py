@@ -534,10 +534,12 @@ class Pressure(sandbox.Scene):
         (Gershgorin: each point has two springs of each kind, the gas couples it to its neighbours
         by P/2 each, a contact with the ground, a wall or a plate adds k_contact; a contact with
         another shell's edge can add up to 2 k_contact) and γ = 4 k_d / m per kind of spring.
-        P is the highest gas pressure of the run so far: nRT over the smallest area measured (held
-        above the kernels' floor), so that a shell crushed flat is judged by the pressure it was under."""
+        P is the highest gas pressure of the run before the last frame measured: nRT over the
+        smallest area of the frames before it (held above the kernels' floor), so that a shell
+        crushed flat is judged by the pressure it was under, and a frame that blew up, its area
+        collapsed or not a number by then, is judged by the ones before it."""
         p = self.p
-        pressure = self.gas_amount(self.time) / max(self.smallest_area, AREA_FLOOR * self.rest_area)
+        pressure = self.gas_amount(self.time) / max(self.smallest_area_before, AREA_FLOOR * self.rest_area)
         omega = math.sqrt((4 * (p.k_s + p.k_bend) + pressure + p.k_contact) / p.mass)
         gamma = 4 * p.k_d * (1 + (p.k_bend > 0)) / p.mass
         bound = math.sqrt(max(4 - 2 * gamma * p.dt, 0.0))
@@ -588,6 +590,7 @@ class Pressure(sandbox.Scene):
         self.v.from_numpy(v)
         self._energy_magnitude = None
         self.smallest_area = regular_polygon_area(self.start_radius(self.p), self.p.n_points)
+        self.smallest_area_before = self.smallest_area
 
     def surfaces(self, t):
         """(plate_low, plate_high, plate_speed) at time t (zeros without plates)."""
@@ -656,7 +659,8 @@ class Pressure(sandbox.Scene):
         potential, elastic, gas = self.energy_terms.to_numpy().astype(np.float64).sum(axis=0)
         kinetic = 0.5 * p.mass * float((v * v).sum())  # E_k = Σ m |v|² / 2
         area = self.area.to_numpy().astype(np.float64)
-        if np.isfinite(area).any():  # (the frame a run blows up in is judged by the ones before it)
+        self.smallest_area_before = self.smallest_area  # what stability_limit judges this frame by
+        if np.isfinite(area).any():
             self.smallest_area = min(self.smallest_area, float(np.nanmin(area)))
         r_eq = equilibrium_radius(nRT, p.radius, p.n_points, p.k_s, p.k_bend)
         out = {
