@@ -13,6 +13,7 @@ import numpy as np
 
 import sandbox
 from sandbox import Param
+from sandbox.progress import Progress
 
 from . import neighbours, solvers
 from .solvers import BEER, FOAM
@@ -338,10 +339,12 @@ class BeerGlass(sandbox.Scene):
         p = self.p
         dt = p.frame_time / p.substeps
         count = p.settle * p.substeps
+        progress = Progress("sph_beer: settling the beer")  # `large` takes ~15 s; a bar on terminals only
         for k in range(count):
             self.time = -(count - k) * dt
             self.position_based_substep(dt, gravity=(0.0, -p.gravity))
             solvers.damp(self.v, math.exp(-dt / SETTLE_TIME))
+            progress(k + 1, count)
         self.v.fill(0.0)
         self.time = 0.0
 
