@@ -109,7 +109,7 @@ class BeerGlass(sandbox.Scene):
         Param("compression", 1.0, "initial density as a multiple of ρ0 (particles placed closer)",
               low=1.0, high=10.0),
         Param("settle", 0, "position-based solvers, layout=glass: frames of substeps run before t = 0 "
-              "(gravity straight down, the velocities damped with a time constant SETTLE_TIME, then "
+              "(gravity straight down, the velocities damped with a time constant of 0.08 s, then "
               "cleared) from a lattice squeezed as the solver squeezes the beer, so the beer starts "
               "settled and at rest; 0: the square lattice at the rest spacing", "frames", low=0, high=1000),
         Param("foam", 0.0, "fraction of the beer column that starts as foam (the head)", low=0.0, high=1.0),
@@ -141,7 +141,7 @@ class BeerGlass(sandbox.Scene):
         # 16 substeps: with 3.7x the rows of the default glass, 4 substeps x 2 sweeps let the settling
         # beer crush to 2.5x the rest density (measured, mean compression) and spray back up; from the
         # rest lattice 16 hold it under 0.37 on the way down; settled, it starts and stays at 0.12-0.13
-        # (measured over 12 frames; settling the 80,000 particles takes ~23 s of the load).
+        # (measured over 12 frames; settling the 80,000 particles takes ~15 s of the load in f32).
         "large": dict(n_particles=80_000, substeps=16, foam=0.14, slosh=0.3, bubbles=200,
                       bubble_radius=0.008, settle=SETTLE_FRAMES),
     }
@@ -476,9 +476,9 @@ class BeerGlass(sandbox.Scene):
         position-based solvers list them once a substep and every iteration loops over the list.
         The list grows (and is made again) if a particle has more neighbours than it holds."""
         while True:
-            most = neighbours.list_neighbours(x, *self.active(), self.cell_start, self.order, self.grid_origin[0],
-                                              self.grid_origin[1], self.support, self.nx, self.ny,
-                                              self.neighbour_list, self.neighbour_count)
+            most = neighbours.list_neighbours(x, *self.active(), self.cell_start, self.order,
+                                              self.grid_origin[0], self.grid_origin[1], self.support,
+                                              self.nx, self.ny, self.neighbour_list, self.neighbour_count)
             if most <= self.neighbour_list.shape[1]:
                 return
             self.grow_neighbour_list(most)
@@ -506,12 +506,12 @@ class BeerGlass(sandbox.Scene):
             elif p.solver == "ddr":
                 stiff = self.support / dt ** 2  # k = κ h/dt²
                 solvers.ddr_sweep(pred, self.cell_start, self.order, self.slot_column, *lists, sweep % 2,
-                                  self.nx, self.ny, self.rho, self.support, dt, self.ddr_rest, p.ddr_stiffness * stiff,
-                                  p.ddr_near_stiffness * stiff, self.margin, *walls)
+                                  self.nx, self.ny, self.rho, self.support, dt, self.ddr_rest,
+                                  p.ddr_stiffness * stiff, p.ddr_near_stiffness * stiff, self.margin, *walls)
             else:
                 solvers.pbf_sweep(pred, self.cell_start, self.order, self.slot_column, *lists, sweep % 2,
-                                  self.nx, self.ny, self.rho, self.mass, self.support, p.rest_density, p.relaxation,
-                                  self.margin, *walls)
+                                  self.nx, self.ny, self.rho, self.mass, self.support, p.rest_density,
+                                  p.relaxation, self.margin, *walls)
         solvers.finish_step(self.x, self.v, self.kind, *self.active(), *lists, pred, spare, self.stats,
                             self.decay_at, self.submerged, self.has_foam, dt, self.mass, self.support,
                             p.rest_density, p.xsph)

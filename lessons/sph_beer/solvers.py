@@ -233,9 +233,9 @@ def wcsph_substep(x: ti.types.ndarray(), v: ti.types.ndarray(), kind: ti.types.n
     5. per particle the symplectic Euler step v += dt a, x += dt v, kept in the glass.
 
     Steps 2 and 4 write to both slots of a pair, so threads take whole columns of cells (each from
-    its first slot, column_head), first the even ones, then the odd: a column's pairs reach only into itself and the next column, so two
-    columns of one colour never touch the same slot, and every sum is added up in the same order
-    on any number of threads. (The updates are written a = a + b: Taichi turns += on an array into
+    its first slot, column_head), first the even ones, then the odd: a column's pairs reach only
+    into itself and the next column, so two columns of one colour never touch the same slot, and
+    every sum is added up in the same order on any number of threads. (The updates are written a = a + b: Taichi turns += on an array into
     an atomic, which the colouring makes unnecessary and which doubles the cost of the pass.) A slot
     with more later neighbours than the list holds finds them in the cells again in step 4
     (stats[3] reports the most, and the scene makes the list longer). Returns the maxima in stats
