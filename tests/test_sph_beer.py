@@ -290,7 +290,7 @@ def test_position_based_solvers_are_stable_at_frame_sized_steps(solver):
 
 
 def test_double_density_relaxation_holds_the_shaken_beer():
-    # Clavet's relaxation at the glass's 4 substeps x 2 sweeps: the guard stays silent, nothing
+    # Clavet's relaxation at the glass's 6 substeps x 1 sweep: the guard stays silent, nothing
     # leaks, and the beer is compressed by a few per cent (a softer fluid than pbf_gs's).
     scene = sandbox.load("sph_beer", "shake", solver="ddr", n_particles=1500, bubbles=0)
     rec = scene.run(20)
@@ -318,9 +318,9 @@ def test_the_foam_head_stays_on_the_beer_while_sloshed():
     assert max(adrift) < 0.05
 
 
-#: The default glass's mean compression at rest (4 substeps x 2 sweeps): 0.155 after 300 damped
-#: substeps with the slosh off; the settled start's first 30 frames, sloshed, 0.142-0.159 (measured).
-SETTLED_COMPRESSION = 0.15
+#: The default glass's mean compression at rest (6 substeps x 1 sweep): 0.113 after 300 damped
+#: substeps with the slosh off; the settled start's first 30 frames, sloshed, 0.105-0.117 (measured).
+SETTLED_COMPRESSION = 0.11
 
 
 def stays_settled(compression):
@@ -349,7 +349,7 @@ def test_the_settled_glass_starts_at_rest_in_the_glass_with_the_foam_on_top(sett
 
 def test_the_settled_glass_stays_near_its_settled_compression_and_the_rest_lattice_does_not(settled_glass):
     # From the square lattice at the rest spacing the beer falls into the solver's compression and
-    # bounces: 0.0001 at frame 0, 0.40 at frame 12, 0.003 at frame 22 (measured); settled, 0.142-0.159.
+    # bounces: 0.0001 at frame 0, 0.32 at frame 12, 0.005 at frame 21 (measured); settled, 0.105-0.117.
     scene, start, _ = settled_glass
     settled = scene.run(30)["density.mean_rel_error"]  # frames 0-30
     assert stays_settled(settled), settled

@@ -34,6 +34,12 @@ CFL_LIMIT = 0.4
 #: about critical for the beer's slowest mode, its bounce of about a second (BeerGlass.settle).
 SETTLE_FRAMES = 15
 SETTLE_TIME = 0.08
+#: The glass presets' steps: 6 substeps a frame of one Gauss-Seidel sweep each. At the solvers'
+#: defaults, 4 substeps x 2 sweeps, pbf_gs's sloshed glass rings: its mean compression swings
+#: between 0.08 and 0.20 and its kinetic energy is ~30x the slosh's (median 850 J/m against 28-55
+#: over 100 frames). 6 x 1 costs as much (78 ms a frame, interleaved runs) and holds 0.10-0.12 without
+#: ringing; 8 x 1 holds 0.05 at 1.3x the cost (f32, measured).
+GLASS_STEPS = dict(substeps=6, iterations=1)
 
 #: How far one press of an arrow key tilts the glass (5°).
 TILT_STEP = math.radians(5.0)
@@ -127,17 +133,17 @@ class BeerGlass(sandbox.Scene):
         Param("bubble_growth", 0.01, "growth of a bubble's radius", "m/s", low=0.0, high=1.0),
     )
     PRESETS = {
-        # settle: the solver's beer at rest is compressed (mean ~0.15 at 4 substeps x 2 sweeps); from
-        # the rest lattice it falls into that and bounces between 0 and 0.4 (measured). See settle().
-        "default": dict(foam=0.14, slosh=0.3, bubbles=60, settle=SETTLE_FRAMES),
-        "pour": dict(layout="pour", fill=0.65, n_particles=5000, bubbles=40),
+        # settle: the solver's beer at rest is compressed (mean ~0.11 at 6 substeps x 1 sweep); from
+        # the rest lattice it falls into that and bounces between 0 and 0.32 (measured). See settle().
+        "default": dict(foam=0.14, slosh=0.3, bubbles=60, settle=SETTLE_FRAMES, **GLASS_STEPS),
+        "pour": dict(layout="pour", fill=0.65, n_particles=5000, bubbles=40, **GLASS_STEPS),
         "dam_break": dict(solver="wcsph", layout="column", column=0.4, fill=0.6, n_particles=1800,
                           glass_bottom=0.5, glass_top=0.5, glass_height=0.5, sound_speed=30.0),
         "still": dict(solver="wcsph", layout="column", column=1.0, fill=0.5, n_particles=2400, h=3.0,
                       viscosity=10.0, glass_bottom=0.3, glass_top=0.3, glass_height=0.4, sound_speed=25.0),
         "compressed": dict(solver="wcsph", compression=3.0, fill=0.5, n_particles=1500,
                            glass_bottom=0.3, glass_top=0.4, glass_height=0.5, sound_speed=25.0),
-        "shake": dict(foam=0.14, slosh=0.9, slosh_period=1.5, bubbles=30, settle=SETTLE_FRAMES),
+        "shake": dict(foam=0.14, slosh=0.9, slosh_period=1.5, bubbles=30, settle=SETTLE_FRAMES, **GLASS_STEPS),
         # 16 substeps: with 3.7x the rows of the default glass, 4 substeps x 2 sweeps let the settling
         # beer crush to 2.5x the rest density (measured, mean compression) and spray back up; from the
         # rest lattice 16 hold it under 0.37 on the way down; settled, it starts and stays at 0.12-0.13
@@ -317,21 +323,23 @@ class BeerGlass(sandbox.Scene):
         return math.log((1.0 + beta * top) / (1.0 + beta * (top - below))) / beta + max(y0 - top, 0.0)
 
     def settled_squeeze(self):
-        """β of the squeezed lattice the settling starts from: c = β d with β = g dt²/h², the
-        compression the substep's sweeps leave at depth d where each substep they must lift the beer
-        by the g dt² that gravity moved it (README, "why dt is limited": it grows like g dt² D/h²).
-        The default glass: β = 0.18/m; the heights of its settled beer fit β = 0.20/m (measured)."""
+        """β of the squeezed lattice the settling starts from: c = β d with β = 2 g dt²/(n h²), n
+        the sweeps a substep, the compression the sweeps leave at depth d where each substep they
+        must lift the beer by the g dt² that gravity moved it (README, "why dt is limited": it grows
+        like g dt² D/h²), each sweep by a part that grows with the compression. The settled beer's
+        heights fit β = 0.21/m at 4 substeps x 2 sweeps (this gives 0.18/m) and 0.17/m at 6 x 1
+        (this gives 0.16/m; measured)."""
         p = self.p
         dt = p.frame_time / p.substeps
-        return p.gravity * dt * dt / self.support ** 2
+        return 2.0 * p.gravity * dt * dt / (p.iterations * self.support ** 2)
 
     def settle(self):
         """The settled start: `settle` frames of the frame's own substeps before t = 0, with gravity
         straight down (the phone upright, no slosh) and the velocities damped after each substep,
         v ← exp(-dt/τ) v, τ = SETTLE_TIME, then cleared. The beer at rest is the solver's fixed
         point, where the sweeps lift each particle by what gravity moved it in the substep, so it is
-        compressed (mean ~0.15 at 4 substeps x 2 sweeps): a start at the rest spacing falls into that
-        and bounces, mean compression 0 to 0.4 and back, and rings on (measured). The squeezed
+        compressed (mean ~0.11 at 6 substeps x 1 sweep): a start at the rest spacing falls into that
+        and bounces, mean compression 0 to 0.3 and back, and rings on (measured). The squeezed
         lattice starts near the fixed point (`settled_squeeze`); the damped substeps take up the
         rest, the slowest mode last (its period is about a second, so a start from the rest lattice
         would need a second or more of them).
