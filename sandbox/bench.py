@@ -36,6 +36,31 @@ def median_seconds(fn, repeats=5, warmup=1):
     return statistics.median(times)
 
 
+def interleaved_seconds(runs, rounds=5, warmup=1):
+    """Wall seconds of each of ``runs`` (name -> fn) in every round, a list per name: the runs are
+    taken in turn, in reverse order every other round (A B, B A, ...), after ``warmup`` untimed
+    rounds. A shared machine's speed drifts from one minute to the next; taken in turn, a drift
+    falls on every run alike, so a ratio of two of them is read round by round (median_ratio)."""
+    names = list(runs)
+    for _ in range(warmup):
+        for name in names:
+            runs[name]()
+    ti.sync()
+    times = {name: [] for name in names}
+    for r in range(rounds):
+        for name in names if r % 2 == 0 else names[::-1]:
+            start = time.perf_counter()
+            runs[name]()
+            ti.sync()
+            times[name].append(time.perf_counter() - start)
+    return times
+
+
+def median_ratio(times, a, b):
+    """The median over rounds of times[a] / times[b] (lists from interleaved_seconds)."""
+    return statistics.median(x / y for x, y in zip(times[a], times[b]))
+
+
 def substeps_per_second(scene, substeps=200, repeats=5):
     """Median substeps per wall second of ``scene.advance()`` (metrics and guard excluded)."""
     per_frame = max(1, int(getattr(scene.p, "substeps", 1)))

@@ -1,10 +1,12 @@
 """``sandbox bench pregenerated``: what a frame of pre-generated deformation costs — the blend's
 throughput on a large outline, and the frame time before and after a thousand impacts (the same:
 a hit changes one weight, never the work)."""
+import statistics
+
 import numpy as np
 
 import sandbox
-from sandbox.bench import figure, median_seconds
+from sandbox.bench import figure, interleaved_seconds, median_seconds
 
 
 def bench(quick=False):
@@ -20,13 +22,10 @@ def bench(quick=False):
     crashed = sandbox.load("pregenerated", speed=0.0)
     for k in range(1000):
         crashed.slam(k % 4)
-    # Interleaved, first one then the other first, so that the shared machine's load and the order
-    # fall on both alike.
-    times = {id(fresh): [], id(crashed): []}
-    for r in range(2 * repeats):
-        for scene in ((fresh, crashed) if r % 2 else (crashed, fresh)):
-            times[id(scene)].append(median_seconds(lambda: [scene.advance() for _ in range(frames)], repeats=1) / frames)
-    before, after = (float(np.median(times[id(s)])) for s in (fresh, crashed))
+    # Interleaved, so that the shared machine's load and the order fall on both alike.
+    times = interleaved_seconds({"crashed": lambda: [crashed.advance() for _ in range(frames)],
+                                 "fresh": lambda: [fresh.advance() for _ in range(frames)]}, rounds=2 * repeats)
+    before, after = (statistics.median(times[name]) / frames for name in ("fresh", "crashed"))
     out.append(figure("frame, no impacts", before * 1e6, "µs",
                       f"{fresh.p.vertices} vertices × {len(fresh.names)} targets: Python and one launch"))
     out.append(figure("frame after 1000 impacts", after * 1e6, "µs",

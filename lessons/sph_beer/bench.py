@@ -2,13 +2,14 @@
 references timed in the same run — a vectorised NumPy WCSPH substep (SciPy's cKDTree for the
 neighbours) and Taichi's own ``pbf2d.py`` example in a subprocess."""
 import math
+import statistics
 import subprocess
 import sys
 
 import numpy as np
 
 import sandbox
-from sandbox.bench import figure, median_seconds
+from sandbox.bench import figure, interleaved_seconds, median_ratio, median_seconds
 
 WCSPH_SIZES = (20_000, 80_000)
 
@@ -24,17 +25,6 @@ def wcsph_scene(n):
     for _ in range(WARM_UP_SUBSTEPS):
         scene.wcsph_substep(scene.wcsph_limit())
     return scene
-
-
-def seconds_per_substep(scene, substeps):
-    """Median wall seconds of one WCSPH substep at the scene's CFL step (compiled, warm)."""
-    dt = scene.wcsph_limit()
-
-    def run():
-        for _ in range(substeps):
-            scene.wcsph_substep(dt)
-
-    return median_seconds(run, repeats=3) / substeps
 
 
 # -- the NumPy reference: the same substep as solvers.wcsph_substep ----------------------------------------
@@ -147,42 +137,46 @@ def pbf2d_reference(steps):
 def bench(quick=False):
     figures = []
     note = "median; the 2-core machine is shared, so figures are noisy"
-    per_substep = {}
-    scenes = {}
-    for n in WCSPH_SIZES:
-        scene = scenes[n] = wcsph_scene(n)
-        per_substep[n] = seconds_per_substep(scene, 5 if quick else 20)
-        figures.append(figure(f"wcsph dam_break, {scene.p.n_particles} particles", n / per_substep[n],
-                              "particle-substeps/s", note + ("; target ≥ 2,000,000" if n == 20_000 else "")))
     small, large = WCSPH_SIZES
+    scenes = {n: wcsph_scene(n) for n in WCSPH_SIZES}
+    dt = {n: scene.wcsph_limit() for n, scene in scenes.items()}
+    scene = scenes[small]
+    x = scene.x.to_numpy().astype(np.float64)
+    v = scene.v.to_numpy().astype(np.float64)
+    # Ours at both sizes and the NumPy reference in turn, round by round: the ratios are read per
+    # round, so this VM's drift from one minute to the next falls on both sides of each.
+    substeps = {small: 5 if quick else 20, large: 2 if quick else 5, "numpy": 1}
+    runs = {n: (lambda n=n: [scenes[n].wcsph_substep(dt[n]) for _ in range(substeps[n])]) for n in WCSPH_SIZES}
+    runs["numpy"] = lambda: numpy_wcsph_substep(x, v, dt[small], scene)
+    times = interleaved_seconds(runs, rounds=3 if quick else 7)
+    per_substep = {name: [t / substeps[name] for t in ts] for name, ts in times.items()}
+    for n in WCSPH_SIZES:
+        figures.append(figure(f"wcsph dam_break, {n} particles", n / statistics.median(per_substep[n]),
+                              "particle-substeps/s", note + ("; target ≥ 2,000,000" if n == small else "")))
     figures.append(figure(f"wcsph time per substep, {large} / {small} particles",
-                          per_substep[large] / per_substep[small], "×", "target ≤ 4.6 (linear: 4)"))
+                          median_ratio(per_substep, large, small), "×",
+                          "median of the rounds' ratios; target ≤ 4.6 (linear: 4)"))
+    figures.append(figure(f"NumPy+cKDTree wcsph substep, {small} particles",
+                          statistics.median(per_substep["numpy"]) * 1e3, "ms", note))
+    figures.append(figure("ours / NumPy speed-up, wcsph substep", median_ratio(per_substep, "numpy", small), "×",
+                          "median of the rounds' ratios; target ≥ 20"))
+    ours = statistics.median(per_substep[small]) / dt[small] / small
+    figures.append(figure(f"ours wcsph, wall s per simulated s per particle ({small})", ours, "s",
+                          "at the CFL step"))
 
     glass = sandbox.load("sph_beer", "default")
     glass.run_unchecked(2)
     frames = 10 if quick else 30
     glass_frame = median_seconds(lambda: [glass.advance() for _ in range(frames)], repeats=3) / frames
+    sweeps = f"{glass.p.iterations} sweep" + ("s" if glass.p.iterations > 1 else "")
     figures.append(figure(f"default glass ({glass.p.solver}, {glass.p.n_particles} particles, "
-                          f"{glass.p.substeps} substeps x {glass.p.iterations} sweeps)",
+                          f"{glass.p.substeps} substeps x {sweeps})",
                           1.0 / glass_frame, "frames of 1/30 s per wall s", note + "; real time ≥ 30"))
-
-    scene = scenes[small]
-    dt = scene.wcsph_limit()
-    x = scene.x.to_numpy().astype(np.float64)
-    v = scene.v.to_numpy().astype(np.float64)
-    numpy_seconds = median_seconds(lambda: numpy_wcsph_substep(x, v, dt, scene), repeats=3)
-    figures.append(figure(f"NumPy+cKDTree wcsph substep, {small} particles", numpy_seconds * 1e3, "ms", note))
-    figures.append(figure("ours / NumPy speed-up, wcsph substep", numpy_seconds / per_substep[small], "×",
-                          "target ≥ 20"))
-
-    ours = per_substep[small] / scene.wcsph_limit() / small
-    figures.append(figure(f"ours wcsph, wall s per simulated s per particle ({small})", ours, "s",
-                          "at the CFL step"))
     reference = pbf2d_reference(20 if quick else 100)
     if reference:
-        seconds, dt, n = reference
-        figures.append(figure(f"Taichi pbf2d.py ({n} particles, dt {dt:g} s), wall s per simulated s "
-                              "per particle", seconds / dt / n, "s", note))
+        seconds, step, n = reference
+        figures.append(figure(f"Taichi pbf2d.py ({n} particles, dt {step:g} s), wall s per simulated s "
+                              "per particle", seconds / step / n, "s", note))
     figures.append(figure(f"ours default glass ({glass.p.n_particles}), wall s per simulated s per particle",
                           glass_frame / glass.p.frame_time / glass.p.n_particles, "s", note))
     return figures
