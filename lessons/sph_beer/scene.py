@@ -144,11 +144,11 @@ class BeerGlass(sandbox.Scene):
         "compressed": dict(solver="wcsph", compression=3.0, fill=0.5, n_particles=1500,
                            glass_bottom=0.3, glass_top=0.4, glass_height=0.5, sound_speed=25.0),
         "shake": dict(foam=0.14, slosh=0.9, slosh_period=1.5, bubbles=30, settle=SETTLE_FRAMES, **GLASS_STEPS),
-        # 16 substeps: with 3.7x the rows of the default glass, 4 substeps x 2 sweeps let the settling
-        # beer crush to 2.5x the rest density (measured, mean compression) and spray back up; from the
-        # rest lattice 16 hold it under 0.37 on the way down; settled, it starts and stays at 0.12-0.13
-        # (measured over 12 frames; settling the 80,000 particles takes ~15 s of the load in f32).
-        "large": dict(n_particles=80_000, substeps=16, foam=0.14, slosh=0.3, bubbles=200,
+        # 24 substeps of one sweep: with 3.7x the rows of the default glass, 4 substeps x 2 sweeps let
+        # the settling beer crush to 2.5x the rest density (measured, mean compression) and spray back
+        # up. 16 x 2 hold it, settled, at 0.12-0.13, ringing (kinetic energy median 225 J/m over 24
+        # frames); 24 x 1 at 0.09-0.10, calm (46 J/m), for 10% less time a frame (f32, measured).
+        "large": dict(n_particles=80_000, substeps=24, iterations=1, foam=0.14, slosh=0.3, bubbles=200,
                       bubble_radius=0.008, settle=SETTLE_FRAMES),
     }
     PRESET_DOCS = {
@@ -158,7 +158,7 @@ class BeerGlass(sandbox.Scene):
         "still": "a column at rest in a box: hydrostatic pressure p = ρ0 g d (WCSPH)",
         "compressed": "particles placed at 3× the rest density: must relax without leaking (WCSPH)",
         "shake": "violent tilting, ±0.9 rad every 1.5 s: no particle may leave (PBF)",
-        "large": "the default glass with 80,000 particles (PBF, 16 substeps a frame)",
+        "large": "the default glass with 80,000 particles (PBF, 24 substeps a frame)",
     }
     METRICS = {
         "time": "simulated seconds",
