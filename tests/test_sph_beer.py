@@ -359,6 +359,19 @@ def test_the_settled_glass_stays_near_its_settled_compression_and_the_rest_latti
     assert all(np.array_equal(value, start[key]) for key, value in scene.state().items())
 
 
+#: Kinetic energy (J/m) between the sloshed glass's and a ringing one's: over frames 10-60 the
+#: default glass at its 6 substeps x 1 sweep has a median of 57 (max 93); at the solvers' 4 x 2 the
+#: column bounces on top of the slosh, median 796 (max 1357), compression 0.12-0.16 (measured).
+RINGING_ENERGY = 200.0
+
+
+def test_the_sloshed_glass_at_its_steps_is_calm_where_four_by_two_sweeps_ring():
+    calm = sandbox.load("sph_beer", "default").run(60)
+    ringing = sandbox.load("sph_beer", "default", substeps=4, iterations=2).run(60)
+    assert np.median(calm["energy.kinetic"][10:]) < RINGING_ENERGY < np.median(ringing["energy.kinetic"][10:])
+    assert stays_settled(calm["density.mean_rel_error"]) and calm["particles.escaped"].max() == 0
+
+
 # -- the guard at the CFL limit ---------------------------------------------------------------------------
 def test_wcsph_beyond_the_cfl_limit_is_stopped_by_the_guard():
     stable_dt = 0.4 * sandbox.load("sph_beer", "dam_break", n_particles=400).support / 30.0
