@@ -117,12 +117,24 @@ def _pressure_hint(got, want, c):
 
 
 # -- scene checks ----------------------------------------------------------------------------------
+def _pairs_within(x, h, block=512):
+    """Every pair (i < j) closer than h, by brute force in blocks of rows: O(N²), but plain NumPy
+    (the grader imports nothing outside the project's dependencies) and obviously right."""
+    found = []
+    for start in range(0, len(x), block):
+        d2 = ((x[start:start + block, None, :] - x[None, :, :]) ** 2).sum(-1)
+        i, j = np.nonzero(d2 < h * h)
+        i += start
+        keep = i < j
+        found.append(np.stack([i[keep], j[keep]], 1))
+    return np.concatenate(found) if found else np.zeros((0, 2), dtype=np.int64)
+
+
 def _reference_density(scene):
     """ρ_i = Σ_j m W_poly6 over the fluid alone (no glass's share), in NumPy with the 2D kernel."""
-    from scipy.spatial import cKDTree
     x, h, m = scene.state()["x"].astype(np.float64), scene.support, scene.mass
     rho = np.full(len(x), m * 4.0 / (math.pi * h ** 2))  # each particle's own share, W(0) = 4/(π h²)
-    pairs = cKDTree(x).query_pairs(h, output_type="ndarray")
+    pairs = _pairs_within(x, h)
     w = m * 4.0 / (math.pi * h ** 8) * (h * h - ((x[pairs[:, 0]] - x[pairs[:, 1]]) ** 2).sum(axis=1)) ** 3
     rho += np.bincount(pairs[:, 0], w, len(x)) + np.bincount(pairs[:, 1], w, len(x))
     return rho
