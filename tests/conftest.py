@@ -1,9 +1,64 @@
-"""One Taichi runtime for the whole session: CPU, f64 (tests assert physics to tight tolerances)."""
+"""One Taichi runtime for the whole session: CPU, f64 (tests assert physics to tight tolerances).
+
+The suite's budget (DESIGN.md, "Tests"): the whole run within 5 minutes on a 2-core machine with
+an empty kernel cache, no single test over 20 s. The end of every run lists the 15 slowest tests
+and warns, without failing, when either budget is exceeded: machines differ 2-3x in speed, so a
+timed failure would block good work on a slow one.
+
+``SANDBOX_TEST_ARCH=gpu`` runs the tests on the GPU (falling back to the CPU with a warning where
+there is none); tests that only make sense on the CPU (thread counts, bit-identical determinism,
+the window) skip themselves there.
+"""
 import os
 import sys
+import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
+import pytest  # noqa: E402
+
 import sandbox  # noqa: E402
 
-sandbox.init(arch="cpu", precision="f64", seed=0)
+TEST_ARCH = os.environ.get("SANDBOX_TEST_ARCH", "cpu")
+SUITE_BUDGET_S = 300.0
+TEST_BUDGET_S = 20.0
+
+sandbox.init(arch=TEST_ARCH, precision="f64", seed=0)
+
+_started = time.perf_counter()
+_durations = {}
+
+
+def pytest_configure(config):
+    config.addinivalue_line("markers", "cpu_only: the test is about the CPU backend (skipped with SANDBOX_TEST_ARCH=gpu)")
+    config.addinivalue_line("markers", "regression: pins a measured value rather than a physics oracle")
+
+
+def pytest_collection_modifyitems(config, items):
+    if TEST_ARCH != "cpu":
+        skip = pytest.mark.skip(reason="about the CPU backend; SANDBOX_TEST_ARCH=gpu")
+        for item in items:
+            if "cpu_only" in item.keywords:
+                item.add_marker(skip)
+
+
+def pytest_runtest_logreport(report):
+    # Setup counts too: a module fixture's cost falls on the first test that uses it.
+    if report.when in ("setup", "call"):
+        _durations[report.nodeid] = _durations.get(report.nodeid, 0.0) + report.duration
+
+
+def pytest_terminal_summary(terminalreporter):
+    if hasattr(terminalreporter.config, "workerinput"):
+        return  # an xdist worker: the controller reports
+    wall = time.perf_counter() - _started
+    slowest = sorted(_durations.items(), key=lambda kv: -kv[1])[:15]
+    write = terminalreporter.write_line
+    terminalreporter.section("the 15 slowest tests (setup + call)")
+    for nodeid, seconds in slowest:
+        write(f"{seconds:7.1f} s  {nodeid}")
+    over = [(n, s) for n, s in _durations.items() if s > TEST_BUDGET_S]
+    for nodeid, seconds in sorted(over, key=lambda kv: -kv[1]):
+        write(f"WARNING: {nodeid} took {seconds:.1f} s, over the {TEST_BUDGET_S:.0f} s budget of one test")
+    if wall > SUITE_BUDGET_S:
+        write(f"WARNING: the suite took {wall:.0f} s, over its budget of {SUITE_BUDGET_S:.0f} s")

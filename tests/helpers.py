@@ -60,11 +60,79 @@ def state_digests(runs, threads=None, precision="f64"):
     return digests
 
 
-def run_cli(*args, cwd=None, timeout=300, env=None):
-    """Run ``sandbox ARGS...`` in a subprocess; returns the CompletedProcess (text)."""
+# -- the CLI, run as a user runs it ---------------------------------------------------------------
+# A fresh Python process costs a Taichi start-up and a load of every kernel from the cache, a few
+# seconds here; most CLI tests are about what a command does, not about starting a process. So
+# commands run in a long-lived CLI process (one per runtime the commands ask for: a render's f32,
+# a study's f64), each with its own working folder and captured output, exactly as
+# ``sandbox.cli.main`` runs them from a shell. What cannot share a process gets a fresh one: a run
+# ``--with`` a submission (its functions replace the lesson's before the kernels compile), or one
+# with its own environment.
+_SERVER_SCRIPT = r"""
+import contextlib, io, json, os, sys
+reply = os.fdopen(os.dup(1), "w")  # the replies' channel; fd 1 goes to Taichi's own prints
+os.dup2(os.open(os.devnull, os.O_WRONLY), 1)
+from sandbox.cli import main
+for line in sys.stdin:
+    argv, cwd = json.loads(line)
+    out, err = io.StringIO(), io.StringIO()
+    os.chdir(cwd)
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        try:
+            code = main(argv)
+        except SystemExit as e:
+            code = e.code if isinstance(e.code, int) else 2
+    reply.write(json.dumps([code, out.getvalue(), err.getvalue()]) + "\n")
+    reply.flush()
+"""
+_OTHER_RUNTIME = "already called with other settings"
+_servers = []
+
+
+class _CliServer:
+    def __init__(self):
+        self.proc = subprocess.Popen([sys.executable, "-c", _SERVER_SCRIPT], stdin=subprocess.PIPE,
+                                     stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True, cwd=REPO)
+
+    def alive(self):
+        return self.proc.poll() is None
+
+    def run(self, argv, cwd, timeout):
+        import select
+        self.proc.stdin.write(json.dumps([argv, str(cwd)]) + "\n")
+        self.proc.stdin.flush()
+        ready, _, _ = select.select([self.proc.stdout], [], [], timeout)
+        if not ready:
+            self.proc.kill()
+            raise subprocess.TimeoutExpired(argv, timeout)
+        line = self.proc.stdout.readline()
+        if not line:  # the process died (a crash, a signal): report it as a shell would
+            code = self.proc.wait()
+            return subprocess.CompletedProcess(argv, code, "", f"the CLI process died with {code}")
+        code, out, err = json.loads(line)
+        return subprocess.CompletedProcess(argv, code, out, err)
+
+
+def _fresh_process(args, cwd, timeout, env):
     full_env = dict(os.environ, **(env or {}))
-    return subprocess.run([sys.executable, "-m", "sandbox.cli", *map(str, args)], capture_output=True,
+    return subprocess.run([sys.executable, "-m", "sandbox.cli", *args], capture_output=True,
                           text=True, cwd=cwd or REPO, timeout=timeout, env=full_env)
+
+
+def run_cli(*args, cwd=None, timeout=300, env=None, fresh=False):
+    """Run ``sandbox ARGS...`` as from a shell in ``cwd``; returns a CompletedProcess (text).
+    ``fresh=True`` (or ``env``, or ``--with``) runs it in a new process of its own."""
+    args = [str(a) for a in args]
+    if fresh or env or "--with" in args:
+        return _fresh_process(args, cwd, timeout, env)
+    _servers[:] = [server for server in _servers if server.alive()]
+    for server in _servers + [None]:
+        if server is None:  # every running CLI process holds another runtime: start one more
+            server = _CliServer()
+            _servers.append(server)
+        done = server.run(args, cwd or REPO, timeout)
+        if not (done.returncode == 2 and _OTHER_RUNTIME in done.stderr):
+            return done
 
 
 def numerical_gradient(energy, x, eps=1e-6):

@@ -6,11 +6,10 @@ import re
 import shlex
 import shutil
 import subprocess
-import sys
 
 import pytest
 
-from helpers import REPO
+from helpers import REPO, run_cli
 
 LABS = sorted(glob.glob(os.path.join(REPO, "lessons", "*", "LAB*.md")))
 
@@ -52,7 +51,8 @@ def workdir(tmp_path_factory):
 @pytest.mark.parametrize("lab, command, expected", lab_commands(), ids=lambda v: str(v)[:60])
 def test_lab_command_runs_as_written(workdir, lab, command, expected):
     argv = shlex.split(command)
-    if argv[0] == "sandbox":
-        argv = [sys.executable, "-m", "sandbox.cli"] + argv[1:]
-    done = subprocess.run(argv, cwd=workdir, capture_output=True, text=True, timeout=600)
+    if argv[0] == "sandbox":  # as from a shell, in the long-lived CLI process where it can share one
+        done = run_cli(*argv[1:], cwd=workdir, timeout=600)
+    else:
+        done = subprocess.run(argv, cwd=workdir, capture_output=True, text=True, timeout=600)
     assert done.returncode == expected, f"{lab}: {command}\n{done.stderr[-2000:]}"

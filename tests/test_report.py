@@ -1,5 +1,11 @@
-"""The quick report, opened in a real browser: every image loads, every lesson has its section,
-the console stays clean, and no stability row says "not caught"."""
+"""The quick report, opened in a real browser: every image loads, the lesson has its section, the
+console stays clean, and no stability row says "not caught".
+
+The report is built for one lesson, particles: every part of a section (GIFs, study, hard cases,
+bench) and the sandbox's own figures are made by the same code for every lesson, and the other
+lessons' parts are each tested where they are cheaper: each LAB's ``sandbox study LESSON --quick``
+runs as written (test_labs), each lesson's hard cases are judged by its own tests, and
+test_dependencies checks that every bench's imports are installed."""
 import os
 import shutil
 
@@ -27,10 +33,14 @@ def _browser():
     return webdriver.Chrome(service=webdriver.ChromeService(executable_path=driver), options=options)
 
 
+LESSON = "particles"
+pytestmark = pytest.mark.xdist_group("report")  # one worker builds the report once
+
+
 @pytest.fixture(scope="module")
 def report(tmp_path_factory):
     out = tmp_path_factory.mktemp("report")
-    done = run_cli("report", "--quick", "--out", out, timeout=1800)
+    done = run_cli("report", "--quick", "--lesson", LESSON, "--out", out, timeout=1800)
     assert done.returncode == 0, done.stderr
     return out
 
@@ -42,12 +52,12 @@ def test_the_quick_report_loads_in_a_real_browser(report):
         images = browser.execute_script(
             "return Array.from(document.images).map(i => [i.getAttribute('src'), i.complete, i.naturalWidth,"
             " i.getAttribute('alt'), i.getAttribute('width'), i.getAttribute('height')])")
-        assert len(images) >= 2 * len(sandbox.lessons())
+        assert len(images) >= len(sandbox.scene_class(LESSON).PRESETS) + 1  # the GIFs and the study plot
         for src, complete, width, alt, w, h in images:
             assert complete and width > 0, f"{src} did not load"
             assert alt and w and h, f"{src} lacks alt text or a size"
         sections = browser.execute_script("return Array.from(document.querySelectorAll('section')).map(s => s.id)")
-        assert sorted(sections) == sandbox.lessons()
+        assert sections == [LESSON]
         errors = [entry for entry in browser.get_log("browser") if entry["level"] in ("SEVERE", "ERROR")]
         assert errors == []
     finally:
@@ -73,6 +83,6 @@ def test_every_study_and_bench_ran(report):
         assert failed not in md
     sections = {part.split("\n", 1)[0]: part for part in md.split("\n## ")[1:]}
     assert "| canvas frame |" in sections["The sandbox's own figures"]
-    for lesson in sandbox.lessons():
-        if os.path.exists(os.path.join(REPO, "lessons", lesson, "bench.py")):
-            assert "### Benchmark" in sections[lesson], lesson
+    assert os.path.exists(os.path.join(REPO, "lessons", LESSON, "bench.py"))
+    assert "### Benchmark" in sections[LESSON]
+    assert "### " in sections[LESSON].split("### Stability")[0], "the study's table"
