@@ -1,11 +1,11 @@
 """The quick report, opened in a real browser: every image loads, the lesson has its section, the
 console stays clean, and no stability row says "not caught".
 
-The report is built for one lesson, particles: every part of a section (GIFs, study, hard cases,
-bench) and the sandbox's own figures are made by the same code for every lesson, and the other
-lessons' parts are each tested where they are cheaper: each LAB's ``sandbox study LESSON --quick``
-runs as written (test_labs), each lesson's hard cases are judged by its own tests, and
-test_dependencies checks that every bench's imports are installed."""
+The report is built for one lesson that has a bench, pregenerated: every part of a section (GIFs,
+study, hard cases, bench) and the sandbox's own figures come from the same code for every lesson,
+and the other lessons' parts are each tested where they are cheaper: each LAB's
+``sandbox study LESSON --quick`` runs as written (test_labs), each lesson's hard cases are judged by
+its own tests, and test_dependencies checks that every bench's imports are installed."""
 import os
 import shutil
 
@@ -33,7 +33,7 @@ def _browser():
     return webdriver.Chrome(service=webdriver.ChromeService(executable_path=driver), options=options)
 
 
-LESSON = "particles"
+LESSON = "pregenerated"
 pytestmark = pytest.mark.xdist_group("report")  # one worker builds the report once
 
 
@@ -73,7 +73,9 @@ def test_the_page_asks_nothing_of_the_network(report):
 def test_no_hard_case_is_left_uncaught(report):
     md = (report / "index.md").read_text()
     assert "| not caught |" not in md
-    assert "| stopped |" in md and "| stable |" in md
+    rows = md.split("### Stability", 1)[1].split("\n\n", 2)[1].splitlines()[2:]
+    cells = [row.split(" | ") for row in rows]
+    assert cells and all(c[3] == c[2] for c in cells), rows  # each outcome as theory predicts
 
 
 def test_every_study_and_bench_ran(report):
