@@ -35,10 +35,9 @@ CFL_LIMIT = 0.4
 SETTLE_FRAMES = 15
 SETTLE_TIME = 0.08
 #: The glass presets' steps: 6 substeps a frame of one Gauss-Seidel sweep each. At the solvers'
-#: defaults, 4 substeps x 2 sweeps, pbf_gs's sloshed glass rings: its mean compression swings
-#: between 0.08 and 0.20 and its kinetic energy is ~30x the slosh's (median 850 J/m against 28-55
-#: over 100 frames). 6 x 1 costs as much (78 ms a frame, interleaved runs) and holds 0.10-0.12 without
-#: ringing; 8 x 1 holds 0.05 at 1.3x the cost (f32, measured).
+#: defaults, 4 substeps x 2 sweeps, pbf_gs's sloshed glass rings (tests/test_sph_beer.py holds the
+#: sloshed glass calm at these steps); more substeps of one sweep cost about the same work a frame,
+#: and the compression they leave falls like g dt² (README, "Stability").
 GLASS_STEPS = dict(substeps=6, iterations=1)
 
 #: How far one press of an arrow key tilts the glass (5°).
@@ -133,8 +132,8 @@ class BeerGlass(sandbox.Scene):
         Param("bubble_growth", 0.01, "growth of a bubble's radius", "m/s", low=0.0, high=1.0),
     )
     PRESETS = {
-        # settle: the solver's beer at rest is compressed (mean ~0.11 at 6 substeps x 1 sweep); from
-        # the rest lattice it falls into that and bounces between 0 and 0.32 (measured). See settle().
+        # settle: the solver's beer at rest is compressed; from the rest lattice it would fall into
+        # that compression and bounce. See settle().
         "default": dict(foam=0.14, slosh=0.3, bubbles=60, settle=SETTLE_FRAMES, **GLASS_STEPS),
         "pour": dict(layout="pour", fill=0.65, n_particles=5000, bubbles=40, **GLASS_STEPS),
         "dam_break": dict(solver="wcsph", layout="column", column=0.4, fill=0.6, n_particles=1800,
@@ -144,10 +143,9 @@ class BeerGlass(sandbox.Scene):
         "compressed": dict(solver="wcsph", compression=3.0, fill=0.5, n_particles=1500,
                            glass_bottom=0.3, glass_top=0.4, glass_height=0.5, sound_speed=25.0),
         "shake": dict(foam=0.14, slosh=0.9, slosh_period=1.5, bubbles=30, settle=SETTLE_FRAMES, **GLASS_STEPS),
-        # 24 substeps of one sweep: with 3.7x the rows of the default glass, 4 substeps x 2 sweeps let
-        # the settling beer crush to 2.5x the rest density (measured, mean compression) and spray back
-        # up. 16 x 2 hold it, settled, at 0.12-0.13, ringing (kinetic energy median 225 J/m over 24
-        # frames); 24 x 1 at 0.09-0.10, calm (46 J/m), for 10% less time a frame (f32, measured).
+        # 24 substeps of one sweep: the compression grows like g dt² D/h², and this glass has several
+        # times the default's rows, so fewer substeps let the settling beer crush and spray back up,
+        # and two sweeps a substep leave it ringing.
         "large": dict(n_particles=80_000, substeps=24, iterations=1, foam=0.14, slosh=0.3, bubbles=200,
                       bubble_radius=0.008, settle=SETTLE_FRAMES),
     }
@@ -325,10 +323,8 @@ class BeerGlass(sandbox.Scene):
     def settled_squeeze(self):
         """β of the squeezed lattice the settling starts from: c = β d with β = 2 g dt²/(n h²), n
         the sweeps a substep, the compression the sweeps leave at depth d where each substep they
-        must lift the beer by the g dt² that gravity moved it (README, "why dt is limited": it grows
-        like g dt² D/h²), each sweep by a part that grows with the compression. The settled beer's
-        heights fit β = 0.21/m at 4 substeps x 2 sweeps (this gives 0.18/m) and 0.17/m at 6 x 1
-        (this gives 0.16/m; measured)."""
+        must lift the beer by the g dt² that gravity moved it (README, "Stability": it grows like
+        g dt² D/h²), each sweep by a part that grows with the compression."""
         p = self.p
         dt = p.frame_time / p.substeps
         return 2.0 * p.gravity * dt * dt / (p.iterations * self.support ** 2)
@@ -338,16 +334,15 @@ class BeerGlass(sandbox.Scene):
         straight down (the phone upright, no slosh) and the velocities damped after each substep,
         v ← exp(-dt/τ) v, τ = SETTLE_TIME, then cleared. The beer at rest is the solver's fixed
         point, where the sweeps lift each particle by what gravity moved it in the substep, so it is
-        compressed (mean ~0.11 at 6 substeps x 1 sweep): a start at the rest spacing falls into that
-        and bounces, mean compression 0 to 0.3 and back, and rings on (measured). The squeezed
-        lattice starts near the fixed point (`settled_squeeze`); the damped substeps take up the
+        compressed: a start at the rest spacing falls into that and bounces, and rings on. The
+        squeezed lattice starts near the fixed point (`settled_squeeze`); the damped substeps take up the
         rest, the slowest mode last (its period is about a second, so a start from the rest lattice
         would need a second or more of them).
         The clock runs from -settle frames to 0, so no foam collapses before the start."""
         p = self.p
         dt = p.frame_time / p.substeps
         count = p.settle * p.substeps
-        progress = Progress("sph_beer: settling the beer")  # `large` takes ~15 s; a bar on terminals only
+        progress = Progress("sph_beer: settling the beer")  # `large` takes a while; a bar on terminals only
         for k in range(count):
             self.time = -(count - k) * dt
             self.position_based_substep(dt, gravity=(0.0, -p.gravity))
