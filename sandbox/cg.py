@@ -23,12 +23,12 @@ Algorithm 9.1) with the Jacobi preconditioner M = diag(A):
     repeat:  q = A p,  α = (r, z) / (p, q),  x += α p,  r -= α q,
              z = M⁻¹ r,  β = (r, z)_new / (r, z)_old,  p = z + β p
 
-Why one launch: on the CPU backend a parallel loop costs ~75 µs to start (waking the threads) and
-each ndarray argument ~12 µs of Python, while an iteration's arithmetic on a lab-sized cloth (4,096
-points, ~50,000 blocks) takes ~100 µs on one core. So on the CPU the whole solve, every iteration
-with its products and dot products, runs as ONE serial launch: several times faster than parallel
-launches per iteration, and deterministic by construction (every sum in one order, whatever the
-thread count). Dot products accumulate in f64 whatever the runtime's precision.
+Why one launch: on the CPU backend starting a parallel loop (waking the threads) and passing each
+ndarray argument cost a fixed time, comparable to an iteration's whole arithmetic on a lab-sized
+cloth (4,096 points, ~50,000 blocks) on one core. So on the CPU the whole solve, every iteration
+with its products and dot products, runs as ONE serial launch: faster than parallel launches per
+iteration (`sandbox bench springs` and `sandbox bench fem` time it), and deterministic by
+construction (every sum in one order, whatever the thread count). Dot products accumulate in f64 whatever the runtime's precision.
 
 On a GPU that launch would run on a single thread, so there (``serial=False``) an iteration is two
 parallel launches instead, in the Chronopoulos–Gear arrangement of the same method (Chronopoulos &

@@ -169,7 +169,7 @@ def symplectic_euler_step(x, v, f, m: float, dt: float, gravity: float, damping:
     return x + dt * v_new, v_new
 
 
-# -- kernels: one parallel loop per substep (a launch costs ~75 µs to wake the threads) ------------
+# -- kernels: one parallel loop per substep (each launch has a fixed cost: waking the threads) -----
 @ti.kernel
 def symplectic_substep(x: ti.types.ndarray(), v: ti.types.ndarray(), x_next: ti.types.ndarray(),
                        v_next: ti.types.ndarray(), triangles: ti.types.ndarray(),

@@ -80,7 +80,7 @@ def collide(x, v, radius: float, half_width: float, restitution: float, friction
 
 # -- kernels: loop over particles, and over the substeps of a frame inside each particle --------
 # Particles do not interact, so each one runs all substeps of a frame in registers: one kernel
-# launch per frame however many substeps (a launch costs ~50 µs on the CPU backend).
+# launch per frame however many substeps (each launch has a fixed cost on the CPU backend).
 @ti.kernel
 def advance_euler(x: ti.types.ndarray(), v: ti.types.ndarray(), birth: ti.types.ndarray(),
                   integrator: ti.template(), ground: ti.template(), walls: ti.template(),
