@@ -23,6 +23,7 @@ Choices made here:
 """
 import math
 import os
+import sys
 import textwrap
 import time
 from collections import deque
@@ -58,8 +59,9 @@ def play(scene, size=640, frames=None, state_out=None):
     _check_int("size", size, 16)
     if frames is not None:
         _check_int("frames", frames, 1)
-    if not os.environ.get("DISPLAY"):
-        raise _no_window(scene, "DISPLAY is not set")
+    if sys.platform.startswith("linux") and not os.environ.get("DISPLAY"):  # X11 only: macOS and
+        raise _no_window(scene, "DISPLAY is not set")                       # Windows have their own
+
     xmin, ymin, xmax, ymax = scene.view
     canvas = Canvas((size, max(1, round(size * (ymax - ymin) / (xmax - xmin)))), scene.view)
     # Taichi logs its own line when the window fails; ours, raised below, is the one to read.
@@ -70,7 +72,7 @@ def play(scene, size=640, frames=None, state_out=None):
         gui = ti.GUI(f"sandbox: {scene.lesson}/{scene.preset}", res=(canvas.width, canvas.height),
                      background_color=0xFFFFFF)
     except RuntimeError:
-        raise _no_window(scene, f"no window could be opened on DISPLAY={os.environ['DISPLAY']}") from None
+        raise _no_window(scene, f"no window could be opened on DISPLAY={os.environ.get('DISPLAY')}") from None
     finally:
         ti.set_logging_level(level)
     with gui:
