@@ -59,8 +59,9 @@ def play(scene, size=640, frames=None, state_out=None):
     _check_int("size", size, 16)
     if frames is not None:
         _check_int("frames", frames, 1)
-    if sys.platform.startswith("linux") and not os.environ.get("DISPLAY"):  # X11 only: macOS and
-        raise _no_window(scene, "DISPLAY is not set")                       # Windows have their own
+    # An X11 display is needed on Linux only: macOS and Windows open windows of their own.
+    if sys.platform.startswith("linux") and not os.environ.get("DISPLAY"):
+        raise _no_window(scene, "DISPLAY is not set")
 
     xmin, ymin, xmax, ymax = scene.view
     canvas = Canvas((size, max(1, round(size * (ymax - ymin) / (xmax - xmin)))), scene.view)
