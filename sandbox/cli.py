@@ -1,11 +1,16 @@
 """The ``sandbox`` command: list, info, render, play, study, bench (see DESIGN.md, "CLI").
 
 Exit codes: 0 done; 2 bad usage or parameter (one line, no traceback); 3 instability caught by
-the guard (one line: frame, metric, limit); 1 anything else.
+the guard (one line: frame, metric, limit); 1 anything else, an interrupt (SIGINT) or SIGTERM
+included, after the cleanup. Every option and output path is checked before the
+runtime starts, and no file is written or replaced unless the command succeeds.
 """
 import argparse
 import os
+import re
+import signal
 import sys
+import warnings
 
 from .errors import InstabilityError, SandboxError
 
@@ -16,9 +21,20 @@ class UsageError(SandboxError):
     """Bad command-line usage."""
 
 
+class _Terminated(BaseException):
+    """SIGTERM, raised in the main thread so that temporary files are removed on the way out."""
+
+
 class _Parser(argparse.ArgumentParser):
-    def error(self, message):  # one line, not argparse's usage block
-        raise UsageError(f"{self.prog}: {message}")
+    def error(self, message):  # one line, not argparse's usage block; main() adds "sandbox: "
+        command = self.prog.split(" ", 1)[1] if " " in self.prog else ""
+        raise UsageError(_shorten_quoted(f"{command}: {message}" if command else message))
+
+
+def _shorten_quoted(text, limit=60):
+    """Quoted values longer than ``limit`` characters cut short (a 100 kB value is not echoed)."""
+    return re.sub(r"'([^']{%d,})'" % (limit + 1),
+                  lambda m: f"'{m.group(1)[:limit // 2]}…' ({len(m.group(1))} characters)", text)
 
 
 def _runtime_options(p):
@@ -86,20 +102,38 @@ def build_parser():
     return parser
 
 
+def _check(args):
+    """The checks that need no runtime: the settings and the --with file."""
+    from .runtime import check_settings
+    check_settings(args.arch, args.precision or "f32", args.seed, args.threads)
+    if getattr(args, "submission", None):
+        from .submission import check_submission_path
+        check_submission_path(args.submission)
+
+
 def _init(args, default_precision):
     from .runtime import init
     return init(arch=args.arch, precision=args.precision or default_precision, seed=args.seed,
                 threads=args.threads)
 
 
+def _say(line):
+    print(f"sandbox: {line}", file=sys.stderr)
+
+
+def _install_with(args):
+    """``--with``: the student's written functions, the lesson's own for the stubs (one line)."""
+    if getattr(args, "submission", None):
+        from .submission import install_written
+        install_written(args.lesson, args.submission, say=_say)
+
+
 def _load(args):
     from .params import parse_assignments
     from .registry import scene_class
     cls = scene_class(args.lesson)
-    if getattr(args, "submission", None):
-        from .submission import install
-        install(args.lesson, args.submission)
     overrides = parse_assignments(cls.PARAMS, args.sets, args.lesson)
+    _install_with(args)
     return cls(args.scene, **overrides)
 
 
@@ -113,6 +147,7 @@ def cmd_list(args):
 
 
 def cmd_info(args):
+    _check(args)
     _init(args, "f32")
     scene = _load(args)
     cls = type(scene)
@@ -120,8 +155,9 @@ def cmd_info(args):
     print("\nparameters (* interactive):")
     for p in cls.PARAMS:
         unit = f" {p.unit}" if p.unit else ""
+        allowed = "a text" if p.free_text else p.allowed()
         print(f"  {p.name:14s}{'*' if p.interactive else ' '} default {p.default!r:<22} "
-              f"allowed {p.allowed()}{unit}  — {p.doc}")
+              f"allowed {allowed}{unit}  — {p.doc}")
     print("\npresets:")
     for name in cls.PRESETS:
         print(f"  {name:16s} {cls.PRESET_DOCS.get(name, '')}")
@@ -138,10 +174,13 @@ def cmd_info(args):
 def cmd_render(args):
     from .gif import check_writable
     from .progress import Progress
-    from .render import render
+    from .render import check_metrics_path, check_render_options, render
+    _check(args)
+    check_render_options(args.frames, args.size, args.fps)
+    out = check_writable(f"{args.lesson}-{args.scene}.gif" if args.out is None else args.out)
+    if args.metrics is not None:
+        check_metrics_path(args.metrics)
     _init(args, "f32")
-    out = args.out or f"{args.lesson}-{args.scene}.gif"
-    check_writable(out)
     scene = _load(args)
     rec = render(scene, out, frames=args.frames, size=args.size, fps=args.fps, metrics=args.metrics,
                  progress=Progress(f"render {args.lesson}/{args.scene}"))
@@ -151,34 +190,56 @@ def cmd_render(args):
 
 
 def cmd_play(args):
+    from .render import MAX_SIZE
     from .window import play
+    _check(args)
+    if not 16 <= args.size <= MAX_SIZE:
+        raise UsageError(f"play: --size {args.size} is not allowed; give an integer in [16, {MAX_SIZE}]")
+    if args.state_out is not None:
+        from .atomic import check_output_file
+        check_output_file(args.state_out, "state", (".npz",))
     _init(args, "f32")
     scene = _load(args)
     play(scene, size=args.size, frames=args.frames, state_out=args.state_out)
 
 
 def cmd_study(args):
+    from .atomic import check_output_folder
     from .study import run_study
+    _check(args)
+    check_output_folder(args.out, "study output folder")
     _init(args, "f64")
-    if args.submission:
-        from .submission import install
-        install(args.lesson, args.submission)
+    _install_with(args)
     paths = run_study(args.lesson, args.out, quick=args.quick)
     print("wrote " + ", ".join(paths))
 
 
 def cmd_bench(args):
+    from .atomic import check_output_file, write_text
     from .bench import run_bench
+    _check(args)
+    if args.json is not None:
+        check_output_file(args.json, "bench JSON", (".json",))
+    if args.lesson not in (None, "core"):
+        from .registry import lessons
+        if args.lesson not in lessons():
+            raise UsageError(f"bench: unknown lesson {args.lesson!r}; give core or one of {', '.join(lessons())}")
     _init(args, "f32")
     results = run_bench(args.lesson, quick=args.quick)
     if args.json:
         import json
-        with open(args.json, "w") as f:
-            json.dump(results, f, indent=1)
+        write_text(args.json, json.dumps(results, indent=1))
 
 
 def cmd_report(args):
+    from .atomic import check_output_folder
+    from .registry import lessons
     from .report import build, not_caught  # noqa: F401
+    _check(args)
+    unknown = [name for name in args.lesson or () if name not in lessons()]
+    if unknown:
+        raise UsageError(f"report: unknown lesson {unknown[0]!r}; lessons: {', '.join(lessons())}")
+    check_output_folder(args.out, "report folder")
     _init(args, "f64")
     path = build(args.out, quick=args.quick, lessons=args.lesson,
                  progress=lambda msg: print(msg, file=sys.stderr) if sys.stderr.isatty() else None)
@@ -211,24 +272,75 @@ COMMANDS = {"list": cmd_list, "info": cmd_info, "render": cmd_render, "play": cm
             "grade": cmd_grade, "report": cmd_report}
 
 
+def _not_implemented(exc):
+    """The NotImplementedYet (an exercise stub's todo()) behind ``exc``, or None."""
+    from .exercise import NotImplementedYet
+    seen = set()
+    while exc is not None and id(exc) not in seen:
+        if isinstance(exc, NotImplementedYet):
+            return exc
+        seen.add(id(exc))
+        exc = exc.__cause__ or exc.__context__
+    return None
+
+
+def _one_line(text):
+    return _shorten_quoted(" ".join(str(text).split()))
+
+
+def _show_warning(message, category, filename, lineno, file=None, line=None):
+    print(f"sandbox: warning: {_one_line(message)}", file=sys.stderr)
+
+
+def _on_sigterm(signum, frame):
+    raise _Terminated()
+
+
 def main(argv=None):
+    """Run the command line ``argv`` (default: sys.argv[1:]); returns the exit code."""
+    in_main_thread = _main_thread()
+    old_term = signal.signal(signal.SIGTERM, _on_sigterm) if in_main_thread else None
+    with warnings.catch_warnings():
+        warnings.showwarning = _show_warning
+        # A stub's todo() is not a Taichi function; Taichi warns before the hint is raised.
+        warnings.filterwarnings("ignore", message=r'(?s).*non-taichi function "todo"')
+        try:
+            return _run(argv)
+        finally:
+            if in_main_thread:
+                signal.signal(signal.SIGTERM, old_term)
+
+
+def _main_thread():
+    import threading
+    return threading.current_thread() is threading.main_thread()
+
+
+def _run(argv):
     try:
         args = build_parser().parse_args(argv)
         COMMANDS[args.command](args)
         return EXIT_OK
     except InstabilityError as e:
-        print(f"sandbox: instability: {e}", file=sys.stderr)
+        print(f"sandbox: instability: {_one_line(e)}", file=sys.stderr)
         return EXIT_UNSTABLE
     except SandboxError as e:
-        print(f"sandbox: {e}", file=sys.stderr)
+        print(f"sandbox: {_one_line(e)}", file=sys.stderr)
         return EXIT_USAGE
     except KeyboardInterrupt:
-        print("sandbox: interrupted", file=sys.stderr)
+        print("sandbox: interrupted; nothing was written", file=sys.stderr)
+        return EXIT_ERROR
+    except _Terminated:
+        print("sandbox: terminated; nothing was written", file=sys.stderr)
         return EXIT_ERROR
     except Exception as e:  # anything else: one line, the traceback on request
+        stub = _not_implemented(e)
+        if stub is not None:
+            print(f"sandbox: the submission's exercise is a stub still: {_one_line(stub)}", file=sys.stderr)
+            return EXIT_USAGE
         if os.environ.get("SANDBOX_DEBUG"):
             raise
-        print(f"sandbox: error: {type(e).__name__}: {e} (set SANDBOX_DEBUG=1 for the traceback)",
+        print(f"sandbox: error: {type(e).__name__}: {_one_line(e)} (set SANDBOX_DEBUG=1 for the traceback)",
               file=sys.stderr)
         return EXIT_ERROR
 

@@ -15,7 +15,10 @@ and, for cases whose first rows are labelled degenerate ones, :func:`compare_row
 stepping a scene without the guard (:func:`advance`). ``sandbox.submission.load_with`` loads a
 scene with the student's functions in place.
 """
+import ast
+import inspect
 import math
+import textwrap
 from dataclasses import dataclass, field
 from typing import Callable
 
@@ -30,6 +33,32 @@ class NotImplementedYet(NotImplementedError):
 def todo(hint):
     """Called by an exercise stub: raise NotImplementedYet(hint) when its kernel compiles."""
     raise NotImplementedYet(f"not implemented yet — {hint}")
+
+
+def is_stub(func):
+    """Whether exercise function ``func`` is still unwritten: its body calls :func:`todo` or
+    raises NotImplementedError at its top level, so compiling it always fails. (A function whose
+    source cannot be read counts as written.)"""
+    try:
+        tree = ast.parse(textwrap.dedent(inspect.getsource(inspect.unwrap(func))))
+    except (OSError, TypeError, SyntaxError):
+        return False
+    defs = [node for node in tree.body if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef))]
+    if not defs:
+        return False
+    return any(_always_fails(stmt) for stmt in defs[0].body)
+
+
+def _always_fails(stmt):
+    """``todo(...)``, ``raise NotImplementedError`` or ``raise NotImplementedError(...)``."""
+    def name(node):
+        node = node.func if isinstance(node, ast.Call) else node
+        return node.id if isinstance(node, ast.Name) else None
+    if isinstance(stmt, ast.Expr) and isinstance(stmt.value, ast.Call):
+        return name(stmt.value) == "todo"
+    if isinstance(stmt, ast.Raise) and stmt.exc is not None:
+        return name(stmt.exc) in ("NotImplementedError", "NotImplementedYet")
+    return False
 
 
 @dataclass

@@ -1,9 +1,10 @@
 """GIF writing with imageio: a file appears complete at its path or not at all.
 
 Frames are encoded by imageio's pillow plugin in memory when the writer closes normally, written
-to a temporary file beside the target and renamed onto it (``os.replace``, atomic on one file
-system). An error, or :meth:`GifWriter.abort`, writes nothing, removes any temporary file and
-leaves a file already at the target untouched.
+to a temporary file beside the target and renamed onto it (see :mod:`sandbox.atomic`). An error,
+or :meth:`GifWriter.abort`, writes nothing, removes any temporary file and leaves a file already
+at the target untouched. :meth:`GifWriter.close` can instead hand the GIF to a
+:class:`~sandbox.atomic.Staged` set of files that are renamed into place together.
 
 Palette: each frame gets its own 256-colour palette from Pillow's fast octree quantiser, a few
 milliseconds per 512x512 frame. (imageio hands RGB frames to Pillow's median-cut quantiser, about
@@ -17,12 +18,11 @@ slowly, hence fps <= 50. Pillow merges identical consecutive frames into one lon
 """
 import io
 import math
-import os
-import uuid
 
 import imageio.v3 as iio
 import numpy as np
 
+from .atomic import Staged, check_output_file
 from .errors import ParamError, SandboxError
 
 MAX_FPS = 50
@@ -31,20 +31,10 @@ MAX_FPS = 50
 def check_writable(path):
     """Refuse, with one line, a GIF path that cannot be written; return it as a str.
 
-    Checked before any simulation runs: the name ends in .gif, it is not a folder, and its folder
-    exists and is writable.
+    Checked before any simulation runs: a name ending in .gif is given, it is not a folder, and
+    its folder exists and accepts a new file.
     """
-    path = os.fspath(path)
-    folder = os.path.dirname(os.path.abspath(path))
-    if os.path.isdir(path):
-        raise ParamError(f"cannot write GIF {path!r}: it is a folder; give a file name ending in .gif")
-    if not path.lower().endswith(".gif"):
-        raise ParamError(f"cannot write GIF {path!r}: the file name must end in .gif")
-    if not os.path.isdir(folder):
-        raise ParamError(f"cannot write GIF {path!r}: folder {folder!r} does not exist")
-    if not os.access(folder, os.W_OK | os.X_OK):
-        raise ParamError(f"cannot write GIF {path!r}: folder {folder!r} is not writable")
-    return path
+    return check_output_file(path, "GIF", (".gif",))
 
 
 class GifWriter:
@@ -114,27 +104,27 @@ class GifWriter:
         self._file.write(rgba, is_batch=False, **options)
         self.frames += 1
 
-    def close(self):
+    def close(self, staged=None):
         """Encode the frames and move the GIF into place; with no frames, write nothing and raise
-        SandboxError."""
+        SandboxError. ``staged``: a :class:`~sandbox.atomic.Staged` to add the GIF to instead, to
+        be renamed into place by its ``commit()``."""
         if self._file is None:
             return
         if self.frames == 0:
             self.abort()
             raise SandboxError(f"no frames were appended; {self.path!r} was not written")
-        folder, name = os.path.split(os.path.abspath(self.path))
-        tmp = os.path.join(folder, f".{name}.{uuid.uuid4().hex[:12]}.tmp")
         try:
             self._file.close()
             self._file = None
-            with open(tmp, "xb") as out:
-                out.write(self._encoded.getbuffer())
-            os.replace(tmp, self.path)
+            if staged is not None:
+                staged.write_bytes(self.path, self._encoded.getbuffer())
+            else:
+                with Staged() as out:
+                    out.write_bytes(self.path, self._encoded.getbuffer())
+                    out.commit()
             self._encoded = None
         except BaseException:
             self.abort()
-            if os.path.exists(tmp):
-                os.remove(tmp)
             raise
 
     def abort(self):

@@ -6,9 +6,20 @@ overrides into a validated :class:`Values` or raises :class:`~sandbox.ParamError
 parameter, the value and what is allowed.
 """
 import math
+import numbers
 from dataclasses import dataclass
 
+import numpy as np
+
 from .errors import ParamError
+
+_KIND_WORDS = {bool: "true or false", int: "an integer", float: "a number", str: "a text"}
+
+
+def _shown(value, limit=60):
+    """repr(value), shortened so that a message stays one readable line."""
+    from .atomic import short_repr
+    return short_repr(value, limit)
 
 _TRUE = ("1", "true", "yes", "on")
 _FALSE = ("0", "false", "no", "off")
@@ -20,7 +31,7 @@ class Param:
 
     The type (bool, int, float or str) is that of ``default``. Numbers may have a range
     [low, high]; ``low_open``/``high_open`` make an end strict (``dt`` > 0). Strings have
-    ``choices``. ``interactive`` parameters get a slider in ``sandbox play`` and may change
+    ``choices``, or are free text in the form that ``doc`` describes. ``interactive`` parameters get a slider in ``sandbox play`` and may change
     while a scene runs; the others fix the scene's allocation and need a rebuild.
     """
     name: str
@@ -38,12 +49,19 @@ class Param:
     def kind(self):
         return type(self.default)
 
+    @property
+    def free_text(self):
+        """A string parameter without choices: its doc says what it may hold."""
+        return self.kind is str and not self.choices
+
     def allowed(self):
         """What is allowed, in words: '(0, 0.1]', 'one of a, b', 'true or false'."""
         if self.kind is bool:
             return "true or false"
         if self.choices:
             return "one of " + ", ".join(self.choices)
+        if self.free_text:
+            return f"a text — {self.doc}"
         if self.low is None and self.high is None:
             return "any integer" if self.kind is int else "any finite number"
         lo = "-inf" if self.low is None else f"{self.low:g}"
@@ -72,31 +90,36 @@ class Param:
                 pass
         else:
             return text
-        raise ParamError(f"{self.name}={text!r} is not a {self.kind.__name__}; allowed: {self.allowed()}")
+        raise ParamError(f"{self.name}={_shown(text)} is not {_KIND_WORDS[self.kind]}; allowed: {self.allowed()}")
 
     def check(self, value, lesson=""):
-        """``value`` converted to the parameter's type, or ParamError."""
+        """``value`` converted to the parameter's type, or ParamError. NumPy scalars count as the
+        numbers (and booleans) they hold."""
         where = f" for lesson {lesson}" if lesson else ""
-        bad = ParamError(f"{self.name}={value!r}{where} is not allowed; allowed: {self.allowed()}"
+        bad = ParamError(f"{self.name}={_shown(value)}{where} is not allowed; allowed: {self.allowed()}"
                          + (f" ({self.unit})" if self.unit else ""))
         if isinstance(value, str) and self.kind is not str:
             value = self.parse(value)
         if self.kind is bool:
+            if isinstance(value, np.bool_):
+                value = bool(value)
             if not isinstance(value, bool):
                 raise bad
             return value
-        if self.kind is int:
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or value != int(value):
-                raise bad
-            value = int(value)
-        elif self.kind is float:
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-                raise bad
-            value = float(value)
-        else:
+        if self.kind is str:
             if not isinstance(value, str) or (self.choices and value not in self.choices):
                 raise bad
             return value
+        if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
+            raise bad
+        if not math.isfinite(value):
+            raise bad
+        if self.kind is int:
+            if value != int(value):
+                raise bad
+            value = int(value)
+        else:
+            value = float(value)
         if self.low is not None and (value < self.low or (self.low_open and value == self.low)):
             raise bad
         if self.high is not None and (value > self.high or (self.high_open and value == self.high)):
@@ -134,13 +157,13 @@ def resolve(params, presets, scene, overrides, lesson=""):
 
     params: the lesson's Param list; presets: {name: {param: value}}.
     """
-    if scene not in presets:
-        raise ParamError(f"scene {scene!r} is not a preset of lesson {lesson}; "
+    if not isinstance(scene, str) or scene not in presets:
+        raise ParamError(f"scene {_shown(scene)} is not a preset of lesson {lesson}; "
                          f"presets: {', '.join(presets)}")
     by_name = {p.name: p for p in params}
     for name in list(presets[scene]) + list(overrides):
         if name not in by_name:
-            raise ParamError(f"unknown parameter {name!r} for lesson {lesson}; "
+            raise ParamError(f"unknown parameter {_shown(name)} for lesson {lesson}; "
                              f"parameters: {', '.join(by_name)}")
     merged = {p.name: p.default for p in params}
     merged.update(presets[scene])
@@ -149,16 +172,21 @@ def resolve(params, presets, scene, overrides, lesson=""):
 
 
 def parse_assignments(params, assignments, lesson=""):
-    """``["k=v", ...]`` from the command line as a typed dict; ParamError on a malformed item."""
+    """``["k=v", ...]`` from the command line as a typed dict; ParamError on a malformed item or
+    on a parameter given twice."""
     by_name = {p.name: p for p in params}
     out = {}
     for item in assignments:
         name, sep, text = item.partition("=")
         name = name.strip()
         if not sep or not name:
-            raise ParamError(f"--set {item!r} is not of the form name=value")
+            raise ParamError(f"--set {_shown(item)} is not of the form name=value")
         if name not in by_name:
-            raise ParamError(f"unknown parameter {name!r} for lesson {lesson}; "
+            raise ParamError(f"unknown parameter {_shown(name)} for lesson {lesson}; "
                              f"parameters: {', '.join(by_name)}")
-        out[name] = by_name[name].parse(text)
+        value = by_name[name].parse(text)
+        if name in out:
+            raise ParamError(f"--set {name} is given twice ({_shown(out[name])} and {_shown(value)}); "
+                             "give each parameter once")
+        out[name] = value
     return out

@@ -1,7 +1,5 @@
 """A recording: the metrics of every frame of a run, exportable as CSV."""
 import csv
-import os
-import tempfile
 
 import numpy as np
 
@@ -32,22 +30,22 @@ class Recording:
     def final(self):
         return dict(self.rows[-1]) if self.rows else {}
 
-    def to_csv(self, path):
-        """Write the table to ``path`` (a temporary file renamed into place when complete)."""
-        write_csv_atomic(path, self.names, [[row[n] for n in self.names] for row in self.rows])
+    def to_csv(self, path, staged=None):
+        """Write the table to ``path`` (a temporary file renamed into place when complete; see
+        :func:`write_csv_atomic` for ``staged``)."""
+        write_csv_atomic(path, self.names, [[row[n] for n in self.names] for row in self.rows], staged)
 
 
-def write_csv_atomic(path, header, rows):
-    """Write a CSV so that ``path`` is either the old file or the complete new one."""
-    folder = os.path.dirname(os.path.abspath(path))
-    fd, tmp = tempfile.mkstemp(prefix=".tmp-", suffix=".csv", dir=folder)
-    try:
-        with os.fdopen(fd, "w", newline="") as f:
+def write_csv_atomic(path, header, rows, staged=None):
+    """Write a CSV so that ``path`` is either the old file or the complete new one (see
+    :mod:`sandbox.atomic`); ``staged``: add it to that :class:`~sandbox.atomic.Staged` instead,
+    to be renamed into place by its ``commit()``."""
+    from .atomic import Staged
+    with Staged() as own:
+        out = staged if staged is not None else own
+        with out.open(path) as f:
             writer = csv.writer(f)
             writer.writerow(header)
             writer.writerows(rows)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.remove(tmp)
-        raise
+        if staged is None:
+            own.commit()

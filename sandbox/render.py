@@ -1,31 +1,47 @@
 """Off-screen rendering of a scene into a GIF (and its metrics into a CSV)."""
-import os
-
 from .errors import ParamError
+
+MAX_SIZE = 4096      # pixels: a 4096² canvas of floats is already 200 MB
+MAX_FRAMES = 10_000  # five and a half minutes at 30 fps; every frame is held until the GIF is encoded
+
+
+def check_render_options(frames, size, fps):
+    """ParamError, one line, unless frames, size and fps are integers in their ranges."""
+    from .gif import MAX_FPS
+    for name, value, low, high in (("frames", frames, 1, MAX_FRAMES), ("size", size, 16, MAX_SIZE),
+                                   ("fps", fps, 1, MAX_FPS)):
+        if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= high:
+            raise ParamError(f"{name}={value!r} is not allowed; give an integer in [{low}, {high}]")
+
+
+def check_metrics_path(path):
+    """The metrics CSV path as a str, or ParamError (see :func:`sandbox.atomic.check_output_file`)."""
+    from .atomic import check_output_file
+    return check_output_file(path, "metrics CSV", (".csv",))
 
 
 def render(scene, path, frames=120, size=512, fps=30, metrics=None, progress=None):
     """Run ``scene`` for ``frames`` frames, drawing each into the GIF at ``path``.
 
-    The output paths are checked before anything runs; the GIF is written to a temporary file
-    renamed into place when complete, so an instability (``InstabilityError``) or any other error
-    leaves no file behind and never replaces a good one. ``metrics``: optional CSV path for the
-    per-frame metrics. Returns the :class:`sandbox.recording.Recording`.
+    The output paths are checked before anything runs. The GIF and the ``metrics`` CSV (optional,
+    the per-frame metrics) are written to temporary files and renamed into place only when both
+    are complete, the GIF last, so an instability (``InstabilityError``), a full disk or any other
+    error leaves no file behind and never replaces a good one. Paths may be str or
+    ``pathlib.Path``. Returns the :class:`sandbox.recording.Recording`.
     """
+    from .atomic import Staged
     from .canvas import Canvas
     from .gif import GifWriter, check_writable
-
-    for name, value, low in (("frames", frames, 1), ("size", size, 16), ("fps", fps, 1)):
-        if isinstance(value, bool) or not isinstance(value, int) or value < low:
-            raise ParamError(f"{name}={value!r} is not allowed; give an integer >= {low}")
-    check_writable(path)
-    if metrics is not None:
-        _check_csv_path(metrics)
-    canvas = Canvas(size, scene.view)
     from .recording import Recording
+
+    check_render_options(frames, size, fps)
+    path = check_writable(path)
+    if metrics is not None:
+        metrics = check_metrics_path(metrics)
+    canvas = Canvas(size, scene.view)
     rec = Recording(scene.lesson, scene.preset)
     rec.append(scene.frame, scene.metrics())
-    with GifWriter(path, fps=fps) as gif:
+    with GifWriter(path, fps=fps) as gif, Staged() as out:
         for i in range(frames):
             scene.step()
             rec.append(scene.frame, scene.metrics())
@@ -34,18 +50,8 @@ def render(scene, path, frames=120, size=512, fps=30, metrics=None, progress=Non
             gif.append(canvas.to_numpy())
             if progress:
                 progress(i + 1, frames)
-    if metrics is not None:
-        rec.to_csv(metrics)
+        if metrics is not None:
+            rec.to_csv(metrics, staged=out)
+        gif.close(staged=out)
+        out.commit()
     return rec
-
-
-def _check_csv_path(path):
-    folder = os.path.dirname(os.path.abspath(path))
-    if not path.endswith(".csv"):
-        raise ParamError(f"metrics path {path!r} must end in .csv")
-    if os.path.isdir(path):
-        raise ParamError(f"metrics path {path!r} is a folder; give a file name ending in .csv")
-    if not os.path.isdir(folder):
-        raise ParamError(f"metrics path {path!r}: folder {folder} does not exist")
-    if not os.access(folder, os.W_OK):
-        raise ParamError(f"metrics path {path!r}: folder {folder} is not writable")

@@ -89,15 +89,33 @@ def _subprocess(args, timeout):
 
 
 def build(out="report", quick=False, lessons=None, progress=print):
-    """Build the report into ``out``; returns the path of index.html."""
+    """Build the report into ``out`` (a str or ``pathlib.Path``); returns the path of index.html.
+
+    The folder and the lessons are checked first; everything is written into a temporary folder
+    and moved into ``out`` (index.html last) only when the whole report is done, so a failed or
+    interrupted build leaves ``out`` as it was.
+    """
+    from .atomic import StagedFolder, check_output_folder
+    from .registry import lessons as all_lessons
+    out = check_output_folder(out, "report folder")
+    known = all_lessons()
+    if isinstance(lessons, str):
+        lessons = [lessons]
+    for name in lessons or ():
+        if name not in known:
+            raise ParamError(f"unknown lesson {name!r}; lessons: {', '.join(known)}")
+    with StagedFolder(out) as stage:
+        _build(stage.path, quick, lessons or known, progress)
+        stage.commit(last="index.html")
+    return os.path.join(out, "index.html")
+
+
+def _build(out, quick, names, progress):
     from .bench import machine
-    from .registry import lessons as all_lessons, scene_class
+    from .registry import scene_class
     from .render import render
     from .registry import load
-    os.makedirs(out, exist_ok=True)
-    if not os.access(out, os.W_OK):
-        raise ParamError(f"report folder {out!r} is not writable")
-    names = lessons or all_lessons()
+    progress = progress or (lambda msg: None)
     frames, size = (24, 192) if quick else (120, 320)
     started = time.perf_counter()
     sections = []
@@ -262,6 +280,5 @@ def _md_table_html(md):
 
 
 def _write(path, text):
-    with open(path + ".tmp", "w") as f:
+    with open(path, "w") as f:  # inside the report's temporary folder
         f.write(text)
-    os.replace(path + ".tmp", path)

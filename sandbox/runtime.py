@@ -5,7 +5,10 @@ the same settings and refuses different ones with :class:`RuntimeConflict`.
 """
 import contextlib
 import io
+import numbers
 import os
+import subprocess
+import sys
 import warnings
 
 os.environ.setdefault("ENABLE_TAICHI_HEADER_PRINT", "False")
@@ -17,6 +20,29 @@ from .errors import ParamError, RuntimeConflict  # noqa: E402
 
 ARCHS = ("cpu", "gpu")
 PRECISIONS = ("f32", "f64")
+MAX_SEED = 2**31 - 1   # Taichi's random_seed is a 32-bit signed integer
+MAX_THREADS = 1024
+
+# Which GPU backend works here, tried in a child process: Taichi's own search (ti.gpu) ends in an
+# OpenGL probe that can crash the process on a machine without a GPU or display.
+_GPU_PROBE = """
+import os, sys
+os.environ["ENABLE_TAICHI_HEADER_PRINT"] = "False"
+import taichi as ti
+from taichi.lang.misc import is_arch_supported
+for name in ("cuda", "vulkan", "metal"):
+    arch = getattr(ti, name)
+    try:
+        if not is_arch_supported(arch):
+            continue
+        ti.init(arch=arch, log_level=ti.ERROR)
+    except Exception:
+        continue
+    if ti.lang.impl.current_cfg().arch == arch:
+        print(name, flush=True)
+        break
+    ti.reset()
+"""
 
 _settings = None
 
@@ -25,6 +51,23 @@ def cache_dir():
     """The folder of Taichi's offline kernel cache: the user's cache folder, overridable."""
     base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
     return os.environ.get("SANDBOX_KERNEL_CACHE", os.path.join(base, "taichi-sandbox"))
+
+
+def check_settings(arch="cpu", precision="f64", seed=0, threads=None):
+    """ParamError, one line, unless the settings are allowed; returns (seed, threads) as ints."""
+    if arch not in ARCHS:
+        raise ParamError(f"arch={arch!r} is not allowed; choose one of {', '.join(ARCHS)}")
+    if precision not in PRECISIONS:
+        raise ParamError(f"precision={precision!r} is not allowed; choose one of {', '.join(PRECISIONS)}")
+    if isinstance(seed, bool) or not isinstance(seed, numbers.Integral) or not 0 <= seed <= MAX_SEED:
+        raise ParamError(f"seed={seed!r} is not allowed; give an integer in [0, {MAX_SEED}]")
+    seed = int(seed)
+    if threads is not None and (isinstance(threads, bool) or not isinstance(threads, numbers.Integral)
+                                or not 1 <= threads <= MAX_THREADS):
+        raise ParamError(f"threads={threads!r} is not allowed; give an integer in [1, {MAX_THREADS}] "
+                         "or None for all cores")
+    threads = None if threads is None else int(threads)
+    return seed, threads
 
 
 def init(arch="cpu", precision="f64", seed=0, threads=None):
@@ -37,14 +80,7 @@ def init(arch="cpu", precision="f64", seed=0, threads=None):
     Returns the settings in force as a dict.
     """
     global _settings
-    if arch not in ARCHS:
-        raise ParamError(f"arch={arch!r} is not allowed; choose one of {', '.join(ARCHS)}")
-    if precision not in PRECISIONS:
-        raise ParamError(f"precision={precision!r} is not allowed; choose one of {', '.join(PRECISIONS)}")
-    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-        raise ParamError(f"seed={seed!r} is not allowed; give an integer >= 0")
-    if threads is not None and (isinstance(threads, bool) or not isinstance(threads, int) or threads < 1):
-        raise ParamError(f"threads={threads!r} is not allowed; give an integer >= 1 or None for all cores")
+    seed, threads = check_settings(arch, precision, seed, threads)
     wanted = dict(arch=arch, precision=precision, seed=seed, threads=threads)
     if _settings is not None:
         asked = {k: v for k, v in wanted.items() if k != "actual_arch"}
@@ -65,13 +101,27 @@ def init(arch="cpu", precision="f64", seed=0, threads=None):
     )
     if threads is not None:
         kwargs["cpu_max_num_threads"] = threads
+    gpu = find_gpu() if arch == "gpu" else None
     with contextlib.redirect_stdout(io.StringIO()):  # ti.init prints "Starting on arch=..."
-        ti.init(arch=ti.gpu if arch == "gpu" else ti.cpu, **kwargs)
+        ti.init(arch=getattr(ti, gpu) if gpu else ti.cpu, **kwargs)
     actual = "cpu" if ti.lang.impl.current_cfg().arch in (ti.x64, ti.arm64) else "gpu"
     if arch == "gpu" and actual == "cpu":
-        warnings.warn("sandbox: no GPU found, running on the CPU", RuntimeWarning, stacklevel=2)
+        warnings.warn("no GPU found (tried CUDA, Vulkan and Metal), running on the CPU",
+                      RuntimeWarning, stacklevel=2)
     _settings = dict(wanted, actual_arch=actual)
     return dict(_settings)
+
+
+def find_gpu(timeout=120):
+    """The first of "cuda", "vulkan" and "metal" that Taichi can start here, or None; tried in a
+    child process, so that a backend that crashes while it is probed cannot take this one along."""
+    try:
+        done = subprocess.run([sys.executable, "-c", _GPU_PROBE], capture_output=True, text=True,
+                              timeout=timeout)
+    except (OSError, subprocess.TimeoutExpired):
+        return None
+    found = done.stdout.split()
+    return found[0] if found and found[0] in ("cuda", "vulkan", "metal") else None
 
 
 def settings():

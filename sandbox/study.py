@@ -89,20 +89,18 @@ def fitted_slopes(rows):
 
 
 def run_study(lesson, out_dir=".", quick=False, progress=None):
-    """Run lesson's study and write its CSV, markdown and (with matplotlib) PNG into ``out_dir``.
+    """Run lesson's study and write its CSV, markdown and (with matplotlib) PNG into ``out_dir``
+    (a str or ``pathlib.Path``; made if missing). The folder is checked before the study runs and
+    the files appear in it together when all are written; a failed study writes nothing.
 
     Returns the list of paths written.
     """
+    from .atomic import StagedFolder, check_output_folder
     from .registry import lesson_module
     module = lesson_module(lesson, "study")
     if module is None:
         raise ParamError(f"lesson {lesson} has no study")
-    try:
-        os.makedirs(out_dir, exist_ok=True)
-    except OSError as e:
-        raise ParamError(f"study output folder {out_dir!r} cannot be made: {e.strerror}") from None
-    if not os.access(out_dir, os.W_OK):
-        raise ParamError(f"study output folder {out_dir!r} is not writable")
+    out_dir = check_output_folder(out_dir, "study output folder")
     study = module.study(quick=quick)
     if progress is None:
         from .progress import Progress
@@ -111,15 +109,17 @@ def run_study(lesson, out_dir=".", quick=False, progress=None):
     for i, case in enumerate(study.cases):
         rows.append(run_case(study, case))
         progress(i + 1, len(study.cases))
-    base = os.path.join(out_dir, f"{lesson}-study")
-    write_csv_atomic(base + ".csv", ["method", "knob", "value", "error", "seconds_per_sim_second", "status"],
-                     [[r.method, r.knob, repr(r.value), repr(r.error), repr(r.seconds_per_sim_second), r.status]
-                      for r in rows])
-    paths = [base + ".csv", base + ".md"]
-    _write_text_atomic(base + ".md", markdown(study, rows))
-    if plot(study, rows, base + ".png"):
-        paths.append(base + ".png")
-    return paths
+    name = f"{lesson}-study"
+    with StagedFolder(out_dir) as stage:
+        base = os.path.join(stage.path, name)
+        write_csv_atomic(base + ".csv", ["method", "knob", "value", "error", "seconds_per_sim_second", "status"],
+                         [[r.method, r.knob, repr(r.value), repr(r.error), repr(r.seconds_per_sim_second),
+                           r.status] for r in rows])
+        with open(base + ".md", "w") as f:
+            f.write(markdown(study, rows))
+        suffixes = [".csv", ".md"] + ([".png"] if plot(study, rows, base + ".png") else [])
+        stage.commit()
+    return [os.path.join(out_dir, name + suffix) for suffix in suffixes]
 
 
 def markdown(study, rows):
@@ -160,15 +160,8 @@ def plot(study, rows, path):
     ax.grid(True, which="both", alpha=0.3)
     ax.legend()
     fig.tight_layout()
-    tmp = path + ".tmp.png"
-    fig.savefig(tmp)
-    plt.close(fig)
-    os.replace(tmp, path)
+    try:
+        fig.savefig(path)
+    finally:
+        plt.close(fig)
     return True
-
-
-def _write_text_atomic(path, text):
-    tmp = path + ".tmp"
-    with open(tmp, "w") as f:
-        f.write(text)
-    os.replace(tmp, path)

@@ -16,10 +16,23 @@ class SubmissionError(SandboxError):
     """A submission that cannot be loaded (missing, a syntax error, an import that fails)."""
 
 
+def check_submission_path(path):
+    """``path`` as a str if it names a Python file, else SubmissionError with one line."""
+    from .atomic import short_repr
+    try:
+        path = os.fspath(path)
+    except TypeError:
+        raise SubmissionError(f"submission {path!r} is not a path; give a .py file") from None
+    if not os.path.isfile(path):
+        raise SubmissionError(f"submission {short_repr(path)} is not a file; give a .py file")
+    if not path.endswith(".py"):
+        raise SubmissionError(f"submission {short_repr(path)} is not a Python file; give a .py file")
+    return path
+
+
 def load_submission(path, name="submission"):
     """Import the file ``path`` as a module; SubmissionError with one line if it cannot be."""
-    if not os.path.isfile(path):
-        raise SubmissionError(f"submission {path!r} is not a file")
+    path = check_submission_path(path)
     spec = importlib.util.spec_from_file_location(f"_sandbox_{name}", path)
     module = importlib.util.module_from_spec(spec)
     try:
@@ -47,7 +60,7 @@ def install(lesson, path_or_module, only=None):
     only: install just these exercise names (the grader's scene checks). Call before the
     lesson's kernels compile, i.e. before the first scene of the lesson is built.
     """
-    sub = load_submission(path_or_module) if isinstance(path_or_module, str) else path_or_module
+    sub = load_submission(path_or_module) if isinstance(path_or_module, (str, os.PathLike)) else path_or_module
     installed = []
     for ex in exercises(lesson):
         if only is not None and ex.name not in only:
@@ -59,6 +72,24 @@ def install(lesson, path_or_module, only=None):
         raise SubmissionError(f"the submission defines none of lesson {lesson}'s exercises: "
                               + ", ".join(ex.name for ex in exercises(lesson)))
     return installed
+
+
+def install_written(lesson, path, say=None):
+    """``--with`` for render, play and study: put in the submission's exercise functions that are
+    written, and keep the lesson's own for those still stubs (see
+    :func:`sandbox.exercise.is_stub`), saying so in one line through ``say``. Returns the names
+    installed; SubmissionError where the file defines none of the exercises."""
+    from .exercise import is_stub
+    sub = load_submission(path)
+    names = [ex.name for ex in exercises(lesson) if hasattr(sub, ex.name)]
+    if not names:
+        install(lesson, sub)  # raises, naming the exercises
+    stubs = [name for name in names if is_stub(getattr(sub, name))]
+    if stubs and say:
+        say(f"not written yet in {os.path.basename(path)}: {', '.join(stubs)} — running the lesson's own "
+            + ("function" if len(stubs) == 1 else "functions") + " in their place")
+    written = [name for name in names if name not in stubs]
+    return install(lesson, sub, only=written) if written else []
 
 
 def load_with(lesson, submission, scene="default", **overrides):

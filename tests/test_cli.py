@@ -40,7 +40,7 @@ def test_render_writes_the_gif_and_metrics_and_prints_them(tmp_path):
 def test_a_bad_parameter_exits_2_with_one_line_and_writes_nothing(tmp_path):
     for args, words in ((["--set", "dt=-1"], ["dt=-1.0", "(0, 0.1]"]),
                         (["--set", "wind=3"], ["unknown parameter 'wind'"]),
-                        (["--set", "substeps=many"], ["substeps='many'", "not a int"]),
+                        (["--set", "substeps=many"], ["substeps='many'", "not an integer"]),
                         (["--scene", "nope"], ["scene 'nope'", "projectile"]),
                         (["--frames", "x"], ["--frames"])):
         out = run_cli("render", "particles", *args, "--out", tmp_path / "x.gif")

@@ -201,6 +201,13 @@ class Particles(sandbox.Scene):
             return (-w, 0.0, w, max(2 * w, self.p.speed ** 2 / (2 * max(self.p.gravity, 1e-9))) * 0.75)
         return (-1.0, -4.0, 7.0, 4.0)
 
+    def validate(self, p):
+        # A particle wider than the box fits nowhere: the walls would push it out on both sides.
+        if p.walls and 2 * p.radius >= p.box_width:
+            raise sandbox.ParamError(
+                f"radius={p.radius:g} m with box_width={p.box_width:g} m: a particle must fit between "
+                f"the walls; allowed: radius < box_width/2 = {p.box_width / 2:g} m (or walls=false)")
+
     def build(self):
         n = self.p.n_particles
         self.x = self.array("x", n, "vec2")
