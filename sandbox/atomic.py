@@ -220,9 +220,10 @@ class StagedFolder:
         shutil.rmtree(self.path, ignore_errors=True)
 
 
-def short_repr(value, limit=80):
-    """``repr(value)``, cut in the middle past ``limit`` characters (error messages stay one line)."""
+def short_repr(value, limit=240):
+    """``repr(value)``, cut in the middle past ``limit`` characters, so that a message about a
+    100 kB value stays one readable line."""
     text = repr(value)
     if len(text) <= limit:
         return text
-    return f"{text[:limit // 2]}…{text[-10:]} ({len(str(value))} characters)"
+    return f"{text[:limit // 2]}…{text[-limit // 6:]} ({len(str(value))} characters)"

@@ -31,18 +31,19 @@ class _Parser(argparse.ArgumentParser):
         raise UsageError(_shorten_quoted(f"{command}: {message}" if command else message))
 
 
-def _shorten_quoted(text, limit=60):
+def _shorten_quoted(text, limit=240):
     """Quoted values longer than ``limit`` characters cut short (a 100 kB value is not echoed)."""
     return re.sub(r"'([^']{%d,})'" % (limit + 1),
-                  lambda m: f"'{m.group(1)[:limit // 2]}…' ({len(m.group(1))} characters)", text)
+                  lambda m: f"'{m.group(1)[:limit // 2]}…{m.group(1)[-limit // 6:]}' ({len(m.group(1))} characters)",
+                  text)
 
 
 def _runtime_options(p):
     p.add_argument("--arch", choices=("cpu", "gpu"), default="cpu")
     p.add_argument("--precision", choices=("f32", "f64"), default=None,
                    help="default: f32 for render/play/bench, f64 for study")
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--threads", type=int, default=None, help="CPU threads (default: all cores)")
+    p.add_argument("--seed", type=int, default=0, help="0 to 2147483647")
+    p.add_argument("--threads", type=int, default=None, help="CPU threads, 1 to 1024 (default: all cores)")
 
 
 def _scene_options(p):
@@ -65,15 +66,15 @@ def build_parser():
     _runtime_options(p)
     p = sub.add_parser("render", help="run a scene off-screen into a GIF")
     _scene_options(p)
-    p.add_argument("--frames", type=int, default=120)
-    p.add_argument("--size", type=int, default=512)
-    p.add_argument("--fps", type=int, default=30)
+    p.add_argument("--frames", type=int, default=120, help="1 to 10000")
+    p.add_argument("--size", type=int, default=512, help="pixels, 16 to 4096")
+    p.add_argument("--fps", type=int, default=30, help="1 to 50")
     p.add_argument("--out", default=None, help="GIF path (default: LESSON-SCENE.gif)")
     p.add_argument("--metrics", default=None, help="CSV path for the per-frame metrics")
     _runtime_options(p)
     p = sub.add_parser("play", help="the interactive window")
     _scene_options(p)
-    p.add_argument("--size", type=int, default=640)
+    p.add_argument("--size", type=int, default=640, help="window width in pixels, 16 to 4096")
     p.add_argument("--frames", type=int, default=None, help=argparse.SUPPRESS)  # tests: quit after N
     p.add_argument("--state-out", default=None, help=argparse.SUPPRESS)  # tests: final state (.npz)
     _runtime_options(p)

@@ -16,7 +16,7 @@ from .errors import ParamError
 _KIND_WORDS = {bool: "true or false", int: "an integer", float: "a number", str: "a text"}
 
 
-def _shown(value, limit=60):
+def _shown(value, limit=120):
     """repr(value), shortened so that a message stays one readable line."""
     from .atomic import short_repr
     return short_repr(value, limit)

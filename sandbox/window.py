@@ -61,7 +61,8 @@ def play(scene, size=640, frames=None, state_out=None):
     if not os.environ.get("DISPLAY"):
         raise _no_window(scene, "DISPLAY is not set")
     xmin, ymin, xmax, ymax = scene.view
-    canvas = Canvas((size, max(1, round(size * (ymax - ymin) / (xmax - xmin)))), scene.view)
+    from .render import MAX_SIZE
+    canvas = Canvas((size, min(MAX_SIZE, max(1, round(size * (ymax - ymin) / (xmax - xmin))))), scene.view)
     # Taichi logs its own line when the window fails; ours, raised below, is the one to read.
     level = next(lv for lv in (ti.TRACE, ti.DEBUG, ti.INFO, ti.WARN, ti.ERROR, ti.CRITICAL)
                  if ti.is_logging_effective(lv))
@@ -76,7 +77,11 @@ def play(scene, size=640, frames=None, state_out=None):
     with gui:
         Window(scene, gui, canvas).run(frames)
     if state_out is not None:
-        np.savez(state_out, **scene.state())
+        from .atomic import Staged
+        with Staged() as out:
+            with out.open(state_out, binary=True) as f:
+                np.savez(f, **scene.state())
+            out.commit()
 
 
 def _check_int(name, value, low):
