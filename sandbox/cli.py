@@ -6,6 +6,7 @@ included, after the cleanup. Every option and output path is checked before the
 runtime starts, and no file is written or replaced unless the command succeeds.
 """
 import argparse
+import errno
 import os
 import re
 import signal
@@ -329,21 +330,32 @@ def _run(argv):
         print(f"sandbox: {_one_line(e)}", file=sys.stderr)
         return EXIT_USAGE
     except KeyboardInterrupt:
-        print("sandbox: interrupted; nothing was written", file=sys.stderr)
+        print("sandbox: interrupted", file=sys.stderr)
         return EXIT_ERROR
     except _Terminated:
-        print("sandbox: terminated; nothing was written", file=sys.stderr)
+        print("sandbox: terminated", file=sys.stderr)
+        return EXIT_ERROR
+    except OSError as e:
+        if e.errno not in (errno.EFBIG, errno.ENOSPC, errno.EDQUOT) or os.environ.get("SANDBOX_DEBUG"):
+            return _other_error(e)
+        print(f"sandbox: error: {e.strerror} (a file-size limit or a full disk); no file was written "
+              "or replaced", file=sys.stderr)
         return EXIT_ERROR
     except Exception as e:  # anything else: one line, the traceback on request
-        stub = _not_implemented(e)
-        if stub is not None:
-            print(f"sandbox: the submission's exercise is a stub still: {_one_line(stub)}", file=sys.stderr)
-            return EXIT_USAGE
-        if os.environ.get("SANDBOX_DEBUG"):
-            raise
-        print(f"sandbox: error: {type(e).__name__}: {_one_line(e)} (set SANDBOX_DEBUG=1 for the traceback)",
-              file=sys.stderr)
-        return EXIT_ERROR
+        return _other_error(e)
+
+
+def _other_error(e):
+    """One line for an unexpected error (exit 1), or the stub's hint (exit 2)."""
+    stub = _not_implemented(e)
+    if stub is not None:
+        print(f"sandbox: the submission's exercise is a stub still: {_one_line(stub)}", file=sys.stderr)
+        return EXIT_USAGE
+    if os.environ.get("SANDBOX_DEBUG"):
+        raise e
+    print(f"sandbox: error: {type(e).__name__}: {_one_line(e)} (set SANDBOX_DEBUG=1 for the traceback)",
+          file=sys.stderr)
+    return EXIT_ERROR
 
 
 if __name__ == "__main__":

@@ -189,7 +189,7 @@ def test_a_failed_bench_json_write_leaves_the_old_file(tmp_path):
     done = subprocess.run([sys.executable, "-m", "sandbox.cli", "bench", "particles", "--json", "b.json"],
                           cwd=tmp_path, capture_output=True, text=True, timeout=120, preexec_fn=one_byte_files,
                           env=dict(os.environ, PYTHONPATH=REPO))
-    assert done.returncode == 1 and "File too large" in done.stderr.strip().splitlines()[-1]
+    assert done.returncode == 1 and "File too large" in one_line(done.stderr)
     assert files(tmp_path) == before
     assert json.loads((tmp_path / "b.json").read_text()) == {"old": 1}
 
