@@ -3,6 +3,8 @@
 A lesson's ``exercise.py`` holds the functions a student writes, with the signatures of the
 lesson's own ones and bodies that call :func:`todo` with a hint: Taichi runs that call while it
 compiles a kernel, so an unwritten exercise stops with its hint instead of computing nonsense.
+``render``, ``play`` and ``study --with`` run the lesson's own function in place of a stub
+(:func:`is_stub`; ``sandbox.submission.install_written``), saying so in one line.
 
 A lesson's ``grading.py`` lists ``EXERCISES`` (:class:`Exercise`: the function's name and the
 module whose global the kernels call) and ``checks()`` (:class:`Check`: unit checks of one
