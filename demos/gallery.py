@@ -3,7 +3,8 @@
     python demos/gallery.py --out gallery [--frames 90] [--size 320] [--lesson NAME ...]
 
 A preset that the instability guard stops (the stiff cases, on purpose) is listed with the
-guard's message instead of a GIF. A lesson may give ``GALLERY_FRAMES = {preset: frames}`` for
+guard's message instead of a GIF. The folder and the lessons are checked first, and the GIFs and
+the index appear in the folder only when all are rendered (index.html last). A lesson may give ``GALLERY_FRAMES = {preset: frames}`` for
 presets that need more or fewer frames than the default.
 """
 import argparse
@@ -13,7 +14,9 @@ import sys
 import time
 
 import sandbox
+from sandbox.atomic import StagedFolder, check_output_folder
 from sandbox.progress import Progress
+from sandbox.render import check_render_options
 
 
 def render_lesson(name, out, frames, size):
@@ -57,9 +60,8 @@ def write_index(out, sections, size):
         parts.append("</section>")
     parts.append("</body></html>")
     path = os.path.join(out, "index.html")
-    with open(path + ".tmp", "w") as f:
+    with open(path, "w") as f:  # inside the gallery's temporary folder
         f.write("\n".join(parts))
-    os.replace(path + ".tmp", path)
     return path
 
 
@@ -70,12 +72,24 @@ def main(argv=None):
     parser.add_argument("--size", type=int, default=320)
     parser.add_argument("--lesson", action="append", default=None, help="only these lessons")
     args = parser.parse_args(argv)
+    try:
+        out = check_output_folder(args.out, "gallery folder")
+        check_render_options(args.frames, args.size, 30)
+        unknown = [name for name in args.lesson or () if name not in sandbox.lessons()]
+        if unknown:
+            raise sandbox.ParamError(f"unknown lesson {unknown[0]!r}; lessons: {', '.join(sandbox.lessons())}")
+    except sandbox.ParamError as e:
+        print(f"gallery: {e}", file=sys.stderr)
+        return 2
     sandbox.init(precision="f32")
-    os.makedirs(args.out, exist_ok=True)
     names = args.lesson or sandbox.lessons()
-    sections = [(name, render_lesson(name, args.out, args.frames, args.size)) for name in names]
-    print(f"wrote {write_index(args.out, sections, args.size)}")
+    with StagedFolder(out) as stage:
+        sections = [(name, render_lesson(name, stage.path, args.frames, args.size)) for name in names]
+        write_index(stage.path, sections, args.size)
+        stage.commit(last="index.html")
+    print(f"wrote {os.path.join(out, 'index.html')}")
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

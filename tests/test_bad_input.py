@@ -395,3 +395,18 @@ def test_a_signal_during_a_render_leaves_the_old_files(tmp_path, signum, word):
     assert proc.returncode == 1, err
     assert word in one_line(err)
     assert files(tmp_path) == before
+
+
+def test_the_gallery_checks_its_folder_and_lessons_first(tmp_path, monkeypatch, capsys):
+    import importlib.util
+    spec = importlib.util.spec_from_file_location("gallery", os.path.join(REPO, "demos", "gallery.py"))
+    gallery = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(gallery)
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "afile").write_text("a file\n")
+    before = files(tmp_path)
+    for args, word in ((["--out", "afile"], "is a file"), (["--out", "g", "--lesson", "nosuch"], "unknown lesson"),
+                       (["--out", "g", "--size", "65536"], "size=65536")):
+        assert gallery.main(args) == 2
+        assert word in one_line(capsys.readouterr().err)
+    assert files(tmp_path) == before
