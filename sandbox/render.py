@@ -2,7 +2,8 @@
 from .errors import ParamError
 
 MAX_SIZE = 4096      # pixels: a 4096² canvas of floats is already 200 MB
-MAX_FRAMES = 10_000  # five and a half minutes at 30 fps; every frame is held until the GIF is encoded
+MAX_FRAMES = 10_000  # five and a half minutes at 30 fps
+MAX_PIXELS = 2**32   # frames × size²: every frame is held, a byte a pixel, until the GIF is encoded
 
 
 def check_render_options(frames, size, fps):
@@ -12,6 +13,10 @@ def check_render_options(frames, size, fps):
                                    ("fps", fps, 1, MAX_FPS)):
         if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= high:
             raise ParamError(f"{name}={value!r} is not allowed; give an integer in [{low}, {high}]")
+    if frames * size * size > MAX_PIXELS:
+        raise ParamError(f"frames={frames} at size={size} is {frames * size * size:.3g} pixels, held in memory "
+                         f"until the GIF is written; at most {MAX_PIXELS:.3g} are allowed (fewer frames or a "
+                         "smaller size)")
 
 
 def check_metrics_path(path):

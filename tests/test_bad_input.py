@@ -107,6 +107,7 @@ def test_arch_gpu_without_a_gpu_falls_back_with_one_warning(tmp_path):
     (["--size", "8"], ["size=8"]),
     (["--frames", "100001"], ["frames=100001", "[1, 10000]"]),
     (["--frames", "0"], ["frames=0"]),
+    (["--frames", "10000", "--size", "4096"], ["1.68e+11 pixels", "at most 4.29e+09"]),
     (["--fps", "60"], ["fps=60", "[1, 50]"]),
     (["--seed", "4294967296"], ["seed=4294967296", "[0, 2147483647]"]),
     (["--seed", "-1"], ["seed=-1"]),
