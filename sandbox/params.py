@@ -31,8 +31,9 @@ class Param:
 
     The type (bool, int, float or str) is that of ``default``. Numbers may have a range
     [low, high]; ``low_open``/``high_open`` make an end strict (``dt`` > 0). Strings have
-    ``choices``, or are free text in the form that ``doc`` describes. ``interactive`` parameters get a slider in ``sandbox play`` and may change
-    while a scene runs; the others fix the scene's allocation and need a rebuild.
+    ``choices``, or are free text in the form that ``doc`` describes. ``interactive``
+    parameters get a slider in ``sandbox play`` and may change while a scene runs; the others
+    fix the scene's allocation and need a rebuild.
     """
     name: str
     default: object

@@ -26,7 +26,7 @@ MAX_THREADS = 1024
 # Which GPU backend works here, tried in a child process: Taichi's own search (ti.gpu) ends in an
 # OpenGL probe that can crash the process on a machine without a GPU or display.
 _GPU_PROBE = """
-import os, sys
+import os
 os.environ["ENABLE_TAICHI_HEADER_PRINT"] = "False"
 import taichi as ti
 from taichi.lang.misc import is_arch_supported
