@@ -4,8 +4,9 @@
     python demos/gallery.py --docs [--lesson NAME ...] [--keep-studies]
 
 A preset that the instability guard stops (the stiff cases, on purpose) is listed with the
-guard's message instead of a GIF. A lesson may give ``GALLERY_FRAMES = {preset: frames}`` for
-presets that need more or fewer frames than the default.
+guard's message instead of a GIF. The folder and the lessons are checked first, and the GIFs and
+the index appear in the folder only when all are rendered (index.html last). A lesson may give
+``GALLERY_FRAMES = {preset: frames}`` for presets that need more or fewer frames than the default.
 
 ``--docs`` regenerates the pictures the READMEs show, under ``docs/``: each lesson's presets as
 small GIFs (``docs/LESSON/PRESET.gif``, every third frame of the run), its study plot
@@ -24,7 +25,9 @@ import tempfile
 import time
 
 import sandbox
+from sandbox.atomic import StagedFolder, check_output_folder
 from sandbox.progress import Progress
+from sandbox.render import check_render_options
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 DOCS = os.path.join(ROOT, "docs")
@@ -75,9 +78,8 @@ def write_index(out, sections, size):
         parts.append("</section>")
     parts.append("</body></html>")
     path = os.path.join(out, "index.html")
-    with open(path + ".tmp", "w") as f:
+    with open(path, "w") as f:  # inside the gallery's temporary folder
         f.write("\n".join(parts))
-    os.replace(path + ".tmp", path)
     return path
 
 
@@ -160,15 +162,27 @@ def main(argv=None):
     parser.add_argument("--docs", action="store_true", help="regenerate the READMEs' pictures under docs/")
     parser.add_argument("--keep-studies", action="store_true", help="with --docs: keep the study plots there")
     args = parser.parse_args(argv)
+    try:
+        out = check_output_folder(args.out, "gallery folder")
+        check_render_options(args.frames, args.size, 30)
+        unknown = [name for name in args.lesson or () if name not in sandbox.lessons()]
+        if unknown:
+            raise sandbox.ParamError(f"unknown lesson {unknown[0]!r}; lessons: {', '.join(sandbox.lessons())}")
+    except sandbox.ParamError as e:
+        print(f"gallery: {e}", file=sys.stderr)
+        return 2
     sandbox.init(precision="f32")
     names = args.lesson or sandbox.lessons()
     if args.docs:
         docs(names, args.keep_studies)
-        return
-    os.makedirs(args.out, exist_ok=True)
-    sections = [(name, render_lesson(name, args.out, args.frames, args.size)) for name in names]
-    print(f"wrote {write_index(args.out, sections, args.size)}")
+        return 0
+    with StagedFolder(out) as stage:
+        sections = [(name, render_lesson(name, stage.path, args.frames, args.size)) for name in names]
+        write_index(stage.path, sections, args.size)
+        stage.commit(last="index.html")
+    print(f"wrote {os.path.join(out, 'index.html')}")
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())
