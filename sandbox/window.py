@@ -13,8 +13,13 @@ Choices made here:
   stays fixed while it runs, even where a lesson's view depends on a slider.
 - A slider spans the parameter's declared range, but at most 4·max(|value|, 1) either side of the
   value the window opened with (an open end moves in by one step). Ints and bools get whole steps;
-  a parameter with choices gets a slider over their index. The sliders are ti.GUI's widgets, drawn
-  over the top right corner of the image; a click there moves a slider and grabs nothing.
+  a parameter with choices gets a slider over their index. The sliders are ti.GUI's widgets, in a
+  panel of their own right of the canvas (ti.GUI draws them at the window's top right corner, so
+  the window is that much wider); the canvas is at least as tall as the sliders. Cursor positions
+  map to the canvas part of the window only; a click on the panel grabs nothing.
+- The overlay is light text on a translucent dark shade blended into the image behind it. Its
+  worst background is white (the shade is lightest there), and even there the text has a WCAG 2
+  contrast ratio above 4.5:1, so it is legible on every lesson's background.
 - A button release is applied after the frame's step, so a drag that ends within one frame still
   brings the particle to where the button was let go.
 - An ``InstabilityError`` pauses the window and shows its message (r resets, space tries on);
@@ -34,10 +39,13 @@ import taichi as ti
 from .errors import InstabilityError, ParamError, SandboxError
 
 PANEL_WIDTH, SLIDER_HEIGHT = 200, 40   # ti.GUI's widget panel: 200 px wide, 40 px per slider
+PANEL_COLOR = (0.22, 0.22, 0.24)       # the slider panel's background (ti.GUI's sliders are light grey)
 FONT, LINE = 15, 18                    # overlay font size and line spacing, pixels
-TEXT, ALERT = 0x202020, 0xB00020       # overlay colours: metrics, messages
+MARGIN = 4                             # overlay text's distance from the edges of its shade, pixels
+TEXT, ALERT = 0xF2F2F2, 0xFFB4B4       # overlay colours: metrics, messages (light, for the shade)
+SHADE, SHADE_ALPHA = (0.08, 0.08, 0.10), 0.8  # the overlay's shade: this colour at this opacity
 SLIDER_SPAN = 4.0                      # slider half-span, in units of max(|value|, 1)
-CHAR_WIDTH = 8                         # about the width of a character of the overlay, pixels
+CHAR_WIDTH = 7                         # at least the mean width of a character at FONT, pixels
 ARROWS = (ti.GUI.LEFT, ti.GUI.RIGHT, ti.GUI.UP, ti.GUI.DOWN)  # passed on as "left", "right", ...
 KEYS_HELP = "drag: mouse   space: pause   s: step   r: reset   q: quit"
 # ti.GUI's font has ASCII only: what messages write otherwise, spelled out.
@@ -65,13 +73,16 @@ def play(scene, size=640, frames=None, state_out=None):
 
     xmin, ymin, xmax, ymax = scene.view
     from .render import MAX_SIZE
-    canvas = Canvas((size, min(MAX_SIZE, max(1, round(size * (ymax - ymin) / (xmax - xmin))))), scene.view)
+    sliders = sum(1 for p in scene.PARAMS if p.interactive)
+    height = max(1, round(size * (ymax - ymin) / (xmax - xmin)), SLIDER_HEIGHT * sliders)
+    canvas = Canvas((size, min(MAX_SIZE, height)), scene.view)
+    panel = PANEL_WIDTH if sliders else 0
     # Taichi logs its own line when the window fails; ours, raised below, is the one to read.
     level = next(lv for lv in (ti.TRACE, ti.DEBUG, ti.INFO, ti.WARN, ti.ERROR, ti.CRITICAL)
                  if ti.is_logging_effective(lv))
     ti.set_logging_level(ti.CRITICAL)
     try:
-        gui = ti.GUI(f"sandbox: {scene.lesson}/{scene.preset}", res=(canvas.width, canvas.height),
+        gui = ti.GUI(f"sandbox: {scene.lesson}/{scene.preset}", res=(canvas.width + panel, canvas.height),
                      background_color=0xFFFFFF)
     except RuntimeError:
         raise _no_window(scene, f"no window could be opened on DISPLAY={os.environ.get('DISPLAY')}") from None
@@ -108,7 +119,8 @@ class Window:
         self.dragging = False
         self.release_pending = False
         self.message = None
-        self.frame_ms = deque(maxlen=10)  # work per frame (step, draw, copy), last 10 frames
+        self.frame_ms = deque(maxlen=10)  # work per frame (step and draw), last 10 frames
+        self.image = None  # what the window shows: the canvas, then the slider panel (see show_frame)
 
     def run(self, frames=None):
         """Loop until quit, or for ``frames`` displayed frames (then instabilities are raised)."""
@@ -126,10 +138,8 @@ class Window:
                 self.release_pending = False
             self.canvas.clear()
             self.scene.draw(self.canvas)
-            self.gui.set_image(self.canvas.image.to_numpy())
             self.frame_ms.append(1000.0 * (time.perf_counter() - start))
-            self.draw_overlay()
-            self.gui.show()
+            self.show_frame()
             shown += 1
 
     def step(self, raise_instability):
@@ -173,15 +183,18 @@ class Window:
                 self.release_pending = True
         return single
 
+    def cursor_pixel(self, pos):
+        """Canvas pixel coordinates of a ti.GUI cursor position (fractions of the whole window, y up)."""
+        width, height = self.gui.res
+        return pos[0] * width, pos[1] * height
+
     def world(self, pos):
-        """World point (metres) of a ti.GUI cursor position (fractions of the window, y up)."""
-        return self.canvas.cursor_to_world(*pos)
+        """World point (metres) of a ti.GUI cursor position."""
+        return self.canvas.pixel_to_world(*self.cursor_pixel(pos))
 
     def in_panel(self, pos):
-        """Whether a ti.GUI cursor position lies on the slider panel (top right corner)."""
-        u, v = pos
-        return (u >= 1.0 - PANEL_WIDTH / self.canvas.width
-                and v >= 1.0 - SLIDER_HEIGHT * len(self.sliders) / self.canvas.height)
+        """Whether a ti.GUI cursor position lies on the slider panel, right of the canvas."""
+        return self.cursor_pixel(pos)[0] >= self.canvas.width
 
     def apply_sliders(self):
         """Pass moved sliders to ``scene.set_param``; a refused value is shown and undone."""
@@ -210,19 +223,45 @@ class Window:
             lines.append("paused")
         return lines
 
-    def draw_overlay(self):
-        """Metrics top left, a message (instability, refused value) below them, keys at the bottom."""
-        height = self.canvas.height
+    def overlay_text(self):
+        """The overlay as (lines at the top, colour of each, keys line at the bottom): metrics,
+        then a message (instability, refused value) wrapped to the canvas after a blank line."""
         lines = self.overlay_lines()
-        for i, line in enumerate(lines):
-            self.gui.text(line, (0.01, 1.0 - (4 + i * LINE) / height), FONT, TEXT)
+        colors = [TEXT] * len(lines)
         if self.message:
             text = self.message.translate(ASCII).encode("ascii", "replace").decode()
-            beside_panel = (self.canvas.width - PANEL_WIDTH) // CHAR_WIDTH - 1
-            for i, line in enumerate(textwrap.wrap(text, max(20, beside_panel)), start=len(lines) + 1):
-                self.gui.text(line, (0.01, 1.0 - (4 + i * LINE) / height), FONT, ALERT)
+            wrapped = textwrap.wrap(text, max(20, (self.canvas.width - 2 * MARGIN) // CHAR_WIDTH))
+            lines += [""] + wrapped
+            colors += [ALERT] * (1 + len(wrapped))
         keys = KEYS_HELP + (f"   {self.scene.KEYS}" if self.scene.KEYS else "")
-        self.gui.text(keys, (0.01, (4 + LINE) / height), FONT - 2, TEXT)
+        return lines, colors, keys
+
+    def show_frame(self):
+        """Show the canvas beside the slider panel, with the overlay's text on its shades."""
+        width, height = self.gui.res
+        if self.image is None:
+            self.image = np.empty((width, height, 3), np.float32)
+            self.image[self.canvas.width:] = PANEL_COLOR
+        self.image[:self.canvas.width] = self.canvas.image.to_numpy()
+        lines, colors, keys = self.overlay_text()
+        keys_font = FONT - 2
+        # Shades first (rows counted from the top; the image's j counts from the bottom).
+        top_rows = 2 * MARGIN + LINE * len(lines)
+        shade(self.image, max(map(len, lines)) * CHAR_WIDTH + 2 * MARGIN, height - top_rows, height)
+        shade(self.image, len(keys) * CHAR_WIDTH * keys_font // FONT + 2 * MARGIN, 0, 2 * MARGIN + LINE)
+        self.gui.set_image(self.image)
+        for i, (line, color) in enumerate(zip(lines, colors)):
+            self.gui.text(line, (MARGIN / width, 1.0 - (MARGIN + i * LINE) / height), FONT, color)
+        self.gui.text(keys, (MARGIN / width, (MARGIN + LINE) / height), keys_font, TEXT)
+        self.gui.show()
+
+
+def shade(image, width, j0, j1):
+    """Darken columns [0, width) and rows j0 <= j < j1 of an (x, y, RGB) image: the overlay's
+    shade composited over it, image = (1 - SHADE_ALPHA) image + SHADE_ALPHA SHADE."""
+    region = image[:min(width, image.shape[0]), max(j0, 0):j1]
+    region *= 1.0 - SHADE_ALPHA
+    region += SHADE_ALPHA * np.asarray(SHADE, np.float32)
 
 
 class Slider:

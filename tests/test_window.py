@@ -3,13 +3,15 @@
 Each test starts its own Xvfb server and runs the window in a subprocess (its own f32 runtime) on
 nine particles at rest at the origin; it waits until the window shows frames, drags a particle,
 pauses and single-steps, resets or moves a slider with xdotool, quits with q and checks the final
-state that ``--state-out`` wrote. Without a display, ``sandbox play`` must exit with code 2 and one
-line.
+state that ``--state-out`` wrote. The overlay's contrast is measured on a screenshot: Xvfb keeps
+its screen in an XWD file (``-fbdir``), read here with NumPy. Without a display, ``sandbox play``
+must exit with code 2 and one line.
 """
 import math
 import os
 import select
 import shutil
+import struct
 import subprocess
 import sys
 import time
@@ -19,7 +21,7 @@ import pytest
 
 import sandbox
 from sandbox.params import Param
-from sandbox.window import slider_range
+from sandbox.window import PANEL_WIDTH, SHADE, SHADE_ALPHA, TEXT, ALERT, slider_range
 
 needs_x = pytest.mark.skipif(not (shutil.which("Xvfb") and shutil.which("xdotool")),
                              reason="needs Xvfb and xdotool on PATH (Debian: apt-get install xvfb xdotool)")
@@ -34,13 +36,14 @@ def sandbox_command(*args):
 
 
 @pytest.fixture
-def display():
+def display(tmp_path):
     """A fresh Xvfb server on a free display number, as DISPLAY's value; killed afterwards.
 
-    ``-displayfd`` makes Xvfb pick the number and write it once it accepts connections."""
+    ``-displayfd`` makes Xvfb pick the number and write it once it accepts connections; with
+    ``-fbdir`` its screen is the file tmp_path/Xvfb_screen0 (see :func:`screenshot`)."""
     read, write = os.pipe()
     xvfb = subprocess.Popen(["Xvfb", "-displayfd", str(write), "-screen", "0", "1024x768x24",
-                             "-nolisten", "tcp"], pass_fds=(write,),
+                             "-nolisten", "tcp", "-fbdir", str(tmp_path)], pass_fds=(write,),
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     os.close(write)
     try:
@@ -78,11 +81,13 @@ def wait_for_frames(proc, env, title, timeout=60):
     pytest.fail(f"no window {title!r} showed frames within {timeout} s")
 
 
-def play_and_drive(display, tmp_path, actions):
+def play_and_drive(display, tmp_path, actions, look=None):
     """Run the window on ``display``, wait for frames, run ``actions(wid, pixel)`` (it returns the
-    xdotool arguments; ``pixel(x, y)`` is the window pixel of a world point), quit with q; returns
+    xdotool arguments; ``pixel(x, y)`` is the window pixel of a world point), then ``look(width,
+    height)`` where given (the window's size: the screen is still showing it), quit with q; returns
     the final state from ``--state-out``. Keys go to the window under the pointer (there is no
-    window manager to give it the focus), so the actions move the pointer there first."""
+    window manager to give it the focus), so the actions move the pointer there first. The canvas
+    is the window's left SIZE pixels; the sliders' panel lies right of it."""
     view = sandbox.load("particles", scene="projectile", gravity=0.0, speed=0.0).view
     env = dict(os.environ, DISPLAY=display)
     state = tmp_path / "state.npz"
@@ -94,18 +99,21 @@ def play_and_drive(display, tmp_path, actions):
         wid = wait_for_frames(proc, env, "sandbox: particles/projectile")
         geometry = dict(line.split("=") for line in xdotool(env, "getwindowgeometry", "--shell", wid).split())
         width, height = int(geometry["WIDTH"]), int(geometry["HEIGHT"])
-        assert width == SIZE
+        assert width == SIZE + PANEL_WIDTH
 
-        # The view fitted uniformly and centred in the window; X counts rows from the top.
+        # The view fitted uniformly and centred in the canvas; X counts rows from the top.
         xmin, ymin, xmax, ymax = view
-        scale = min(width / (xmax - xmin), height / (ymax - ymin))
+        scale = min(SIZE / (xmax - xmin), height / (ymax - ymin))
 
         def pixel(x, y):
-            px = (x - 0.5 * (xmin + xmax)) * scale + 0.5 * width
+            px = (x - 0.5 * (xmin + xmax)) * scale + 0.5 * SIZE
             py = (y - 0.5 * (ymin + ymax)) * scale + 0.5 * height
             return math.floor(px), height - 1 - math.floor(py)
 
-        xdotool(env, *actions(wid, pixel), "sleep", 0.5, "key", "q")
+        xdotool(env, *actions(wid, pixel), "sleep", 0.5)
+        if look:
+            look(width, height)
+        xdotool(env, "key", "q")
         _, stderr = proc.communicate(timeout=30)
     finally:
         if proc.poll() is None:
@@ -124,7 +132,7 @@ def only_one_at(x, point):
     return near.sum() == 1 and np.abs(x[~near]).max() < 1e-6
 
 
-# Both points lie clear of the sliders in the top right corner.
+# Both points lie clear of the overlay in the canvas's corners.
 A, B = (2.0, -2.0), (3.0, -1.0)
 
 
@@ -138,14 +146,27 @@ def test_drag_a_particle_with_the_mouse(display, tmp_path):
 
 
 @needs_x
-def test_paused_the_drag_waits_for_a_single_step(display, tmp_path):
+def test_paused_the_drag_waits_for_a_single_step_and_the_overlay_is_legible(display, tmp_path):
     # Paused, s steps one frame: the particle reaches A; moved on to B it waits for the next step.
+    # The paused window is also a still screenshot: the overlay's text against its shade on the
+    # particles' light background (A and B lie clear of both shades).
+    ratios = []
+
+    def look(width, height):
+        screen = screenshot(tmp_path)
+        # The window: everything not in the root window's colour (the screen's far corner).
+        rows, cols = np.nonzero(np.any(screen != screen[-1, -1], axis=2))
+        window = screen[rows.max() + 1 - height:rows.max() + 1, cols.max() + 1 - width:cols.max() + 1]
+        ratios.extend(overlay_contrast(window, height))
+
     x = play_and_drive(display, tmp_path, lambda wid, pixel: (
         "mousemove", "--window", wid, *pixel(0.0, 0.0), "key", "space", "sleep", 0.2,
         "mousedown", 1, "sleep", 0.2,
         "mousemove", "--window", wid, *pixel(*A), "sleep", 0.3, "key", "s", "sleep", 0.3,
-        "mousemove", "--window", wid, *pixel(*B), "sleep", 0.3, "mouseup", 1))["x"]
+        "mousemove", "--window", wid, *pixel(*B), "sleep", 0.3, "mouseup", 1), look)["x"]
     assert only_one_at(x, A), x
+    print(f"overlay contrast on the screenshot: metrics {ratios[0]:.2f}:1, keys {ratios[1]:.2f}:1")
+    assert min(ratios) >= 4.5, ratios
 
 
 @needs_x
@@ -162,14 +183,77 @@ def test_r_resets_the_scene(display, tmp_path):
 
 @needs_x
 def test_a_slider_sets_its_parameter(display, tmp_path):
-    # The first slider is gravity's, at the top right: from the value 0 it spans [0, 4] m/s².
-    # A click at its middle sets about 2 m/s², and the particles fall from rest.
+    # The first slider is gravity's, at the top of the panel right of the canvas: from the value 0
+    # it spans [0, 4] m/s². A click at its middle sets about 2 m/s², and the particles fall from rest.
     final = play_and_drive(display, tmp_path, lambda wid, pixel: (
-        "mousemove", "--window", wid, SIZE - 100, 20, "click", 1, "sleep", 0.5))
+        "mousemove", "--window", wid, SIZE + PANEL_WIDTH // 2, 20, "click", 1, "sleep", 0.5))
     x, v = final["x"].astype(float), final["v"].astype(float)
     assert np.all(x[:, 0] == 0.0) and np.all(x[:, 1] < -0.01), x
     # From rest under constant g: v² = 2 g |y| (Verlet's velocity is exact for it, to O(1/n²)).
     assert v[:, 1] ** 2 / (2 * np.abs(x[:, 1])) == pytest.approx(np.full(9, 2.0), abs=0.1)
+
+
+def screenshot(tmp_path):
+    """The Xvfb screen as (rows, columns, RGB) uint8, read from the XWD file that ``-fbdir`` keeps:
+    a big-endian header of CARD32s (its size, ..., bytes per line at 12, colour masks at 14-16,
+    colour count at 19), the colours (12 bytes each), then 32-bit pixels in LSB-first order."""
+    data = (tmp_path / "Xvfb_screen0").read_bytes()
+    header = struct.unpack(">25I", data[:100])
+    size, depth, width, height = header[0], header[3], header[4], header[5]
+    bits, row_bytes, masks, colours = header[11], header[12], header[14:17], header[19]
+    assert (depth, bits, header[7], masks) == (24, 32, 0, (0xFF0000, 0xFF00, 0xFF)), header
+    pixels = np.frombuffer(data, np.uint8, count=row_bytes * height, offset=size + 12 * colours)
+    return pixels.reshape(height, row_bytes // 4, 4)[:, :width, 2::-1]  # B, G, R, pad -> R, G, B
+
+
+def relative_luminance(rgb):
+    """WCAG 2 relative luminance of sRGB colours (uint8, last axis RGB):
+    L = 0.2126 R + 0.7152 G + 0.0722 B of the linear channels, c/12.92 up to 0.04045, else
+    ((c + 0.055)/1.055)^2.4."""
+    c = np.asarray(rgb, float) / 255.0
+    linear = np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4)
+    return linear @ np.array([0.2126, 0.7152, 0.0722])
+
+
+def contrast_ratio(a, b):
+    """WCAG 2 contrast ratio (L_lighter + 0.05) / (L_darker + 0.05) of two luminances."""
+    return (max(a, b) + 0.05) / (min(a, b) + 0.05)
+
+
+def hex_rgb(color):
+    return np.array([(color >> 16) & 255, (color >> 8) & 255, color & 255])
+
+
+def test_overlay_colours_reach_4_5_to_1_even_over_white():
+    # The shade is (1 - alpha) background + alpha SHADE per sRGB channel: lightest over white, so
+    # the contrast there bounds the contrast over every lesson's background from below.
+    over_white = 255 * ((1 - SHADE_ALPHA) + SHADE_ALPHA * np.array(SHADE))
+    for color in (TEXT, ALERT):
+        assert contrast_ratio(relative_luminance(hex_rgb(color)), relative_luminance(over_white)) >= 4.5
+    # The translucent shade still shows what lies behind it: white and black stay apart.
+    assert relative_luminance(over_white) > relative_luminance(255 * SHADE_ALPHA * np.array(SHADE)) + 0.01
+
+
+def overlay_contrast(window, height):
+    """The WCAG contrast ratios of the overlay's two shades (top left: metrics, bottom left: keys)
+    on ``window``, the window's pixels from a screenshot. Each shade is found from its corner, its
+    text is its brightest pixel and what lies behind the text is the brightest pixel of its margin
+    (the rows above or below the text); the text must have solid pixels and stay off the edges."""
+    luminance = relative_luminance(window)
+    background = luminance[height // 2, SIZE // 4]
+    ratios = []
+    for corner_row, step in ((0, 1), (height - 1, -1)):
+        dark = luminance < 0.5 * background
+        assert dark[corner_row, 0], "no shade in the corner"
+        shade_width = int(np.argmin(dark[corner_row, :SIZE])) or SIZE
+        shade_rows = int(np.argmin(dark[corner_row::step, 0]))
+        box = luminance[corner_row::step][:shade_rows, :shade_width]
+        behind, text = box[:2].max(), box.max()
+        assert (box > behind + 0.9 * (text - behind)).sum() >= 30, "no solid text on the shade"
+        lit = box > behind + 0.1 * (text - behind)
+        assert not lit[:, -2:].any(), "the text reaches the shade's edge"
+        ratios.append(contrast_ratio(text, behind))
+    return ratios
 
 
 def free_display_number():
