@@ -6,12 +6,22 @@ import numpy as np
 
 class Recording:
     """Per-frame metrics. ``rec["energy.total"]`` is a NumPy array over frames; ``rec.final`` the
-    last frame's dict; ``len(rec)`` the number of frames."""
+    last frame's dict; ``len(rec)`` the number of frames. ``rec.gif``: the GIF that
+    :func:`sandbox.render` wrote, which Jupyter shows inline; None for a plain run."""
 
     def __init__(self, lesson="", preset=""):
         self.lesson = lesson
         self.preset = preset
         self.rows = []
+        self.gif = None
+
+    def __repr__(self):
+        gif = f", gif={self.gif!r}" if self.gif else ""
+        return f"<Recording {self.lesson}/{self.preset}: {len(self)} frames{gif}>"
+
+    def _repr_html_(self):
+        from .notebook import gif_html
+        return gif_html(self.gif, f"{self.lesson}/{self.preset}")
 
     def append(self, frame, metrics):
         self.rows.append({"frame": frame, **metrics})

@@ -1,4 +1,6 @@
 """Off-screen rendering of a scene into a GIF (and its metrics into a CSV)."""
+import os
+
 from .errors import ParamError
 
 MAX_SIZE = 4096      # pixels: a 4096² canvas of floats is already 200 MB
@@ -32,7 +34,8 @@ def render(scene, path, frames=120, size=512, fps=30, metrics=None, progress=Non
     the per-frame metrics) are written to temporary files and renamed into place only when both
     are complete, the GIF last, so an instability (``InstabilityError``), a full disk or any other
     error leaves no file behind and never replaces a good one. Paths may be str or
-    ``pathlib.Path``. Returns the :class:`sandbox.recording.Recording`.
+    ``pathlib.Path``. Returns the :class:`sandbox.recording.Recording`, its ``gif`` the GIF's
+    path (Jupyter shows the GIF inline).
     """
     from .atomic import Staged
     from .canvas import Canvas
@@ -59,4 +62,5 @@ def render(scene, path, frames=120, size=512, fps=30, metrics=None, progress=Non
             rec.to_csv(metrics, staged=out)
         gif.close(staged=out)
         out.commit()
+    rec.gif = os.path.abspath(path)  # shown inline in Jupyter
     return rec

@@ -227,6 +227,11 @@ class Scene:
             self.drag_index = -1
             self.state_changed()
 
+    def _repr_png_(self):
+        """The current frame as PNG bytes: how Jupyter shows a scene (see sandbox/notebook.py)."""
+        from .notebook import frame_png
+        return frame_png(self)
+
     def describe(self):
         """What ``sandbox info`` prints about this scene, as a dict."""
         return {"lesson": self.lesson, "scene": self.preset, "params": self.p.as_dict(),

@@ -3,8 +3,8 @@ pyproject.toml declares: a fresh virtual environment installs exactly what the c
 
 The grader (``sandbox/grade.py``, ``sandbox/exercise.py``, each lesson's ``grading.py`` and
 ``exercise.py``) and the physics it runs import only the core ``dependencies``: a course that
-installs the project without extras must grade every check. Benches, studies, demos and tests may
-also use the extras.
+installs the project without extras must grade every check. Benches, studies, demos, tests and the
+notebook helpers (``sandbox/notebook.py``) may also use the extras.
 """
 import ast
 import glob
@@ -60,10 +60,12 @@ def _python_files(*folders):
 
 
 def _is_core_only(path):
-    """The grader and the physics: everything but tests, demos, benches, studies and the report."""
+    """The grader and the physics: everything but tests, demos, benches, studies, the report and
+    the notebook helpers."""
     rel = os.path.relpath(path, REPO)
     name = os.path.basename(path)
-    return not (rel.startswith(("tests", "demos")) or name.startswith(("bench", "study", "report")))
+    return not (rel.startswith(("tests", "demos"))
+                or name.startswith(("bench", "study", "report", "notebook")))
 
 
 def test_every_import_is_declared():
