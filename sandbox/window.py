@@ -51,7 +51,8 @@ KEYS_HELP = "drag: mouse   space: pause   s: step   r: reset   q: quit"
 # ti.GUI's font has ASCII only: what messages write otherwise, spelled out.
 ASCII = str.maketrans({"·": "*", "×": "x", "²": "^2", "³": "^3", "≤": "<=", "≥": ">=", "≈": "~",
                        "±": "+/-", "–": "-", "—": "-", "−": "-", "ω": "w", "Δ": "d", "μ": "mu",
-                       "ρ": "rho", "λ": "lambda", "α": "alpha", "β": "beta", "θ": "theta"})
+                       "ρ": "rho", "λ": "lambda", "α": "alpha", "β": "beta", "θ": "theta",
+                       "←": "left", "→": "right", "↑": "up", "↓": "down"})
 
 
 def play(scene, size=640, frames=None, state_out=None):
@@ -233,7 +234,7 @@ class Window:
             wrapped = textwrap.wrap(text, max(20, (self.canvas.width - 2 * MARGIN) // CHAR_WIDTH))
             lines += [""] + wrapped
             colors += [ALERT] * (1 + len(wrapped))
-        keys = KEYS_HELP + (f"   {self.scene.KEYS}" if self.scene.KEYS else "")
+        keys = KEYS_HELP + (f"   {self.scene.KEYS.translate(ASCII)}" if self.scene.KEYS else "")
         return lines, colors, keys
 
     def show_frame(self):

@@ -305,3 +305,20 @@ def test_keys_the_window_does_not_use_reach_the_lesson():
     window.handle_events()
     assert pressed == ["c", "c", "left", "x"]
     assert "c: crash" in type(scene).KEYS
+
+
+def test_the_overlay_spells_out_what_the_font_lacks():
+    # ti.GUI's font has ASCII only: the lesson's keys and messages are written in ASCII, the
+    # message after a blank line in the alert colour. No X needed: stand-ins for scene and canvas.
+    from types import SimpleNamespace
+
+    from sandbox.window import Window
+
+    scene = SimpleNamespace(PARAMS=(), KEYS="←/→: tilt the glass",
+                            metrics=lambda: {"time": 0.5, "energy.total": 2.0})
+    window = Window(scene, gui=None, canvas=SimpleNamespace(width=400))
+    window.message = "dt = 0.02 s ≥ the limit 0.01 s"
+    lines, colors, keys = window.overlay_text()
+    assert lines[:2] == ["t = 0.500 s", "energy.total = 2 J"]
+    assert lines[-2:] == ["", "dt = 0.02 s >= the limit 0.01 s"] and colors[-1] == ALERT
+    assert keys.endswith("left/right: tilt the glass") and keys.isascii()
