@@ -188,6 +188,24 @@ def test_squash_recovers_its_rest_shape_and_plastic_clusters_keep_the_dent():
     assert np.linalg.norm(s_p - np.eye(2), axis=(1, 2)).max() > 0.5 * scene.p.c_max  # it did flow
 
 
+@pytest.mark.parametrize("overrides", [dict(body_size=0.4), dict(body_size=0.6, alpha=0.2, dt=1 / 600)])
+def test_settled_bottom_row_sits_above_its_goal_by_the_weight_of_the_rest(overrides):
+    """At rest a point off the ground stays put only if the pull cancels gravity:
+    α (g - x)/dt = g_grav dt, so it hangs g_grav dt²/α below its goal. The goals' mass-weighted mean
+    is the centre of mass, Σ m (g - x) = 0, so the N_b points on the ground carry the other N - N_b:
+    their mean sits (N - N_b)/N_b · g_grav dt²/α *above* their goals. Two bodies (N/N_b = 8 and 12)
+    and two dt; the damping is raised only to settle sooner (the rest state does not depend on it)."""
+    scene = load("squash", damping=100.0, **overrides)
+    scene.run(int(round(3.5 / (scene.p.dt * scene.p.substeps))))  # pressed, released at 1.5 s, settled
+    p, x, g = scene.p, scene.x.to_numpy(), scene.goals()
+    on_ground = x[:, 1] < p.radius + 1e-12
+    n, n_b = len(x), int(on_ground.sum())
+    assert n_b == round(np.sqrt(n))  # the bottom row of a square lattice, the rest in the air
+    sag = p.gravity * p.dt ** 2 / p.alpha
+    assert np.abs((g - x)[~on_ground, 1] / sag - 1).max() < 1e-3
+    assert abs((x - g)[on_ground, 1].mean() / ((n - n_b) / n_b * sag) - 1) < 1e-3
+
+
 # -- parameters -------------------------------------------------------------------------------------
 @pytest.mark.parametrize("overrides,name", [
     (dict(alpha=1.5), "alpha"), (dict(alpha=-0.1), "alpha"), (dict(beta=1.01), "beta"),
