@@ -6,7 +6,8 @@ released by t = 1.5 s; BODIES of them side by side, so that the run time measure
 rather than the kernel launches. The error is shape.rms_error (the RMS distance of the points from
 their goals) one second later. With α fixed per step
 the pull is a spring of stiffness k = α m / dt² per point, so a smaller dt makes a stiffer body:
-what remains — the sag under gravity, about g dt²/α at the bottom row, and the last of the
+what remains — the sag under gravity, g dt²/α for a point in the air and (N − N_b)/N_b times
+that, the other way, for the N_b on the ground, and the last of the
 wobble — falls as dt², and the run time rises as 1/dt.
 """
 from sandbox.study import Case, Study
