@@ -67,6 +67,8 @@ def init(arch="cpu", precision="f64", seed=0, threads=None):
         kwargs["cpu_max_num_threads"] = threads
     with contextlib.redirect_stdout(io.StringIO()):  # ti.init prints "Starting on arch=..."
         ti.init(arch=ti.gpu if arch == "gpu" else ti.cpu, **kwargs)
+    from . import types  # vec2 & co. taken by modules imported before init follow its precision
+    types.settle(kwargs["default_fp"])
     actual = "cpu" if ti.lang.impl.current_cfg().arch in (ti.x64, ti.arm64) else "gpu"
     if arch == "gpu" and actual == "cpu":
         warnings.warn("sandbox: no GPU found, running on the CPU", RuntimeWarning, stacklevel=2)
@@ -80,7 +82,9 @@ def settings():
 
 
 def ensure_init():
-    """Start the runtime with the demo defaults (f32 on the CPU) unless somebody already has."""
+    """Start the runtime with the demo defaults (f32 on the CPU) unless somebody already has.
+    Called when the first scene is made or loaded, not when a lesson is imported: a script may
+    import lessons (e.g. ``lessons.springs.network``) and then call :func:`init` with its own settings."""
     if _settings is None:
         init(arch="cpu", precision="f32")
     return settings()

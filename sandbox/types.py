@@ -1,22 +1,36 @@
 """Vector and matrix types whose scalar is ``float``: f32 or f64 by the runtime's precision.
 
 Taichi resolves ``float`` when a type is made, and ``ti.math.vec2`` is made when taichi is imported
-(f32). So these types are made once the runtime has started: ``sandbox.vec2`` starts the runtime
-with the demo defaults if nobody has, which is why tests and scripts call ``sandbox.init`` first.
+(f32). So the sandbox makes its own. A lesson module takes ``vec2 = sandbox.vec2`` when it is
+imported, which may be before ``sandbox.init``: such a type is made with the demo default (f32)
+without starting the runtime, and :func:`settle` remakes it in place for the precision that
+``sandbox.init`` then chooses. Nothing uses a type's scalar before the runtime runs (kernels
+compile and fields are allocated only then), so importing a lesson does not fix the precision.
 """
 import taichi as ti
-
-from .runtime import ensure_init
 
 _made = {}
 _shapes = {"vec2": (2,), "vec3": (3,), "vec4": (4,), "mat2": (2, 2), "ivec2": (2,)}
 
 
+def _make(name, fp):
+    shape = _shapes[name]
+    scalar = ti.i32 if name.startswith("i") else fp
+    return ti.types.vector(shape[0], scalar) if len(shape) == 1 else ti.types.matrix(*shape, scalar)
+
+
 def get(name):
-    """The type called ``name`` (vec2, vec3, vec4, mat2 or ivec2) for this process's precision."""
+    """The type called ``name`` (vec2, vec3, vec4, mat2 or ivec2) for this process's precision
+    (before ``sandbox.init``: provisionally f32, settled by it)."""
+    from .runtime import settings
     if name not in _made:
-        ensure_init()
-        shape = _shapes[name]
-        scalar = ti.i32 if name.startswith("i") else float
-        _made[name] = ti.types.vector(shape[0], scalar) if len(shape) == 1 else ti.types.matrix(*shape, scalar)
+        held = settings()
+        _made[name] = _make(name, ti.f64 if held and held["precision"] == "f64" else ti.f32)
     return _made[name]
+
+
+def settle(fp):
+    """Remake every type made so far for the scalar ``fp`` (ti.f32 or ti.f64), in place, so that
+    the modules holding them see the runtime's precision. Called once, when the runtime starts."""
+    for name, made in _made.items():
+        made.__dict__.update(_make(name, fp).__dict__)

@@ -37,6 +37,40 @@ def test_vector_types_follow_the_runtime_precision():
     assert arr.to_numpy().dtype == np.float64
 
 
+_IMPORT_THEN_INIT = r"""
+import importlib, sys
+import numpy as np
+import sandbox
+for name in sandbox.lessons():                      # every lesson and its modules, before init
+    pkg = importlib.import_module(f"lessons.{name}")
+    for part in ("scene", "exercise", "study", "bench", "grading"):
+        try:
+            importlib.import_module(f"lessons.{name}.{part}")
+        except ModuleNotFoundError as e:
+            if e.name != f"lessons.{name}.{part}":
+                raise
+from lessons.springs.network import Network
+assert sandbox.settings() is None, sandbox.settings()
+sandbox.init(precision=sys.argv[1])
+points = np.stack([np.arange(5) * 0.1, np.zeros(5)], axis=1)
+scene = sandbox.load("springs", "chain", mode=0, network=Network(points, [[i, i + 1] for i in range(4)], pinned=[0]))
+rec = scene.run(3)
+print(scene.x.to_numpy().dtype, np.isfinite(rec["energy.total"]).all())
+"""
+
+
+def test_importing_lessons_before_init_leaves_the_precision_to_init():
+    # vec2 & co., taken by every lesson module at import, are settled by init: importing a lesson
+    # (the README's ``from lessons.springs.network import Network``) starts no runtime.
+    import subprocess
+    import sys
+    from helpers import REPO
+    out = subprocess.run([sys.executable, "-c", _IMPORT_THEN_INIT, "f64"], capture_output=True,
+                         text=True, cwd=REPO, timeout=300)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.split()[-2:] == ["float64", "True"]
+
+
 # -- parameters ---------------------------------------------------------------------------------
 PARAMS = (
     Param("dt", 0.01, "seconds per substep", "s", low=0.0, high=1.0, low_open=True),
