@@ -310,14 +310,15 @@ def test_a_feature_that_is_off_allocates_nothing():
 
 
 def test_determinism_across_runs_and_threads():
-    # Twelve ragdolls thrown at each other (±6 m/s): their contacts, through the grid, and their
-    # bodies come out bit-identical for one thread and two.
+    # Twelve ragdolls thrown at each other (±6 m/s): their contacts, through the grid and the
+    # substeps split by the approach speed, and their bodies come out bit-identical for one thread and two.
     overrides = dict(ragdolls=12, box_width=30.0, stairs=10, step_depth=2.0, start_x=-10.0, start_y=4.0,
                      jitter=6.0)
     here = sandbox.load("ragdoll", "crowd", **overrides)
-    assert here.run(10)["contact.count"].sum() >= 3
-    one = state_digest("ragdoll", "crowd", overrides, frames=10, threads=1)
-    assert one == state_digest("ragdoll", "crowd", overrides, frames=10, threads=2)
+    assert here.contact_parts() == 2                                  # approaching at ~17 m/s: substeps split
+    assert here.run(15)["contact.count"].sum() >= 3
+    one = state_digest("ragdoll", "crowd", overrides, frames=15, threads=1)
+    assert one == state_digest("ragdoll", "crowd", overrides, frames=15, threads=2)
     assert one == digest_of(here.state())  # a third run: this process, on its own thread count
 
 
@@ -382,6 +383,7 @@ def drop_on_top(**overrides):
 
 def test_two_ragdolls_dropped_on_each_other_stay_apart():
     scene = drop_on_top()
+    assert scene.contact_parts() == 1                                  # slow: substeps not split
     worst, count = [], []
     for _ in range(90):                                                # 3 s: it lands, both fall over, rest
         scene.step()
@@ -396,6 +398,45 @@ def test_two_ragdolls_dropped_on_each_other_stay_apart():
     assert scene.metrics()["penetration.max"] < 1e-9 and scene.metrics()["constraint.max_rel_error"] < 1e-3
     through = drop_on_top(body_contacts=False)                         # without contacts: straight through
     assert max(overlap(through) for _ in range(60) if through.step() is None) > 0.3
+
+
+def lying_pair(dx, dy, v, **overrides):
+    """Two ragdolls lying on their backs: the first on the ground, the second (dx, dy) from it
+    moving at velocity v."""
+    scene = sandbox.load("ragdoll", "standing", ragdolls=2, **overrides)
+    x = scene.bodies.x[:11]
+    q = (x - x.mean(0)) @ np.array([[0.0, -1.0], [1.0, 0.0]])                 # a quarter turn
+    q[:, 1] += scene.bodies.radius[:11].max() + 1e-3 - q[:, 1].min()
+    x = np.concatenate([q, q + [dx, dy]])
+    x_prev = x.copy()
+    x_prev[11:] -= np.asarray(v) * scene.p.dt
+    scene.load_state(x, x_prev)
+    return scene
+
+
+@pytest.mark.parametrize("dx", [0.1, 0.0])
+def test_a_fast_drop_stays_within_two_percent_of_the_reach(dx):
+    # Dropped from 3 m onto the other (released 0.3 m above it at the speed of the remaining
+    # 2.7 m: 7.3 m/s, 1.2 cm a substep), 0.1 m aside and straight on top: brute force over every
+    # frame, no pair ends one more than 2% inside its reach.
+    worst = {}
+    for contacts in (True, False):
+        scene = lying_pair(dx, 0.3, [0.0, -np.sqrt(2 * 9.81 * 2.7)], body_contacts=contacts)
+        worst[contacts] = max(overlap(scene) for _ in range(15) if scene.step() is None)
+    assert worst[True] < 0.02 and worst[False] > 0.3, worst          # without contacts: through
+
+
+def test_a_fast_side_impact_is_split_into_parts_the_contacts_can_hold():
+    # Flung sideways at 50 m/s (the `thrown` preset's speed: 8.3 cm a substep against a hand's
+    # reach of 5 cm) into the other, one substep a frame so that every substep is checked by
+    # brute force: unsplit, pairs end substeps past the 2% bound; split by the approach speed
+    # into four parts, within half of it.
+    worst = {}
+    for split in (1, 64):
+        scene = lying_pair(-1.5, 0.0, [50.0, 0.0], substeps=1, box_width=20.0, contact_split=split)
+        assert scene.contact_parts() == min(split, 4)                  # ⌈2 · 50.3 m/s · dt / 5 cm⌉ = 4
+        worst[split] = max(overlap(scene) for _ in range(25) if scene.step() is None)
+    assert worst[1] > 0.03 and worst[64] < 0.01, worst
 
 
 def test_contact_projections_keep_the_momentum_of_two_free_colliding_bodies():

@@ -14,6 +14,8 @@ Per substep (UpdateParticles, UpdateSticks, UpdateForces of the slides):
      apart — a uniform grid, hashed, built each substep; each particle lists its partners by
      gathering from four cells; ``contact_passes`` Jacobi passes with split masses project
      them:                                         contact_correction
+     Where bodies close in fast, each substep of the frame is split into parts short enough that
+     no pair closes in by more than half the smallest reach in one: contact_parts, rescaled_previous
 
 Where bodies do not touch (one body, or body_contacts off) the outermost loop of the kernel runs
 over bodies in parallel and each body does all its substeps inside: one kernel launch per frame.
@@ -47,6 +49,13 @@ def verlet_step(x, x_prev, dt: float, gravity: float, damping: float):
     a = (0, -g). (The slide's `acceleration*dt` drops a dt: position Verlet needs dt².)"""
     c = damping * dt
     return (2.0 - c) * x - (1.0 - c) * x_prev + vec2(0.0, -gravity) * dt * dt
+
+
+@ti.func
+def rescaled_previous(x, x_prev, factor: float):
+    """x* ← x - f (x - x*): the Verlet velocity (x - x*)/dt kept when dt becomes dt/f (f < 1
+    splits a substep into 1/f, f > 1 joins them back)."""
+    return x - factor * (x - x_prev)
 
 
 # -- formulas: constraints ------------------------------------------------------------------------
@@ -672,6 +681,13 @@ def survey_contacts(x: ti.types.ndarray(), radius: ti.types.ndarray(), body_star
 
 
 @ti.kernel
+def rescale_verlet(x: ti.types.ndarray(), x_prev: ti.types.ndarray(), factor: float):
+    """Every particle's x* for a substep ``factor`` times as long, at the same velocity."""
+    for i in x:
+        x_prev[i] = rescaled_previous(x[i], x_prev[i], factor)
+
+
+@ti.kernel
 def start_verlet(x: ti.types.ndarray(), v: ti.types.ndarray(), x_prev: ti.types.ndarray(),
                  dt: float, gravity: float):
     """x* = x0 - v0 dt + a dt²/2: Verlet then follows x0 + v0 t + a t²/2 exactly in free fall."""
@@ -729,6 +745,9 @@ class Ragdoll(sandbox.Scene):
               "contact_scale·(r_i + r_j) apart", low=0.0, high=10.0, low_open=True),
         Param("contact_passes", 2, "body contacts: Jacobi passes over the contacts per substep", low=1,
               high=16),
+        Param("contact_split", 64, "body contacts: most parts a substep is split into when bodies "
+              "approach each other by more than half the smallest reach in one (1: never split)",
+              low=1, high=1024),
         Param("scale", 0.0125, "metres per unit of the slide's coordinates (0.0125: 1.74 m tall)", "m",
               low=0.0, high=1.0, low_open=True),
         Param("mass", 1.0, "mass of each particle (the slide's 1), the ragdoll's head excepted", "kg",
@@ -937,7 +956,11 @@ class Ragdoll(sandbox.Scene):
         jacobi = p.solver == "jacobi"
         stand = self.sticks
         if self.contacts_on:
-            for step in range(p.substeps):
+            parts = self.contact_parts()
+            dt, substeps = p.dt / parts, p.substeps * parts
+            if parts > 1:
+                rescale_verlet(self.x, self.x_prev, 1.0 / parts)
+            for step in range(substeps):
                 advance_with_contacts(
                     self.x, self.x_prev, self.inv_mass, self.radius, self.body_start,
                     self.sticks, self.stick_limits, self.stick_start,
@@ -951,9 +974,11 @@ class Ragdoll(sandbox.Scene):
                     self.body_of, self.cell_of, self.bucket_start, self.bucket_items, self.partners,
                     self.contact_share, self.contact_delta,
                     not jacobi, self.angles_on, *self._geometry(), p.contact_passes,
-                    p.iterations, p.dt, p.gravity, p.damping, p.friction, *self._shapes(),
-                    self.drag_index, float(self.drag_target[0]), float(self.drag_target[1]), p.substeps - step,
+                    p.iterations, dt, p.gravity, p.damping, p.friction, *self._shapes(),
+                    self.drag_index, float(self.drag_target[0]), float(self.drag_target[1]), substeps - step,
                     p.contact_scale, self.cell_size, self.grid_buckets - 1)
+            if parts > 1:
+                rescale_verlet(self.x, self.x_prev, float(parts))
             return p.substeps * p.dt
         advance_bodies(
             self.x, self.x_prev, self.inv_mass, self.radius, self.body_start,
@@ -969,6 +994,29 @@ class Ragdoll(sandbox.Scene):
             p.substeps, p.iterations, p.dt, p.gravity, p.damping, p.friction, *self._shapes(),
             self.drag_index, float(self.drag_target[0]), float(self.drag_target[1]))
         return p.substeps * p.dt
+
+    def approach_speed(self):
+        """A bound on how fast two particles can close in on each other this frame: the diagonal
+        of the box that holds every particle's velocity (|v_i - v_j| can be no larger; the held
+        hand counted at the speed that takes it to the mouse in one frame), plus g T_frame, as
+        much as gravity can add between a body the ground has stopped and one still falling."""
+        p = self.p
+        x, x_prev = self.x.to_numpy().astype(np.float64), self.x_prev.to_numpy().astype(np.float64)
+        v = (x - x_prev) / p.dt
+        frame = p.substeps * p.dt
+        if self.drag_index >= 0:
+            v[self.drag_index] = (self.drag_target - x[self.drag_index]) / frame
+        return float(np.linalg.norm(v.max(axis=0) - v.min(axis=0)) + p.gravity * frame)
+
+    def contact_parts(self):
+        """Parts each substep of this frame is split into, so that no two particles close in by
+        more than half the smallest reach in one part: ⌈2 u dt / min reach⌉, at most contact_split.
+        That keeps one part's overlaps shallow enough for the passes, and no disc can cross
+        another between two searches."""
+        p = self.p
+        smallest_reach = 2.0 * p.contact_scale * float(self.bodies.radius.min())
+        need = math.ceil(2.0 * self.approach_speed() * p.dt / smallest_reach)
+        return int(min(max(need, 1), p.contact_split))
 
     # -- measuring --
     def measure(self):
