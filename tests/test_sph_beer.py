@@ -148,7 +148,8 @@ def pressure_at_depths(scene, depths):
     p(x) = Σ_j V_j p_j W(x - x_j) / Σ_j V_j W(x - x_j), V_j = m/ρ_j, W = poly6 (the normalisation
     keeps it consistent where the kernel is short of particles). The surface is the top row of
     particles (the mean height of the W/Δx highest) plus Δx/2, not the depth by mass N m/(ρ0 W):
-    the column is packed denser than 1/Δx² (README), so that depth lies ~2 Δx above the liquid."""
+    the interior is packed at 1/Δx² (within 1%: test_still_column_pressure_row_by_row), but the
+    rows at the glass and at the surface are not, so the depth by mass misplaces the surface."""
     p = scene.p
     st = scene.state()
     x, rho = st["x"], st["rho"]
@@ -161,6 +162,25 @@ def pressure_at_depths(scene, depths):
     weight = np.where(r2 < h * h, (h * h - r2) ** 3, 0.0) / rho  # ∝ V_j W, the constant cancels
     estimate = (weight @ pressure / weight.sum(axis=1)).reshape(len(lines), -1).mean(axis=0)
     return estimate / (p.rest_density * p.gravity * depths), surface
+
+
+def pressure_by_rows(scene):
+    """Per row of particles one Δx deep, counted from the surface (as in pressure_at_depths), away
+    from the side walls and the bottom by h and from the surface by h: (row, Σ p_i, Σ ρ0 g d_i,
+    particles); p_i the Tait pressure of the solver's density, d_i the particle's depth."""
+    p = scene.p
+    st = scene.state()
+    x, rho = st["x"], st["rho"]
+    h, dx = scene.support, scene.spacing
+    pressure = np.maximum(p.rest_density * p.sound_speed ** 2 / 7 * ((rho / p.rest_density) ** 7 - 1), 0.0)
+    surface = np.sort(x[:, 1])[-int(round(p.glass_bottom / dx)):].mean() + 0.5 * dx
+    depth = surface - x[:, 1]
+    inside = (np.abs(x[:, 0]) < 0.5 * p.glass_bottom - h) & (depth > h) & (x[:, 1] > h)
+    row = np.floor(depth / dx).astype(int)
+    rows = np.arange(int(np.ceil(h / dx)), int((surface - h) / dx))
+    sums = [(pressure[inside & (row == r)].sum(), (p.rest_density * p.gravity * depth)[inside & (row == r)].sum(),
+             (inside & (row == r)).sum()) for r in rows]
+    return rows, np.array(sums)
 
 
 #: Samples per frame of the still column: its acoustic period 4 D/c_s (0.032 s) is about one frame,
@@ -177,12 +197,15 @@ def settled_column():
     # Probe depths from h below the surface to h above the bottom, Δx/2 apart.
     depths = np.arange(scene.support, 0.9 * scene.p.fill * scene.p.glass_height - scene.support,
                        0.5 * scene.spacing)
-    ratios, profiles = [], []
+    ratios, profiles, row_sums = [], [], 0.0
     for _ in range(10 * k):  # average over 10 frames, ~10 periods of the acoustic ringing
         scene.step()
         ratios.append(hydrostatic_ratio(scene))
         profile, surface = pressure_at_depths(scene, depths)
         profiles.append(np.where(depths < surface - scene.support, profile, np.nan))
+        rows, sums = pressure_by_rows(scene)
+        row_sums = row_sums + sums[:len(rows) - 1]  # the deepest row comes and goes with the ringing
+    scene.rows = rows[:-1], row_sums
     return scene, rec, np.array(ratios), (depths, np.nanmean(profiles, axis=0))
 
 
@@ -204,6 +227,28 @@ def test_still_column_pressure_within_5_percent_depth_by_depth(settled_column):
     pressure = ratio[ok] * scene.p.rest_density * scene.p.gravity * depths[ok]
     slope, _ = np.polyfit(depths[ok], pressure, 1)
     assert slope / (scene.p.rest_density * scene.p.gravity) == pytest.approx(1.0, abs=0.05)
+
+
+def test_still_column_pressure_row_by_row(settled_column):
+    # Issue 25: p/(ρ0 g d) row by row (rows one Δx deep, h from the glass and the surface, summed
+    # over 10 frames), without the smoothing over h of the probes above. The rows alternate, high
+    # and low, a frozen mode the symmetric pressure gradient (p_i/ρ_i² + p_j/ρ_j²) ∇W hardly sees,
+    # so neither time nor viscosity removes it; it is largest just below the surface. Stated
+    # tolerances: every row within 40%; every row deeper than 10 Δx within 10%; the mean of two
+    # neighbouring rows deeper than 2h within 5%. (A pair pressure force 10% too weak raises every
+    # row by ~15%: the first and the deep rows fail.)
+    scene, _, _, _ = settled_column
+    rows, sums = scene.rows
+    assert len(rows) >= 25 and sums[:, 2].min() >= 50  # most of the column's ~40 rows, each well filled
+    ratio = sums[:, 0] / sums[:, 1]
+    assert np.abs(ratio - 1.0).max() < 0.4, np.round(ratio, 3)
+    assert np.abs(ratio[rows >= 10] - 1.0).max() < 0.1, np.round(ratio, 3)
+    deep = ratio[rows >= 2 * scene.p.h]
+    assert np.abs(0.5 * (deep[1:] + deep[:-1]) - 1.0).max() < 0.05, np.round(ratio, 3)
+    assert np.all(np.diff(np.sign(np.diff(ratio))) != 0)  # high, low, high, ...: the rows alternate
+    # The interior is packed at the nominal 1/Δx²: particles per row and sample over the row's width.
+    packing = sums[:, 2] / (10 * SAMPLES_PER_FRAME) / ((scene.p.glass_bottom - 2 * scene.support) / scene.spacing)
+    assert np.median(packing) == pytest.approx(1.0, abs=0.01)
 
 
 def test_still_column_has_no_paired_particles(settled_column):

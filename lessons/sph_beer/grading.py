@@ -184,13 +184,14 @@ def check_hydrostatic(sub):
     averaged over frames 12-24 sampled five times a frame (its acoustic period 4 D/c_s is about a
     frame: once a frame would alias the ringing), and nothing clumps (the reference density of 95%
     of the particles stays below 1.05 ρ0)."""
-    probe = load_with("sph_beer", sub, "still")
+    probe = load_with("sph_beer", sub, "still", shepard=False)  # the plain scheme the lab builds
     dt = 0.3 * probe.support / probe.p.sound_speed
     wrong = _density_at_rest(probe)
     if wrong:
         return 0.0, wrong
     samples = 5
-    scene = load_with("sph_beer", sub, "still", adaptive=False, dt=dt, frame_time=probe.p.frame_time / samples)
+    scene = load_with("sph_beer", sub, "still", shepard=False, adaptive=False, dt=dt,
+                      frame_time=probe.p.frame_time / samples)
     ratios = []
     for step in range(24 * samples):
         # Unguarded (a wrong formula is diagnosed, not just stopped), and not sandbox's advance():
@@ -228,7 +229,8 @@ def _hydrostatic_ratio(scene, rho):
 def check_momentum(sub):
     """In free space without gravity, a compressed block pushed apart by its pressure keeps
     Σ m v = 0 to round-off: a_ij = -a_ji."""
-    scene = load_with("sph_beer", sub, "still", walls=False, gravity=0.0, compression=2.0, n_particles=400)
+    scene = load_with("sph_beer", sub, "still", shepard=False, walls=False, gravity=0.0, compression=2.0,
+                      n_particles=400)
     rng = np.random.default_rng(3)
     v = rng.normal(0.0, 0.1, (scene.p.n_particles, 2))
     scene.v.from_numpy((v - v.mean(axis=0)).astype(sandbox.runtime.np_float()))

@@ -72,6 +72,8 @@ class BeerGlass(sandbox.Scene):
               low=0.0, high=1e4, low_open=True),
         Param("viscosity", 2.0, "WCSPH dynamic viscosity μ (Müller's viscosity force)", "Pa·s",
               low=0.0, high=1e4),
+        Param("shepard", False, "WCSPH: Shepard-normalise the summed density each substep, ρ_i / Σ_j V_j W_ij, "
+              "before the pressure is taken from it (evens out the row-to-row pressure noise)"),
         Param("xsph", 0.05, "XSPH velocity smoothing c of the position-based solvers", low=0.0, high=1.0,
               interactive=True),
         Param("frame_time", 1 / 30, "simulated seconds per frame", "s", low=0.0, high=1.0, low_open=True),
@@ -240,6 +242,8 @@ class BeerGlass(sandbox.Scene):
             self.pressure = self.array("pressure_over_rho2", n)  # q = p/ρ², what the force needs
             self.rho_sorted = self.array("rho_sorted", n)
             self.acceleration = self.array("acceleration", n, "vec2")
+            if p.shepard:
+                self.shepard_volume = self.array("shepard_volume", n)  # Σ_j V_j W_ij per slot
         elif p.solver == "pbf":
             self.lam = self.array("lambda", n)
         # The neighbours of each particle within h, listed once a substep: room for twice the
@@ -457,8 +461,9 @@ class BeerGlass(sandbox.Scene):
                                        self.grid_origin[1], self.nx, self.ny,
                                        self.neighbour_list, self.neighbour_count, self.rho, self.rho_sorted,
                                        self.pressure, self.x_next, self.v_next, self.acceleration, self.stats,
-                                       self.decay_at, self.has_foam,
-                                       dt, gx, gy, p.foam_weight, self.mass, self.support, p.rest_density,
+                                       self.decay_at, self.has_foam, p.shepard,
+                                       getattr(self, "shepard_volume", self.rho), dt, gx, gy, p.foam_weight,
+                                       self.mass, self.support, p.rest_density,
                                        p.sound_speed, p.viscosity, self.margin, *self.glass(), *self.drag())
         self.maxima = tuple(float(value) for value in maxima)
         most = int(self.maxima[3])

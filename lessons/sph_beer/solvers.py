@@ -171,6 +171,33 @@ def wcsph_pair_acceleration(m: float, mu: float, q_i: float, q_j: float, v_i, rh
 
 
 @ti.func
+def volume_share(m: float, rho_j: float, r2: float, h: float):
+    """V_j W_ij = (m/ρ_j) W_C2(|x_i - x_j|): neighbour j's share of the kernel's volume at i
+    (Σ_j V_j W_ij = 1 where the kernel is full and the density smooth)."""
+    return m / rho_j * wendland_c2(r2, h)
+
+
+@ti.func
+def shepard_density(rho_i: float, volume_i: float):
+    """ρ̃_i = Σ_j m W_ij / Σ_j V_j W_ij = ρ_i / Σ_j V_j W_ij (Shepard's zeroth-order correction of
+    the kernel, the density re-initialisation of Colagrossi & Landrini 2003): a kernel-weighted
+    harmonic mean of the neighbours' densities, so a density that alternates from one particle row
+    to the next — a mode the symmetric pressure gradient (p_i/ρ_i² + p_j/ρ_j²) ∇W hardly sees, and
+    so never removes — is averaged out before the pressure is taken from it."""
+    return rho_i / volume_i
+
+
+@ti.func
+def share_volumes(s, k, x_sorted: ti.template(), rho_sorted: ti.template(), volume: ti.template(), m: float,
+                  h: float):
+    """The pair (s, k) once: V_k W_sk returned for s, V_s W_sk added to k's volume."""
+    r = x_sorted[s] - x_sorted[k]
+    w = wendland_c2(r.dot(r), h)
+    volume[k] = volume[k] + m / rho_sorted[s] * w  # not +=, which Taichi makes atomic (see wcsph_substep)
+    return m / rho_sorted[k] * w
+
+
+@ti.func
 def raise_to(stats: ti.template(), k: ti.template(), value: float):
     """stats[k] = max(stats[k], value); the atomic only where it raises the maximum, so the threads
     do not fight over one cache line for every particle."""
@@ -217,7 +244,7 @@ def wcsph_substep(x: ti.types.ndarray(), v: ti.types.ndarray(), kind: ti.types.n
                   rho: ti.types.ndarray(), rho_sorted: ti.types.ndarray(), pressure: ti.types.ndarray(),
                   x_sorted: ti.types.ndarray(), v_sorted: ti.types.ndarray(), acc: ti.types.ndarray(),
                   stats: ti.types.ndarray(), decay_at: ti.types.ndarray(), foam: ti.template(),
-                  dt: float, gx: float, gy: float, foam_weight: float, m: float, h: float, rho0: float,
+                  shepard: ti.template(), volume: ti.types.ndarray(), dt: float, gx: float, gy: float, foam_weight: float, m: float, h: float, rho0: float,
                   sound_speed: float, mu: float, margin: float, walls: ti.template(), hb: float,
                   slope: float, height: float, drag_index: int, drag_x: float,
                   drag_y: float) -> ti.types.vector(4, float):
@@ -228,6 +255,8 @@ def wcsph_substep(x: ti.types.ndarray(), v: ti.types.ndarray(), kind: ti.types.n
     2. for every pair within h, once: w = m W_C2 is added to both densities, and the later slot
        listed. The later neighbours of s lie above it in its own column or within h in height in
        the next column: windows that only move up as s does;
+    2b. with ``shepard``, the same pairs once more for Σ_j V_j W_sj (the glass's share counted at
+       ρ0), and ρ_s becomes shepard_density;
     3. per slot q_s = p_s/ρ_s², and a_s starts at gravity + the glass's push;
     4. for every listed pair, once: a_sk goes to s and -a_sk to k (exactly opposite);
     5. per particle the symplectic Euler step v += dt a, x += dt v, kept in the glass.
@@ -272,6 +301,33 @@ def wcsph_substep(x: ti.types.ndarray(), v: ti.types.ndarray(), kind: ti.types.n
                 rho_next, n = share_densities(s, xi, low, high, n, x_sorted, rho_sorted, nbr, m, h)
                 rho_sorted[s] = rho_sorted[s] + rho_own + rho_next
                 nbr_count[s] = n
+    if ti.static(shepard):
+        for s in order:
+            volume[s] = volume_share(m, rho_sorted[s], 0.0, h) + wall_density(
+                x_sorted[s], h, rho0, walls, hb, slope, height, True) / rho0
+        for colour in ti.static(range(2)):
+            for head in range(order.shape[0]):
+                a = column_head(head, slot_column, 2, colour, nx)
+                if a < 0:
+                    continue
+                for s in range(cell_start[a * ny], cell_start[(a + 1) * ny]):
+                    volume_s = 0.0
+                    if nbr_count[s] <= nbr.shape[1]:
+                        for n in range(nbr_count[s]):
+                            volume_s += share_volumes(s, nbr[s, n], x_sorted, rho_sorted, volume, m, h)
+                    else:
+                        own_first, own_last, next_first, next_last = later_windows(
+                            x_sorted[s], cell_start, s, x0, y0, h, nx, ny)
+                        for window in ti.static(range(2)):
+                            first, last = (own_first, own_last) if ti.static(window == 0) else (next_first,
+                                                                                               next_last)
+                            for k in range(first, last):
+                                r = x_sorted[s] - x_sorted[k]
+                                if r.dot(r) < h * h:
+                                    volume_s += share_volumes(s, k, x_sorted, rho_sorted, volume, m, h)
+                    volume[s] = volume[s] + volume_s
+        for s in order:
+            rho_sorted[s] = shepard_density(rho_sorted[s], volume[s])
     for s in order:
         i = order[s]
         rho_i = rho_sorted[s]
