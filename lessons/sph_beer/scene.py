@@ -576,7 +576,8 @@ class BeerGlass(sandbox.Scene):
         gx, gy = self.gravity_vector(self.time)
         solvers.measure_terms(self.x, self.v, *self.active(), *self.grid(), self.rho, self.terms, gx, gy,
                               self.mass, self.support, p.rest_density, p.sound_speed, *self.glass(),
-                              p.solver == "wcsph")
+                              p.solver == "wcsph", p.solver == "wcsph" and p.shepard,
+                              getattr(self, "shepard_volume", self.rho))
         terms = self.terms.to_numpy().astype(np.float64)
         active = terms[:, 6] > 0
         kinetic, potential, internal = terms[:, :3].sum(axis=0)

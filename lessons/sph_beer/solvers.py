@@ -722,10 +722,12 @@ def measure_terms(x: ti.types.ndarray(), v: ti.types.ndarray(),
                   x0: float, y0: float, nx: int, ny: int,
                   rho: ti.types.ndarray(), out: ti.types.ndarray(),
                   gx: float, gy: float, m: float, h: float, rho0: float, sound_speed: float,
-                  walls: ti.template(), hb: float, slope: float, height: float, wendland: ti.template()):
+                  walls: ti.template(), hb: float, slope: float, height: float, wendland: ti.template(),
+                  shepard: ti.template(), volume: ti.types.ndarray()):
     """Per particle: kinetic ½ m v², potential -m g·x, internal m e(ρ), compression
     max(ρ/ρ0 - 1, 0), neighbour count, outside the glass (1/0), active (1/0); ρ summed with the
-    solver's kernel and its share of the glass: Wendland C2 for WCSPH (``wendland``), else poly6."""
+    solver's kernel and its share of the glass: Wendland C2 for WCSPH (``wendland``), else poly6;
+    with ``shepard`` then normalised as the solver does (shepard_density)."""
     for s in order:  # cell by cell: neighbours shared by consecutive particles stay in cache
         i = order[s]
         for q in ti.static(range(7)):
@@ -758,6 +760,26 @@ def measure_terms(x: ti.types.ndarray(), v: ti.types.ndarray(),
                 # A particle on the glass is inside: allow round-off of the projection.
                 out[i, 5] = 1.0 if glass_distance(xi, hb, slope, height) < -1e-9 * height else 0.0
             out[i, 6] = 1.0
+    if ti.static(shepard):
+        for s in order:  # Σ_j V_j W_ij from the raw densities, then ρ̃ and the terms that use it
+            i = order[s]
+            if is_active(birth, pouring, i, t):
+                xi = x[i]
+                volume_i = wall_density(xi, h, rho0, walls, hb, slope, height, True) / rho0
+                a0, a1, b0, b1 = cell_window(xi, x0, y0, h, nx, ny)
+                for a in range(a0, a1):
+                    for b in range(b0, b1):
+                        c = a * ny + b
+                        for k in range(cell_start[c], cell_start[c + 1]):
+                            j = order[k]
+                            r = xi - x[j]
+                            volume_i += volume_share(m, rho[j], r.dot(r), h)
+                volume[i] = volume_i
+        for i in range(x.shape[0]):
+            if is_active(birth, pouring, i, t):
+                rho[i] = shepard_density(rho[i], volume[i])
+                out[i, 2] = m * tait_energy(rho[i], rho0, sound_speed)
+                out[i, 3] = ti.max(rho[i] / rho0 - 1.0, 0.0)
 
 
 @ti.kernel
