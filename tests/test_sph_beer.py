@@ -129,6 +129,28 @@ def test_lattice_at_rest_spacing_has_rest_density_inside():
     assert np.abs(rho[interior] - 1.0).max() < 0.01
 
 
+def test_shepard_density_averages_out_a_row_to_row_alternation():
+    # Even rows packed 3% closer across, odd rows 3% wider: the summed density alternates from row
+    # to row. ρ_i / Σ_j V_j W_ij (shepard) is a kernel-weighted harmonic mean of the neighbours'
+    # densities, so the alternation shrinks more than tenfold; the mean stays where it was.
+    means = {}
+    for shepard in (False, True):
+        scene = sandbox.load("sph_beer", "still", walls=False, gravity=0.0, n_particles=24 * 24, shepard=shepard)
+        dx = scene.spacing
+        k = (np.arange(24) - 11.5) * dx
+        xs, ys = np.meshgrid(k, k + 0.2)
+        row = np.repeat(np.arange(24), 24)
+        x = np.stack([xs.reshape(-1) * np.where(row % 2 == 0, 0.97, 1.03), ys.reshape(-1)], axis=1)
+        scene.x.from_numpy(x)
+        scene.measure()
+        rho = scene.rho.to_numpy() / scene.p.rest_density
+        inside = (np.abs(x[:, 0]) < 8 * dx) & (np.abs(x[:, 1] - 0.2) < 11 * dx - scene.support)
+        means[shepard] = (rho[inside & (row % 2 == 0)].mean(), rho[inside & (row % 2 == 1)].mean())
+    (even, odd), (even_s, odd_s) = means[False], means[True]
+    assert even - odd > 0.002 and abs(even_s - odd_s) < 0.1 * (even - odd)
+    assert 0.5 * (even_s + odd_s) == pytest.approx(0.5 * (even + odd), abs=1e-3)
+
+
 def hydrostatic_ratio(scene):
     """∫ p dA / (ρ0 g W D²/2): the Tait pressure integrated over the column, Σ V_i p_i with
     V_i = m/ρ_i, against that of p = ρ0 g d over a column of depth D = N m/(ρ0 W) (by its mass,
