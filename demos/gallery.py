@@ -42,7 +42,7 @@ def render_lesson(name, out, frames, size):
     cls = sandbox.scene_class(name)
     entries = []
     for preset in cls.PRESETS:
-        n = getattr(cls, "GALLERY_FRAMES", {}).get(preset, frames)
+        n = cls.GALLERY_FRAMES.get(preset, frames)
         gif = f"{name}-{preset}.gif"
         start = time.perf_counter()
         try:
@@ -103,7 +103,7 @@ def docs_gifs(name):
     cls = sandbox.scene_class(name)
     folder = os.path.join(DOCS, name)
     os.makedirs(folder, exist_ok=True)
-    skip = getattr(cls, "REPORT_QUICK_SKIP", ())
+    skip = cls.REPORT_QUICK_SKIP
     for preset in cls.PRESETS:
         path = os.path.join(folder, f"{preset}.gif")
         if preset in skip:
@@ -113,7 +113,7 @@ def docs_gifs(name):
         if preset == "default" and twin:
             print(f"{name}/default: left out (the same as {twin[0]})", file=sys.stderr)
             continue
-        frames = getattr(cls, "GALLERY_FRAMES", {}).get(preset, DOCS_FRAMES)
+        frames = cls.GALLERY_FRAMES.get(preset, DOCS_FRAMES)
         start = time.perf_counter()
         try:
             render_strided(sandbox.load(name, preset), path, frames, DOCS_SIZE, DOCS_STRIDE, fps=10)

@@ -9,7 +9,7 @@ import time
 import numpy as np
 import taichi as ti
 
-from .bench import figure, median_seconds
+from .timing import figure, median_seconds
 from .canvas import Canvas
 from .gif import GifWriter
 
@@ -61,7 +61,7 @@ def canvas_figures(repeats=7):
     balloons = _balloons(canvas, np.random.default_rng(2))
     polygons_s = median_seconds(lambda: canvas.polygons(*balloons), repeats)
     field = _liquid(canvas)
-    field_s = median_seconds(lambda: canvas.scalar_field(*field, "amber", -0.5, 0.3, iso=0.0), repeats)
+    field_s = median_seconds(lambda: canvas.scalar_field(*field, "viridis", -0.5, 0.3, iso=0.0), repeats)
     scene = f"{SIZE}x{SIZE}, {ITEMS:,} discs (r 2-4 px) + {ITEMS:,} segments (10 px, 1 px wide)"
     return [
         figure("canvas frame", frame_s * 1e3, "ms", f"{scene} + to_numpy, median of {repeats}; target ≤ 20 ms"),

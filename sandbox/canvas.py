@@ -35,9 +35,6 @@ MAX_ROW_EDGES = 32
 
 #: Colour maps as a few colours evenly spaced from 0 to 1, interpolated linearly (see _colormap_table).
 COLORMAPS = {
-    # Beer seen through the glass: dark amber where thin, through gold, to pale foam.
-    "amber": ((0.36, 0.14, 0.02), (0.62, 0.28, 0.03), (0.85, 0.50, 0.07), (0.96, 0.70, 0.18),
-              (1.00, 0.86, 0.45), (1.00, 0.96, 0.85)),
     # Samples of matplotlib's viridis (perceptually uniform, colour-blind safe).
     "viridis": ((0.267, 0.005, 0.329), (0.279, 0.175, 0.483), (0.230, 0.322, 0.546),
                 (0.173, 0.449, 0.558), (0.128, 0.567, 0.551), (0.158, 0.684, 0.502),

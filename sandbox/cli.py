@@ -236,7 +236,7 @@ def cmd_bench(args):
 def cmd_report(args):
     from .atomic import check_output_folder
     from .registry import lessons
-    from .report import build, not_caught  # noqa: F401
+    from .report import build
     _check(args)
     unknown = [name for name in args.lesson or () if name not in lessons()]
     if unknown:

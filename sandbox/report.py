@@ -125,7 +125,7 @@ def _build(out, quick, names, progress):
         os.makedirs(folder, exist_ok=True)
         section = {"name": name, "doc": (cls.__doc__ or "").strip().splitlines()[0], "gifs": [],
                    "study": None, "stability": [], "bench": [], "errors": []}
-        skip = getattr(cls, "REPORT_QUICK_SKIP", ()) if quick else ()
+        skip = cls.REPORT_QUICK_SKIP if quick else ()
         for preset in cls.PRESETS:
             if preset in skip:
                 section["gifs"].append((preset, cls.PRESET_DOCS.get(preset, ""), None, "skipped in --quick"))

@@ -35,6 +35,8 @@ class Scene:
         ``energy_scale()``, before the guard stops the run; None to check finiteness only.
       grab_radius: how near (metres) the mouse must be to a particle to grab it.
       KEYS: the lesson's own keys in the window, in words ("c: crash"); see :meth:`key`.
+      REPORT_QUICK_SKIP: presets too heavy for ``sandbox report --quick`` and the README pictures.
+      GALLERY_FRAMES: {preset: frames} for presets the gallery renders longer or shorter.
     """
 
     lesson = "?"
@@ -46,6 +48,8 @@ class Scene:
     energy_growth = None
     grab_radius = 0.05
     KEYS = ""
+    REPORT_QUICK_SKIP = ()
+    GALLERY_FRAMES = {}
 
     def __init__(self, scene="default", **overrides):
         ensure_init()

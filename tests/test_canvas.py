@@ -242,7 +242,7 @@ def test_scalar_field_colours_every_pixel_of_its_grid_only():
 
 def test_scalar_field_below_iso_opaque_when_asked():
     c = canvas(background=(0.0, 0.0, 1.0))
-    c.scalar_field(radial_field(), (0.0, 0.0), 0.25, "amber", -3.0, 3.0, iso=0.0, below_iso_transparent=False)
+    c.scalar_field(radial_field(), (0.0, 0.0), 0.25, "viridis", -3.0, 3.0, iso=0.0, below_iso_transparent=False)
     img = c.to_numpy()
     assert not (img == BLUE).all(axis=-1).any()  # the whole grid is coloured, outside included
 
