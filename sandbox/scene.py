@@ -128,6 +128,12 @@ class Scene:
         self.fields.append({"name": name, "shape": shape, "dtype": dtype, "bytes": nbytes})
         return arr
 
+    def reallocate(self, name, shape, dtype="float"):
+        """A new array in place of the one called ``name`` (the old one is dropped from the record):
+        for a lesson that finds, while it runs, that it needs more room."""
+        self.fields = [f for f in self.fields if f["name"] != name]
+        return self.array(name, shape, dtype)
+
     def allocated_bytes(self):
         return sum(f["bytes"] for f in self.fields)
 

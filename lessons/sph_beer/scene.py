@@ -467,8 +467,7 @@ class BeerGlass(sandbox.Scene):
 
     def grow_neighbour_list(self, most):
         """Room for twice ``most`` neighbours a particle."""
-        self.fields = [f for f in self.fields if f["name"] != "neighbour_list"]
-        self.neighbour_list = self.array("neighbour_list", (self.p.n_particles, 2 * most), "int")
+        self.neighbour_list = self.reallocate("neighbour_list", (self.p.n_particles, 2 * most), "int")
 
     @staticmethod
     def ddr_rest_density(h):
