@@ -1,13 +1,44 @@
 """The instability guard: every frame, every metric finite and the energy within its bound.
 
 A lesson declares how far ``energy.total`` may rise above its starting value
-(``Scene.energy_growth``, in units of ``Scene.energy_scale()``) and, where theory gives one, its
-stability limit in words (``Scene.stability_limit()``, e.g. "dt·ω = 2.30 > 2"), which the error
-message quotes.
+(``Scene.energy_growth``, in units of ``Scene.energy_scale()``), from its integrator's theory:
+symplectic Euler conserves the modified energy Q = E − (dt/2) ∇U·v (exactly, for linear forces),
+which bounds E by (1 + z/2)/(1 − z/2) of its start at z = dt·ω_max < 2 — Q alone cannot be the
+test, since it stays constant even while a mode above the limit grows.
+
+Where theory gives a stability limit the lesson states it as a :class:`Limit` (or in words from
+``Scene.stability_limit()``), which the error message quotes. A :class:`Limit` knows whether it
+holds, so the message never calls a run "unstable" next to a limit that holds: the guard then
+says the energy grew *below* the limit.
+
+The highest frequency ω_max of a scene is what limits its explicit integrators: :func:`lanczos_top`
+estimates the largest eigenvalue of M⁻¹K from a lesson's matrix-free stiffness product.
 """
 import math
+from dataclasses import dataclass
+
+import numpy as np
 
 from .errors import InstabilityError
+
+
+@dataclass(frozen=True)
+class Limit:
+    """A stability limit z < bound on z = dt·ω_max, and how ω_max was found ("Lanczos estimate",
+    "Gershgorin bound", "exact"). ``name`` is how the message writes z."""
+    z: float
+    bound: float
+    how: str
+    name: str = "dt·ω_max"
+    needs: str = ""
+
+    @property
+    def holds(self):
+        return self.z < self.bound
+
+    def __str__(self):
+        words = f"{self.name} = {self.z:.3g} {'<' if self.holds else '>'} {self.bound:.3g} ({self.how})"
+        return f"{words}; {self.needs}" if self.needs else words
 
 
 def check(scene, metrics, reference_energy):
@@ -19,15 +50,72 @@ def check(scene, metrics, reference_energy):
     if growth is None or reference_energy is None or "energy.total" not in metrics:
         return
     energy = metrics["energy.total"]
-    bound = reference_energy + growth * scene.energy_scale()
+    scale = scene.energy_scale()
+    bound = reference_energy + growth * scale
     if energy > bound:
         _fail(scene, "energy.total", energy,
-              f"energy.total grew to {energy:.4g} J from {reference_energy:.4g} J (bound {bound:.4g} J)")
+              f"energy.total grew to {energy:.4g} J from {reference_energy:.4g} J (by "
+              f"{(energy - reference_energy) / scale:.3g}× its scale {scale:.3g} J; bound {bound:.4g} J)",
+              energy_grew=True)
 
 
-def _fail(scene, metric, value, what):
+def _fail(scene, metric, value, what, energy_grew=False):
     limit = scene.stability_limit()
-    message = f"{scene.lesson}/{scene.preset}: unstable at frame {scene.frame} (t = {scene.time:.4g} s): {what}"
-    if limit:
-        message += f"; stability limit: {limit}"
-    raise InstabilityError(message, frame=scene.frame, metric=metric, value=value, limit=limit)
+    where = f"{scene.lesson}/{scene.preset}"
+    when = f"frame {scene.frame} (t = {scene.time:.4g} s)"
+    if isinstance(limit, Limit) and limit.holds:
+        cause = "the energy grew" if energy_grew else "the state is no longer finite"
+        message = (f"{where}: stopped at {when}: {what}; {cause} at {limit}, below the stability limit: "
+                   "not the step's instability (a force that does work, a contact or a state far from "
+                   "the linear analysis)")
+    else:
+        message = f"{where}: unstable at {when}: {what}"
+        if limit:
+            message += f"; stability limit: {limit}"
+    raise InstabilityError(message, frame=scene.frame, metric=metric, value=value,
+                           limit=None if limit is None else str(limit))
+
+
+def modified_energy(energy, conservative_force, velocity, dt):
+    """Q = E − (dt/2) ∇U·v = E + (dt/2) Σ_i f_i·v_i: the quantity symplectic Euler
+    (v' = v + dt f(x)/m, x' = x + dt v') conserves exactly for linear forces, at any dt, evaluated at
+    the stored (x, v) of a step. Below the limit it is positive definite and
+    (1 − z/2) E <= Q <= (1 + z/2) E; above it, it is indefinite and stays constant while E grows."""
+    return float(energy + 0.5 * dt * np.sum(np.asarray(conservative_force) * np.asarray(velocity)))
+
+
+def lanczos_top(apply, mass, start=None, steps=40, seed=0):
+    """The largest eigenvalue λ of M⁻¹K and its vector, by ``steps`` Lanczos steps in the M inner
+    product (where M⁻¹K is self-adjoint), with full re-orthogonalisation.
+
+    apply(u) -> M⁻¹K u for u of shape (N, d); mass: (N,) weights, 0 for points that do not move
+    (apply must return 0 there). ``start``: the vector to begin from (warm start: the last call's
+    vector), else a seeded random one. The largest Ritz value approaches λ_max from below: it is an
+    estimate, exact once the steps span the top eigenvector. Returns (λ, vector)."""
+    mass = np.asarray(mass, dtype=np.float64)
+    free = (mass > 0)[:, None]
+    u = np.random.default_rng(seed).standard_normal((len(mass), 2)) if start is None else np.array(start, float)
+    u = u * free
+    def norm(w):
+        return math.sqrt(float(np.sum(mass[:, None] * w * w)))
+    size = norm(u)
+    if size == 0.0:
+        return 0.0, u
+    basis, alpha, beta = [u / size], [], []
+    for k in range(min(steps, int(free.sum()) * u.shape[1])):
+        w = np.asarray(apply(basis[-1]), dtype=np.float64) * free
+        alpha.append(float(np.sum(mass[:, None] * w * basis[-1])))
+        before = norm(w)
+        for _ in range(2):  # full re-orthogonalisation, twice ("twice is enough"): a few dozen vectors
+            for q in basis:
+                w -= float(np.sum(mass[:, None] * w * q)) * q
+        b = norm(w)
+        if b <= 1e-8 * before or k == steps - 1:  # the basis spans an invariant subspace (or the steps are done)
+            break
+        beta.append(b)
+        basis.append(w / b)
+    n = len(alpha)
+    T = np.diag(alpha) + np.diag(beta[:n - 1], 1) + np.diag(beta[:n - 1], -1)
+    values, vectors = np.linalg.eigh(T)
+    top = vectors[:, -1]
+    return float(values[-1]), sum(c * q for c, q in zip(top, basis[:n]))

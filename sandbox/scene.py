@@ -94,7 +94,8 @@ class Scene:
         return max(abs(self._reference_energy or 0.0), 1e-12)
 
     def stability_limit(self):
-        """The stability limit the parameters are judged against, in words, or None."""
+        """The stability limit the parameters are judged against: a :class:`sandbox.guard.Limit`
+        (which knows whether it holds, so that the guard's message can say so), words, or None."""
         return None
 
     def key(self, key):

@@ -128,7 +128,7 @@ def test_stability_limit_on_both_sides(integrator, stable_z, unstable_z, limit):
         assert energy.min() >= e0 * (1 - stable_z / 2) / (1 + stable_z / 2) * (1 - 1e-9)
     with pytest.raises(sandbox.InstabilityError) as caught:
         one_spring(integrator, unstable_z, substeps=100).run(100)
-    assert f"dt·ω = {unstable_z:.3g} > {limit}" in str(caught.value)
+    assert f"dt·ω_max = {unstable_z:.3g} > {limit} (Lanczos estimate)" in str(caught.value)
 
 
 def test_implicit_euler_is_stable_at_z_100():
@@ -143,8 +143,8 @@ def test_stiff_cloth_stops_explicit_methods_and_not_implicit_euler():
         with pytest.raises(sandbox.InstabilityError) as caught:
             sandbox.load("springs", "stiff", integrator=integrator).run(10)
         message = str(caught.value)
-        assert "dt·ω < 2" in message
-        assert f"dt·ω = {sandbox.load('springs', 'stiff').dt_omega():.3g}" in message
+        assert "dt·ω_max < 2" in message
+        assert f"dt·ω_max = {sandbox.load('springs', 'stiff').dt_omega():.3g}" in message
     scene = sandbox.load("springs", "stiff", integrator="implicit_euler", nx=16, ny=16, spacing=1 / 15,
                          mass=0.008)
     assert scene.dt_omega() > 5

@@ -32,6 +32,8 @@ INTEGRATORS = ("explicit_euler", "symplectic_euler", "verlet", "rk4", "implicit_
 UNROLL = {"explicit_euler": 4, "symplectic_euler": 4, "verlet": 2, "rk4": 1}
 #: dt·ω below which each integrator is stable on an undamped spring (REFERENCES.md); explicit
 #: Euler is stable for no dt, implicit Euler for every dt.
+#: Lanczos steps per estimate of ω_max (the top of a cloth's spectrum is clustered; warm starts help).
+LANCZOS_STEPS = 60
 STABILITY_LIMITS = {"explicit_euler": 0.0, "symplectic_euler": 2.0, "verlet": 2.0, "rk4": 2.0 * math.sqrt(2.0)}
 
 
@@ -460,6 +462,23 @@ def spring_forces(x: ti.types.ndarray(), v: ti.types.ndarray(), out: ti.types.nd
         out[i] = internal_force(i, x, v, adj_start, adj_other, adj_rest, k_s, k_d)
 
 
+@ti.kernel
+def stiffness_product(x: ti.types.ndarray(), u: ti.types.ndarray(), out: ti.types.ndarray(),
+                      kinematic: ti.types.ndarray(), adj_start: ti.types.ndarray(), adj_other: ti.types.ndarray(),
+                      adj_rest: ti.types.ndarray(), k_s: float, mass: float):
+    """out = M⁻¹K u at the current positions, K = -∂f/∂x of the elastic forces: out_i = Σ over the
+    springs (i, j) of S_ij (u_i - u_j)/m for free i, u_j = 0 for pinned j; 0 for pinned i."""
+    for i in x:
+        w = vec2(0.0, 0.0)
+        if kinematic[i] == 0:
+            for e in range(adj_start[i], adj_start[i + 1]):
+                j = adj_other[e]
+                uj = u[j] if kinematic[j] == 0 else vec2(0.0, 0.0)
+                w += spring_stiffness(x[i] - x[j], adj_rest[e], k_s) @ (u[i] - uj)
+            w /= mass
+        out[i] = w
+
+
 @sandbox.register("springs")
 class Springs(sandbox.Scene):
     """A mass-spring network (a grid by default) under gravity, with pins, ground and obstacle.
@@ -618,6 +637,7 @@ class Springs(sandbox.Scene):
         self.adj_rest.from_numpy(net.rest[spring].astype(fl))
         self.adjacency = (self.adj_start, self.adj_other, self.adj_rest)
         self._degree = net.stiffness_degree()
+        self._omega, self._omega_vector = None, None
 
     def initial_positions(self):
         """The rest positions, plus the chain's normal mode u_i along the chain where mode > 0:
@@ -770,33 +790,72 @@ class Springs(sandbox.Scene):
         measure_cells(self.x, self.cells, self.cell_areas)
         return self.cell_areas.to_numpy().astype(np.float64)
 
-    def forces(self):
-        """The spring forces on every point at the current state, (N, 2) newtons."""
+    def forces(self, damping=True):
+        """The spring forces on every point at the current state, (N, 2) newtons (without their
+        damping part if ``damping`` is False)."""
         out = ti.ndarray(vec2, self.n_points)
-        spring_forces(self.x, self.v, out, *self.adjacency, self.p.k_s, self.p.k_d)
+        spring_forces(self.x, self.v, out, *self.adjacency, self.p.k_s, self.p.k_d if damping else 0.0)
         return out.to_numpy().astype(np.float64)
 
+    def omega_max(self):
+        """ω_max = √λ_max(M⁻¹K) at the state the guard's energy reference was taken (the start, or
+        the last ``state_changed``), K the springs' stiffness there: a Lanczos estimate (from below,
+        warm-started from the last estimate's vector), whose exact value for one spring is √(2 k_s/m)."""
+        if self._omega is None:
+            n = self.n_points
+            u_in, u_out = ti.ndarray(vec2, n), ti.ndarray(vec2, n)
+            fl = np_float()
+
+            def apply(u):
+                u_in.from_numpy(u.astype(fl))
+                stiffness_product(self.x, u_in, u_out, self.kinematic, *self.adjacency, self.p.k_s, self.p.mass)
+                return u_out.to_numpy()
+
+            mass = np.full(n, self.p.mass)
+            mass[self.network.pinned] = 0.0
+            lam, self._omega_vector = sandbox.guard.lanczos_top(apply, mass, self._omega_vector, steps=LANCZOS_STEPS)
+            self._omega = math.sqrt(max(lam, 0.0))
+        return self._omega
+
+    def omega_bound(self):
+        """Gershgorin's bound ω_max <= √(k_s/m · max_i Σ_s (1 + [j free])) at rest: exact for one
+        spring, up to 1.7× too high on a cloth."""
+        return math.sqrt(self.p.k_s / self.p.mass * self._degree)
+
     def dt_omega(self):
-        """z = dt ω_max with ω_max = √(k_s/m · max_i Σ_s (1 + [j free])) (Gershgorin; exact for one spring)."""
-        return self.p.dt * math.sqrt(self.p.k_s / self.p.mass * self._degree)
+        """z = dt ω_max with the Lanczos estimate of ω_max (:meth:`omega_max`)."""
+        return self.p.dt * self.omega_max()
+
+    def state_changed(self, rebase_energy=True):
+        if rebase_energy and self.p.integrator != "implicit_euler":
+            self._omega = None
+            self.omega_max()  # estimated from the state the energy is measured from, not a later one
+        super().state_changed(rebase_energy)
+
+    def set_param(self, name, value):
+        super().set_param(name, value)
+        self._omega = None
 
     def stability_limit(self):
-        integrator, z = self.p.integrator, self.dt_omega()
+        integrator = self.p.integrator
         if integrator == "implicit_euler":
             return None
+        z, bound = self.dt_omega(), self.p.dt * self.omega_bound()
         if integrator == "explicit_euler":
-            return (f"dt·ω = {z:.3g}: explicit Euler multiplies an undamped spring's energy by (1 + (dt·ω)²) "
-                    "every step, at any dt (symplectic Euler and Verlet need dt·ω < 2)")
+            return (f"dt·ω_max = {z:.3g} (Lanczos estimate): explicit Euler multiplies an undamped spring's energy "
+                    "by (1 + (dt·ω)²) every step, at any dt (symplectic Euler and Verlet need dt·ω_max < 2)")
         limit = STABILITY_LIMITS[integrator]
-        return (f"dt·ω = {z:.3g} {'>' if z >= limit else '<'} {limit:.3g} ({integrator} needs dt·ω < {limit:.3g}, "
-                "ω = √(k_s/m · Σ(1 + [far end free])) the highest frequency bound)")
+        return sandbox.guard.Limit(z, limit, "Lanczos estimate",
+                                   needs=f"{integrator} needs dt·ω_max < {limit:.3g}; the Gershgorin bound "
+                                         f"√(k_s/m · Σ(1 + [far end free])) gives dt·ω <= {bound:.3g}")
 
     @property
     def energy_growth(self):
         """How far energy.total may rise (in energy_scale units): 0.5 plus the excursion a stable
-        run legitimately has — symplectic Euler conserves E_h, so E swings by up to
-        (1 + z/2)/(1 - z/2); Verlet's E swings by up to 1/(1 - z²/4) (REFERENCES.md). A moving
-        obstacle does work on the body, so there only finiteness is checked (None)."""
+        run legitimately has at z = dt·ω_max (the Lanczos estimate) — symplectic Euler conserves
+        Q = E − (dt/2) ∇U·v, so E swings by up to (1 + z/2)/(1 - z/2); Verlet's E by up to
+        1/(1 - z²/4) (REFERENCES.md). A moving obstacle does work on the body, so there only
+        finiteness is checked (None)."""
         if self.p.obstacle and self.p.obstacle_speed > 0:
             return None
         z = self.dt_omega()

@@ -1,0 +1,84 @@
+"""Stability limits where theory puts them, on scenes small enough for a dense eigen-solve: the exact
+ω_max of M⁻¹K (K assembled here, independently of the lessons' kernels; M lumped), and each explicit
+integrator run from a small random displacement at 0.97× and 1.03× its limit dt·ω_max. Below, it
+runs thousands of steps unstopped and its invariant holds; above, the guard stops it and quotes the
+limit. And the guard's own ω_max (a Lanczos estimate) against the exact value."""
+import math
+
+import numpy as np
+import pytest
+
+import sandbox
+
+LIMITS = {"symplectic_euler": 2.0, "verlet": 2.0, "rk4": 2.0 * math.sqrt(2.0)}
+
+
+def spring_stiffness_matrix(points, springs, k_s, free):
+    """K = Σ_s k_s (n nᵀ) on the rows and columns of the spring's ends (rest state), free DOFs only."""
+    n = len(points)
+    K = np.zeros((2 * n, 2 * n))
+    for a, b in springs:
+        d = points[a] - points[b]
+        nn = np.outer(d, d) / (d @ d)
+        for i, j, sign in ((a, a, 1), (b, b, 1), (a, b, -1), (b, a, -1)):
+            K[2 * i:2 * i + 2, 2 * j:2 * j + 2] += sign * k_s * nn
+    dofs = np.flatnonzero(np.repeat(free, 2))
+    return K[np.ix_(dofs, dofs)], dofs
+
+
+# -- springs ---------------------------------------------------------------------------------------
+def small_cloth(integrator, dt=1 / 2400, **overrides):
+    return sandbox.load("springs", "cloth", nx=6, ny=6, spacing=0.2, gravity=0.0, drag=0.0, ground=False, k_d=0.0,
+                        integrator=integrator, dt=dt, substeps=100, **overrides)
+
+
+def cloth_exact_omega():
+    scene = small_cloth("symplectic_euler")
+    net = scene.network
+    free = np.ones(len(net.points), bool)
+    free[net.pinned] = False
+    K, _ = spring_stiffness_matrix(net.points, net.springs, scene.p.k_s, free)
+    return math.sqrt(np.linalg.eigvalsh(K / scene.p.mass).max()), scene.omega_bound()
+
+
+def displaced(scene, seed=1, scale=1e-6):
+    rng = np.random.default_rng(seed)
+    x = scene.network.points + rng.normal(scale=scale, size=scene.network.points.shape)
+    x[scene.network.pinned] = scene.network.points[scene.network.pinned]
+    scene.set_state(x, np.zeros_like(x))
+    return scene
+
+
+def cloth_modified_energy(scene):
+    """Q = E + (dt/2) f·v (no gravity here; pinned points do not move)."""
+    v = scene.state()["v"].astype(np.float64)
+    return sandbox.guard.modified_energy(scene.metrics()["energy.total"], scene.forces(damping=False), v, scene.p.dt)
+
+
+def test_springs_estimate_is_the_exact_omega_max_where_gershgorin_is_far_off():
+    omega, bound = cloth_exact_omega()
+    assert bound / omega > 1.6  # the old verdict's bound on this cloth
+    scene = displaced(small_cloth("symplectic_euler"))
+    assert scene.omega_max() == pytest.approx(omega, rel=1e-3)
+    assert scene.omega_max() <= omega * (1 + 1e-3)  # Lanczos approaches from below
+
+
+@pytest.mark.parametrize("integrator", ["symplectic_euler", "verlet", "rk4"])
+def test_springs_limit_on_both_sides(integrator):
+    omega, _ = cloth_exact_omega()
+    limit = LIMITS[integrator]
+    below = displaced(small_cloth(integrator, dt=0.97 * limit / omega))
+    q0 = cloth_modified_energy(below)
+    rec = below.run(30)  # 3,000 steps, not stopped
+    if integrator == "symplectic_euler":  # Q is conserved (to the springs' nonlinearity), E is not
+        assert cloth_modified_energy(below) == pytest.approx(q0, rel=1e-3)
+        assert rec["energy.total"].max() > 5 * q0
+    elif integrator == "verlet":  # E stays within 1/(1 - z²/4) of its start
+        assert rec["energy.total"].max() <= q0 / (1 - (0.97 * limit) ** 2 / 4) * 1.01
+    else:  # RK4 only loses energy below its limit
+        assert rec["energy.total"].max() <= q0 * (1 + 1e-6)
+    above = displaced(small_cloth(integrator, dt=1.03 * limit / omega))
+    with pytest.raises(sandbox.InstabilityError) as caught:
+        above.run(30)
+    assert f"dt·ω_max = {1.03 * limit:.3g} > {limit:.3g} (Lanczos estimate)" in str(caught.value)
+    assert "unstable" in str(caught.value)
