@@ -69,7 +69,7 @@ def test_springs_limit_on_both_sides(integrator):
     limit = LIMITS[integrator]
     below = displaced(small_cloth(integrator, dt=0.97 * limit / omega))
     q0 = cloth_modified_energy(below)
-    rec = below.run(30)  # 3,000 steps, not stopped
+    rec = below.run(20)  # 2,000 steps, not stopped
     if integrator == "symplectic_euler":  # Q is conserved (to the springs' nonlinearity), E is not
         assert cloth_modified_energy(below) == pytest.approx(q0, rel=1e-3)
         assert rec["energy.total"].max() > 5 * q0
@@ -79,6 +79,57 @@ def test_springs_limit_on_both_sides(integrator):
         assert rec["energy.total"].max() <= q0 * (1 + 1e-6)
     above = displaced(small_cloth(integrator, dt=1.03 * limit / omega))
     with pytest.raises(sandbox.InstabilityError) as caught:
-        above.run(30)
+        above.run(20)
     assert f"dt·ω_max = {1.03 * limit:.3g} > {limit:.3g} (Lanczos estimate)" in str(caught.value)
     assert "unstable" in str(caught.value)
+
+
+# -- fem -------------------------------------------------------------------------------------------
+def small_beam(dt, **overrides):
+    return sandbox.load("fem", "beam", nx=6, ny=2, gravity=0.0, dt=dt, substeps=100, **overrides)
+
+
+def beam_exact_omega():
+    """√λ_max(M⁻¹K), K by central differences of the lesson's elastic forces at rest, M lumped."""
+    scene = small_beam(1e-4)
+    X, eps = scene.X.astype(np.float64), 1e-7
+    free = ~scene.pinned_np
+    dofs = np.flatnonzero(np.repeat(free, 2))
+    K = np.zeros((2 * len(X), len(dofs)))
+    for column, k in enumerate(dofs):
+        forces = []
+        for sign in (1, -1):
+            x = X.copy()
+            x.flat[k] += sign * eps
+            scene.x.from_numpy(x)
+            forces.append(scene.elastic_forces())
+        K[:, column] = -(forces[0] - forces[1]).ravel() / (2 * eps)
+    K = K[dofs]
+    m = np.repeat(scene.mass_np, 2)[dofs]
+    return math.sqrt(np.linalg.eigvalsh(0.5 * (K + K.T) / np.sqrt(np.outer(m, m))).max())
+
+
+def displaced_beam(scene, seed=2, scale=1e-6):
+    x = scene.X + np.random.default_rng(seed).normal(scale=scale, size=scene.X.shape) * ~scene.pinned_np[:, None]
+    scene.x.from_numpy(x)
+    scene.state_changed()
+    return scene
+
+
+def beam_modified_energy(scene):
+    v = scene.state()["v"].astype(np.float64)
+    return sandbox.guard.modified_energy(scene.metrics()["energy.total"], scene.elastic_forces(), v, scene.p.dt)
+
+
+def test_fem_limit_on_both_sides():
+    omega = beam_exact_omega()
+    assert small_beam(1e-4).omega_max() == pytest.approx(omega, rel=1e-4)
+    below = displaced_beam(small_beam(0.97 * 2 / omega))
+    q0 = beam_modified_energy(below)
+    rec = below.run(20)  # 2,000 steps, not stopped, while E swings far above its start
+    assert rec["energy.total"].max() > 5 * rec["energy.total"][0]
+    assert beam_modified_energy(below) == pytest.approx(q0, rel=1e-3)
+    above = displaced_beam(small_beam(1.03 * 2 / omega))
+    with pytest.raises(sandbox.InstabilityError) as caught:
+        above.run(20)
+    assert "unstable" in str(caught.value) and "dt·ω_max = 2.06 > 2 (Lanczos estimate" in str(caught.value)

@@ -447,8 +447,17 @@ class Fem(sandbox.Scene):
 
     @property
     def energy_growth(self):
-        # The plate and the mouse do work on the body; without them energy may not grow.
-        return None if self.p.plate or self.drag_index >= 0 else 0.5
+        """How far energy.total may rise, in energy_scale units: 0.5, plus for symplectic Euler the
+        swing its E legitimately has below the limit, up to (1 + z/2)/(1 − z/2) at z = dt·ω_max (it
+        conserves Q = E − (dt/2) ∇U·v, see sandbox/guard.py). The plate and the mouse do work on
+        the body: no bound while they can."""
+        if self.p.plate or self.drag_index >= 0:
+            return None
+        if self.p.integrator == "symplectic_euler":
+            z = self.p.dt * self.omega_max()
+            if z < 2.0:
+                return 0.5 + (1 + z / 2) / (1 - z / 2) - 1
+        return 0.5
 
     # -- allocation and state -------------------------------------------------------------------
     def build(self):
@@ -603,26 +612,26 @@ class Fem(sandbox.Scene):
 
     def omega_max(self):
         """The highest angular frequency of the mesh at rest, ω_max = sqrt(λ_max(M⁻¹ K)) of linear
-        elasticity (every material linearises to it), by power iteration on the free vertices."""
+        elasticity (every material linearises to it), K applied matrix-free to the free vertices:
+        a Lanczos estimate (sandbox.guard.lanczos_top), which approaches λ_max from below."""
         if self._omega_max is None:
             mu, lam = lame(self.p.youngs, self.p.poisson)
             free = ~self.pinned_np[:, None]
-            u = np.random.default_rng(0).standard_normal(self.X.shape) * free
-            lam_max = 0.0
-            for _ in range(200):
-                u /= np.linalg.norm(u)
-                w = -linear_stiffness_product(u, self.triangles, self.grads, self.rest_area_np, mu, lam) \
+
+            def apply(u):
+                return -linear_stiffness_product(u, self.triangles, self.grads, self.rest_area_np, mu, lam) \
                     / self.mass_np[:, None] * free
-                lam_max = float(np.vdot(u, w))
-                u = w
+
+            mass = np.where(self.pinned_np, 0.0, self.mass_np)
+            lam_max, _ = sandbox.guard.lanczos_top(apply, mass, steps=60)
             self._omega_max = math.sqrt(max(lam_max, 0.0))
         return self._omega_max
 
     def stability_limit(self):
         if self.p.integrator != "symplectic_euler":
             return None
-        z = self.p.dt * self.omega_max()
-        return f"dt·ω_max = {z:.3g} {'>' if z > 2 else '<='} 2 (symplectic Euler needs dt·ω_max < 2)"
+        return sandbox.guard.Limit(self.p.dt * self.omega_max(), 2.0, "Lanczos estimate, linear elasticity at rest",
+                                   needs="symplectic Euler needs dt·ω_max < 2")
 
     def energy_scale(self):
         # The energy the body holds at the start, measured from the ground, or its weight times
