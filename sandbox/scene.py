@@ -98,6 +98,10 @@ class Scene:
         (which knows whether it holds, so that the guard's message can say so), words, or None."""
         return None
 
+    def accepted(self):
+        """Called after each frame the guard let through: where a lesson estimates its stability
+        limit from the state, the state to estimate it from."""
+
     def key(self, key):
         """A key pressed in the window that the window does not use itself: one character in lower
         case, or "left", "right", "up", "down" for the arrows; return True if the lesson acted."""
@@ -147,6 +151,7 @@ class Scene:
         self._metrics = None
         if checked:
             guard.check(self, self.metrics(), None if self.drag_index >= 0 else self._reference_energy)
+            self.accepted()
 
     @property
     def reference_energy(self):

@@ -270,9 +270,9 @@ def test_hard_is_stopped_by_the_guard_beyond_the_limit_and_stable_below():
     quoting the limit; at 1.67 (dt = 1/6000 s) the same stiff balloon bounces stably."""
     with pytest.raises(sandbox.InstabilityError) as caught:
         load("hard").run(20)
-    assert "dt·ω = 2.5 >" in str(caught.value)
+    assert "dt·ω_max = 2.23 > 1.95 (Lanczos estimate" in str(caught.value)
     s = load("hard", dt=1 / 6000, substeps=100)
-    assert "<=" in s.stability_limit()
+    assert s.stability_limit().holds
     rec = s.run(45)  # past the landing at 0.5 s
     assert rec["energy.potential"].min() < rec["energy.potential"][0] - 1.0  # it fell onto the ground
     assert rec["energy.total"].max() <= rec["energy.total"][0] + 1e-3 * s.energy_scale()
@@ -282,7 +282,7 @@ def test_a_shell_slammed_inside_out_is_stopped_and_the_message_names_the_pressur
     """At 12 m/s the plates turn the crushed balloon inside out; A falls to the floor, P = nRT/A
     soars. The limit quoted must use that P (the smallest area of the run), not the starting one."""
     s = load("crush", plate_speed=12.0)
-    assert "<=" in s.stability_limit()  # at the start the step is well inside the limit
+    assert s.stability_limit().holds  # at the start the step is well inside the limit
     with pytest.raises(sandbox.InstabilityError) as caught:
         s.run(30)
     z, bound = (float(v) for v in re.search(r"dt·ω = ([\d.e+]+) > ([\d.]+)", str(caught.value)).groups())

@@ -133,3 +133,66 @@ def test_fem_limit_on_both_sides():
     with pytest.raises(sandbox.InstabilityError) as caught:
         above.run(20)
     assert "unstable" in str(caught.value) and "dt·ω_max = 2.06 > 2 (Lanczos estimate" in str(caught.value)
+
+
+# -- pressure --------------------------------------------------------------------------------------
+def small_balloon(dt):
+    return sandbox.load("pressure", "default", n_points=16, gravity=0.0, ground=False, k_d=0.0, dt=dt, substeps=100)
+
+
+def balloon_forces(scene, x):
+    """The shell's spring and gas forces, written here again: f_i = Σ -k_s (|d| - r) d̂ over its two
+    edges, plus ½ P perp(x_{i+1} - x_{i-1}) with P = nRT / A (shoelace)."""
+    p = scene.p
+    after, before = np.roll(x, -1, axis=0), np.roll(x, 1, axis=0)
+    f = np.zeros_like(x)
+    for other in (after, before):
+        d = x - other
+        length = np.linalg.norm(d, axis=1)[:, None]
+        f -= p.k_s * (length - scene.rest) * d / length
+    area = 0.5 * np.sum(x[:, 0] * after[:, 1] - after[:, 0] * x[:, 1])
+    edge = after - before
+    return f + 0.5 * p.nRT / area * np.stack([edge[:, 1], -edge[:, 0]], axis=1)
+
+
+def balloon_exact_omega():
+    scene = small_balloon(1e-4)
+    x0, eps = scene.state()["x"].astype(np.float64), 1e-7
+    K = np.zeros((x0.size, x0.size))
+    for k in range(x0.size):
+        plus, minus = x0.copy(), x0.copy()
+        plus.flat[k] += eps
+        minus.flat[k] -= eps
+        K[:, k] = -(balloon_forces(scene, plus) - balloon_forces(scene, minus)).ravel() / (2 * eps)
+    return math.sqrt(np.linalg.eigvalsh(0.5 * (K + K.T) / scene.p.mass).max())
+
+
+def displaced_balloon(scene, seed=3, scale=1e-6):
+    x = scene.state()["x"].astype(np.float64)
+    scene.x.from_numpy(x + np.random.default_rng(seed).normal(scale=scale, size=x.shape))
+    scene.state_changed()
+    return scene
+
+
+def balloon_modified_energy(scene):
+    """Q = T + U + (dt/2) f·v with the stored velocity (the lesson's E_k uses the synchronised one)."""
+    m, state = scene.metrics(), scene.state()
+    x, v = state["x"].astype(np.float64), state["v"].astype(np.float64)
+    energy = m["energy.total"] - m["energy.kinetic"] + 0.5 * scene.p.mass * np.sum(v * v)
+    return sandbox.guard.modified_energy(energy, balloon_forces(scene, x), v, scene.p.dt)
+
+
+def test_pressure_limit_on_both_sides():
+    omega = balloon_exact_omega()
+    scene = small_balloon(1.03 * 2 / omega)
+    assert scene.omega_max() == pytest.approx(omega, rel=1e-4)
+    z_bound, _ = scene.gershgorin(scene.rest_area)
+    assert z_bound > 1.03 * 2  # the bound alone would have called the stable run below unstable
+    below = displaced_balloon(small_balloon(0.97 * 2 / omega))
+    q0 = balloon_modified_energy(below)
+    below.run(20)  # 2,000 steps, not stopped
+    assert balloon_modified_energy(below) == pytest.approx(q0, rel=1e-9)
+    above = displaced_balloon(small_balloon(1.03 * 2 / omega))
+    with pytest.raises(sandbox.InstabilityError) as caught:
+        above.run(20)
+    assert "unstable" in str(caught.value) and "dt·ω_max = 2.06 > 2 (Lanczos estimate" in str(caught.value)

@@ -529,22 +529,85 @@ class Pressure(sandbox.Scene):
         return max(self._energy_magnitude, 1e-12)
 
     def stability_limit(self):
-        """Symplectic Euler on a mode ẍ = -ω² x - γ ẋ is stable for dt ω <= √(4 - 2 γ dt). The
-        stiffest shell mode (neighbours moving apart) has ω² <= (4 (k_s + k_bend) + P + k_contact)/m
-        (Gershgorin: each point has two springs of each kind, the gas couples it to its neighbours
-        by P/2 each, a contact with the ground, a wall or a plate adds k_contact; a contact with
-        another shell's edge can add up to 2 k_contact) and γ = 4 k_d / m per kind of spring.
-        P is the highest gas pressure of the run before the last frame measured: nRT over the
-        smallest area of the frames before it (held above the kernels' floor), so that a shell
-        crushed flat is judged by the pressure it was under, and a frame that blew up, its area
-        collapsed or not a number by then, is judged by the ones before it."""
+        """Symplectic Euler on a mode ẍ = -ω² x - γ ẋ is stable for dt ω <= √(4 - 2 γ dt), γ = 4 k_d / m
+        per kind of spring. A quick first test bounds the stiffest shell mode by Gershgorin,
+        ω² <= (4 (k_s + k_bend) + P + k_contact)/m (each point has two springs of each kind, the gas
+        couples it to its neighbours by P/2 each, a contact with the ground, a wall or a plate adds
+        k_contact), P the highest gas pressure of the run before the last frame measured: nRT over
+        the smallest area of the frames before it (held above the kernels' floor). Where that bound
+        holds, so does the limit. Where it does not, and the guard checks the energy (so that an
+        accepted frame has not blown up), the verdict is the Lanczos estimate λ of ω_max² for the
+        shell and its gas at the last frame the guard accepted (:meth:`omega_max`), or where that
+        holds ω_max² <= λ + k_contact/m (Weyl): what a contact, touching now or on landing, can add."""
         p = self.p
-        pressure = self.gas_amount(self.time) / max(self.smallest_area_before, AREA_FLOOR * self.rest_area)
+        z, bound = self.gershgorin(self.smallest_area_before)
+        if z <= bound or self._shell_omega is None or self.energy_growth is None:
+            return sandbox.guard.Limit(z, bound, "Gershgorin bound, ω² <= (4 (k_s + k_bend) + P + k_contact)/m",
+                                       name="dt·ω")
+        needs = f"symplectic Euler needs dt·ω_max <= √(4 - 2γ dt); Gershgorin's bound: dt·ω <= {z:.3g}"
+        z_shell = p.dt * self._shell_omega
+        where = f"of the shell and its gas at frame {self._shell_omega_frame}"
+        if z_shell > bound:
+            return sandbox.guard.Limit(z_shell, bound, f"Lanczos estimate {where}", needs=needs)
+        contact = p.k_contact / p.mass if (p.ground or p.walls or p.plates or self.contacts_on) else 0.0
+        return sandbox.guard.Limit(p.dt * math.sqrt(self._shell_omega ** 2 + contact), bound,
+                                   f"ω_max² <= λ + k_contact/m, λ the Lanczos estimate {where}, k_contact/m what a "
+                                   "contact adds", needs=needs)
+
+    def accepted(self):
+        """After a frame the guard let through: where Gershgorin's test fails, estimate ω_max of the
+        shell and gas again (warm-started) every 10 frames, or sooner where the pressure in the bound
+        has moved by 1%, so that a verdict has an estimate of a recent accepted state."""
+        if self.energy_growth is None:  # only finiteness is checked: an accepted state may have blown up
+            return
+        z, bound = self.gershgorin(self.smallest_area)
+        stale = self._shell_omega is None or self.frame - self._shell_omega_frame >= 10 \
+            or abs(z / self._shell_omega_z - 1) > 0.01  # the gas pressure has moved since
+        if z > bound and stale:
+            self._shell_omega, self._shell_omega_frame, self._shell_omega_z = self.omega_max(), self.frame, z
+
+    def gershgorin(self, area):
+        """(dt·ω, √(4 - 2γ dt)): Gershgorin's bound on dt·ω_max at the gas pressure nRT/area (area held
+        above the kernels' floor), and symplectic Euler's limit with the springs' damping γ."""
+        p = self.p
+        pressure = self.gas_amount(self.time) / max(area, AREA_FLOOR * self.rest_area)
         omega = math.sqrt((4 * (p.k_s + p.k_bend) + pressure + p.k_contact) / p.mass)
         gamma = 4 * p.k_d * (1 + (p.k_bend > 0)) / p.mass
-        bound = math.sqrt(max(4 - 2 * gamma * p.dt, 0.0))
-        z = omega * p.dt
-        return f"dt·ω = {z:.3g} {'>' if z > bound else '<='} {bound:.3g} (ω² = (4 (k_s + k_bend) + P + k_contact)/m)"
+        return omega * p.dt, math.sqrt(max(4 - 2 * gamma * p.dt, 0.0))
+
+    def state_changed(self, rebase_energy=True):
+        super().state_changed(rebase_energy)
+        if rebase_energy:
+            self._shell_omega = None
+            self.accepted()
+
+    def omega_max(self):
+        """ω_max = √λ_max(M⁻¹K) of the shells and their gas at the current state, K = -∂f/∂x of
+        the spring and gas forces: a Lanczos estimate (from below, warm-started from the last
+        estimate's vector), each product K u a central difference of the lesson's own step without
+        contacts, f(x ± εu) at zero velocity (so that no damping enters)."""
+        n, fl = self.p.n_points * self.p.n_balloons, sandbox.runtime.np_float()
+        x0 = self.x.to_numpy().astype(np.float64)
+        eps = self.rest * (1e-6 if fl == np.float64 else 1e-3)
+        self.write_coefficients(self.time)
+        still, x, v = (self.array(name, n, "vec2") if not hasattr(self, "_probe") else self._probe[k]
+                       for k, name in enumerate(("probe_v0", "probe_x", "probe_v")))
+        self._probe = (still, x, v)
+
+        def acceleration(y):  # f(y, 0)/m, through one step from v = 0: v' = dt f/m
+            x.from_numpy(y.astype(fl))
+            substep_kernel(x, still, self.x_new, v, self.area, self.centre, self.reach, self.crossings, self.area,
+                           self.area, self.x_new, self.energy_terms, self.coefficients, 0, -1, self.p.k_bend > 0,
+                           False, False, False, False)
+            return v.to_numpy().astype(np.float64) / self.p.dt
+
+        def apply(u):
+            step = eps / max(float(np.abs(u).max()), 1e-300)
+            return (acceleration(x0 - step * u) - acceleration(x0 + step * u)) / (2 * step)
+
+        lam, self._omega_vector = sandbox.guard.lanczos_top(apply, np.full(n, self.p.mass), self._omega_vector,
+                                                            steps=40 if self._omega_vector is None else 20)
+        return math.sqrt(max(lam, 0.0))
 
     # -- allocation and state ------------------------------------------------------------------
     @property
@@ -591,6 +654,7 @@ class Pressure(sandbox.Scene):
         self._energy_magnitude = None
         self.smallest_area = regular_polygon_area(self.start_radius(self.p), self.p.n_points)
         self.smallest_area_before = self.smallest_area
+        self._omega_vector = None
 
     def surfaces(self, t):
         """(plate_low, plate_high, plate_speed) at time t (zeros without plates)."""
