@@ -65,9 +65,9 @@ def _fail(scene, metric, value, what, energy_grew=False):
     when = f"frame {scene.frame} (t = {scene.time:.4g} s)"
     if isinstance(limit, Limit) and limit.holds:
         cause = "the energy grew" if energy_grew else "the state is no longer finite"
-        message = (f"{where}: stopped at {when}: {what}; {cause} at {limit}, below the stability limit: "
-                   "not the step's instability (a force that does work, a contact or a state far from "
-                   "the linear analysis)")
+        message = (f"{where}: stopped at {when}: {what}; {cause} below the stability limit ({limit}): "
+                   "not the step size's instability, but a force that does work or differs from the one "
+                   "analysed, a contact, or a state far from the linear analysis")
     else:
         message = f"{where}: unstable at {when}: {what}"
         if limit:

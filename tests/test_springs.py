@@ -147,7 +147,7 @@ def test_stiff_cloth_stops_explicit_methods_and_not_implicit_euler():
         assert f"dt·ω_max = {sandbox.load('springs', 'stiff').dt_omega():.3g}" in message
     scene = sandbox.load("springs", "stiff", integrator="implicit_euler", nx=16, ny=16, spacing=1 / 15,
                          mass=0.008)
-    assert scene.dt_omega() > 5
+    assert scene.dt_omega() > 3  # past every explicit limit (the Lanczos estimate; Gershgorin says > 5)
     rec = scene.run(10)
     assert rec["constraint.max_rel_error"].max() < 0.2
 

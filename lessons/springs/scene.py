@@ -545,7 +545,7 @@ class Springs(sandbox.Scene):
         "default": "the cloth",
         "cloth": "a 32 × 32 cloth hanging from its two top corners (springs near the pins over-stretch)",
         "jelly": "a 12 × 12 foam block with shear and bend springs dropped on its corner onto the ground",
-        "stiff": "the cloth with k_s 100× larger: dt·ω ≈ 10, explicit methods explode, implicit Euler does not",
+        "stiff": "the cloth with k_s 100× larger: dt·ω_max far past 2, explicit methods explode, implicit Euler does not",
         "inversion": "the jelly crushed by a heavy disc until cells turn inside out (elements.inverted)",
         "structural_only": "the jelly without shear and bend springs: 'not enough', it shears flat",
         "chain": "16 points fixed at both ends, oscillating in its lowest longitudinal mode "

@@ -2,9 +2,9 @@
 
 One undamped spring on both sides of each integrator's limit dt·ω (2 for symplectic Euler and
 Verlet, 2√2 for RK4, none for implicit Euler, never stable for explicit Euler); the stiff cloth
-(dt·ω ≈ 10), which every explicit method must be stopped on and implicit Euler must carry; a spring
-of near-zero rest length (10⁻⁶ m) stretched 10⁴-fold, whose ends pass through each other (d = 0)
-every half period; and the jelly crushed flat, slowly and by a disc slamming down at 20 m/s, whose
+(dt·ω_max ≈ 6.6, where Gershgorin's bound says 10.2), which every explicit method must be stopped
+on and implicit Euler must carry; a spring of near-zero rest length (10⁻⁶ m) stretched 10⁴-fold,
+whose ends pass through each other (d = 0) every half period; and the jelly crushed flat, slowly and by a disc slamming down at 20 m/s, whose
 cells invert but whose springs must stay finite. (The lesson has one mass for all points, so
 there is no mass-ratio case beyond the pins, which are infinitely heavy.)
 """
@@ -46,10 +46,10 @@ def cases(quick=False):
                                     frames if method != "implicit_euler" else frames // 10, expect, limit,
                                     error=_energy_ratio, error_name="E / E0", bound=60.0))
     for method in ("explicit_euler", "symplectic_euler", "verlet", "rk4"):
-        out.append(HardCase(method, "stiff cloth, dt·ω ≈ 10", "stiff", dict(integrator=method), 10 if quick else 30,
-                            "stopped", "dt·ω < 2 (2.83 for RK4)", error=_max_strain, error_name="max strain",
+        out.append(HardCase(method, "stiff cloth, dt·ω_max ≈ 6.6", "stiff", dict(integrator=method), 10 if quick else 30,
+                            "stopped", "dt·ω_max < 2 (2.83 for RK4)", error=_max_strain, error_name="max strain",
                             bound=1.0))
-    out.append(HardCase("implicit_euler", "stiff cloth, dt·ω ≈ 10", "stiff",
+    out.append(HardCase("implicit_euler", "stiff cloth, dt·ω_max ≈ 6.6", "stiff",
                         dict(integrator="implicit_euler", nx=16, ny=16, spacing=1 / 15),  # same k_s/m: same dt·ω
                         5 if quick else 10, "stable", "every dt", error=_max_strain, error_name="max strain",
                         bound=0.5))
@@ -62,6 +62,6 @@ def cases(quick=False):
     for method, speed in (("symplectic_euler", 1.0), ("symplectic_euler", 20.0), ("verlet", 20.0)):
         out.append(HardCase(method, f"jelly crushed flat by a disc at {speed:g} m/s (cells invert)", "inversion",
                             dict(integrator=method, obstacle_speed=speed), 40 if quick else 90, "stable",
-                            "dt·ω ≈ 0.9 < 2", error=_largest_displacement, error_name="largest displacement (m)",
+                            "dt·ω_max ≈ 0.58 < 2", error=_largest_displacement, error_name="largest displacement (m)",
                             bound=5.0))
     return out
