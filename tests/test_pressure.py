@@ -250,17 +250,26 @@ def test_crush_keeps_area_positive_and_forces_finite():
 
 
 def test_pile_settles_without_a_balloon_inside_another():
+    """Judged once the pile has settled: stepped until its kinetic energy is below 0.1% of its
+    weight times the box's width (the top row lands after 0.9 s; still moving at 2 s)."""
     s = load("pile")
-    rec = s.run(120)  # the top row lands after 0.9 s
-    assert rec["contact.overflow"].max() == 0
+    settled = 1e-3 * s.p.n_balloons * s.p.n_points * s.p.mass * s.p.gravity * s.p.box_width
+    rec = s.run(120)
+    overflow = rec["contact.overflow"].max()
+    while s.metrics()["energy.kinetic"] > settled and s.frame < 300:
+        s.step()
+        overflow = max(overflow, s.metrics()["contact.overflow"])
+    assert s.metrics()["energy.kinetic"] <= settled, f"not settled after {s.time:.2f} s"
+    assert overflow == 0
+    final = s.metrics()
     x = s.state()["x"].astype(np.float64).reshape(s.p.n_balloons, s.p.n_points, 2)
     centres = x.mean(axis=1)
     for b in range(s.p.n_balloons):
         others = np.delete(np.arange(s.p.n_balloons), b)
         assert not inside_polygon(centres[others], x[b]).any()
     radius = s.start_radius(s.p)
-    assert rec["contact.max_depth"][-1] < 0.05 * radius
-    assert rec["shell.self_intersections"][-1] == 0
+    assert final["contact.max_depth"] < 0.05 * radius
+    assert final["shell.self_intersections"] == 0
     half = s.p.box_width / 2
     assert (np.abs(x[..., 0]) < half + 0.05 * radius).all() and (x[..., 1] > -0.05 * radius).all()
 
