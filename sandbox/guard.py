@@ -24,8 +24,11 @@ from .errors import InstabilityError
 
 @dataclass(frozen=True)
 class Limit:
-    """A stability limit z < bound on z = dt·ω_max, and how ω_max was found ("Lanczos estimate",
-    "Gershgorin bound", "exact"). ``name`` is how the message writes z."""
+    """A stability limit: the step is stable while z < bound (z = dt·ω_max, or k·dt for drag).
+
+    z, bound: the dimensionless step and the integrator's limit on it; how: how z was found
+    ("Lanczos estimate", "Gershgorin bound", "exact"); name: how the message writes z; needs: what
+    the integrator needs, in words, and anything worth quoting beside it."""
     z: float
     bound: float
     how: str
@@ -37,7 +40,8 @@ class Limit:
         return self.z < self.bound
 
     def __str__(self):
-        words = f"{self.name} = {self.z:.3g} {'<' if self.holds else '>'} {self.bound:.3g} ({self.how})"
+        relation = "<" if self.z < self.bound else "=" if self.z == self.bound else ">"
+        words = f"{self.name} = {self.z:.3g} {relation} {self.bound:.3g} ({self.how})"
         return f"{words}; {self.needs}" if self.needs else words
 
 

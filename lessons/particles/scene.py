@@ -268,7 +268,8 @@ class Particles(sandbox.Scene):
     def stability_limit(self):
         z = self.p.damping * self.p.dt
         if self.p.integrator in ("explicit_euler", "symplectic_euler") and self.p.damping > 0:
-            return f"damping·dt = {z:.3g} {'>' if z > 2 else '<='} 2 (Euler on drag is stable for k·dt <= 2)"
+            return sandbox.guard.Limit(z, 2.0, "exact: Euler multiplies v by 1 - k·dt a step", name="damping·dt",
+                                       needs="Euler on drag is stable for k·dt <= 2")
         return None
 
     def energy_scale(self):
