@@ -819,7 +819,7 @@ class Springs(sandbox.Scene):
 
     def omega_bound(self):
         """Gershgorin's bound ω_max <= √(k_s/m · max_i Σ_s (1 + [j free])) at rest: exact for one
-        spring, up to 1.7× too high on a cloth."""
+        spring and close on a chain, far too high on a cloth."""
         return math.sqrt(self.p.k_s / self.p.mass * self._degree)
 
     def dt_omega(self):
@@ -834,7 +834,9 @@ class Springs(sandbox.Scene):
 
     def set_param(self, name, value):
         super().set_param(name, value)
-        self._omega = None
+        if name == "k_s":  # estimated again now, from the state the guard last accepted
+            self._omega = None
+            self.omega_max()
 
     def stability_limit(self):
         integrator = self.p.integrator
