@@ -89,37 +89,37 @@ def modified_energy(energy, conservative_force, velocity, dt):
 
 
 def lanczos_top(apply, mass, start=None, steps=40, seed=0):
-    """The largest eigenvalue λ of M⁻¹K and its vector, by ``steps`` Lanczos steps in the M inner
-    product (where M⁻¹K is self-adjoint), with full re-orthogonalisation.
+    """The largest eigenvalue λ of M⁻¹K and its vector, by ``steps`` Lanczos steps with full
+    re-orthogonalisation.
 
     apply(u) -> M⁻¹K u for u of shape (N, d); mass: (N,) weights, 0 for points that do not move
     (apply must return 0 there). ``start``: the vector to begin from (warm start: the last call's
-    vector), else a seeded random one. The largest Ritz value approaches λ_max from below: it is an
+    vector), else a seeded random one. The steps run on the symmetric M^½ (M⁻¹K) M^-½, whose
+    eigenvalues are those of M⁻¹K. The largest Ritz value approaches λ_max from below: it is an
     estimate, exact once the steps span the top eigenvector. Returns (λ, vector)."""
     mass = np.asarray(mass, dtype=np.float64)
-    free = (mass > 0)[:, None]
     u = np.random.default_rng(seed).standard_normal((len(mass), 2)) if start is None else np.array(start, float)
-    u = u * free
-    def norm(w):
-        return math.sqrt(float(np.sum(mass[:, None] * w * w)))
-    size = norm(u)
-    if size == 0.0:
+    shape, root = u.shape, np.sqrt(mass)[:, None]
+    y = (root * u).ravel()
+    dimension = int(np.count_nonzero(mass)) * shape[1]
+    steps = min(steps, dimension)
+    if steps == 0 or not np.any(y):
         return 0.0, u
-    basis, alpha, beta = [u / size], [], []
-    for k in range(min(steps, int(free.sum()) * u.shape[1])):
-        w = np.asarray(apply(basis[-1]), dtype=np.float64) * free
-        alpha.append(float(np.sum(mass[:, None] * w * basis[-1])))
-        before = norm(w)
-        for _ in range(2):  # full re-orthogonalisation, twice ("twice is enough"): a few dozen vectors
-            for q in basis:
-                w -= float(np.sum(mass[:, None] * w * q)) * q
-        b = norm(w)
-        if b <= 1e-8 * before or k == steps - 1:  # the basis spans an invariant subspace (or the steps are done)
+    basis = np.zeros((steps, y.size))
+    basis[0] = y / np.linalg.norm(y)
+    alpha, beta = [], []
+    inverse_root = np.divide(1.0, root, out=np.zeros_like(root), where=root > 0)
+    for k in range(steps):
+        w = (root * np.asarray(apply((inverse_root * basis[k].reshape(shape))), dtype=np.float64)).ravel()
+        alpha.append(float(w @ basis[k]))
+        before = np.linalg.norm(w)
+        for _ in range(2):  # full re-orthogonalisation, twice ("twice is enough")
+            w -= basis[:k + 1].T @ (basis[:k + 1] @ w)
+        b = np.linalg.norm(w)
+        if b <= 1e-8 * before or k == steps - 1:  # an invariant subspace is spanned, or the steps are done
             break
         beta.append(b)
-        basis.append(w / b)
+        basis[k + 1] = w / b
     n = len(alpha)
-    T = np.diag(alpha) + np.diag(beta[:n - 1], 1) + np.diag(beta[:n - 1], -1)
-    values, vectors = np.linalg.eigh(T)
-    top = vectors[:, -1]
-    return float(values[-1]), sum(c * q for c, q in zip(top, basis[:n]))
+    values, vectors = np.linalg.eigh(np.diag(alpha) + np.diag(beta[:n - 1], 1) + np.diag(beta[:n - 1], -1))
+    return float(values[-1]), inverse_root * (vectors[:, -1] @ basis[:n]).reshape(shape)

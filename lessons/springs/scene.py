@@ -638,6 +638,7 @@ class Springs(sandbox.Scene):
         self.adjacency = (self.adj_start, self.adj_other, self.adj_rest)
         self._degree = net.stiffness_degree()
         self._omega, self._omega_vector = None, None
+        self._omega_x = ti.ndarray(vec2, n)  # the positions ω_max is estimated at
 
     def initial_positions(self):
         """The rest positions, plus the chain's normal mode u_i along the chain where mode > 0:
@@ -800,7 +801,8 @@ class Springs(sandbox.Scene):
     def omega_max(self):
         """ω_max = √λ_max(M⁻¹K) at the state the guard's energy reference was taken (the start, or
         the last ``state_changed``), K the springs' stiffness there: a Lanczos estimate (from below,
-        warm-started from the last estimate's vector), whose exact value for one spring is √(2 k_s/m)."""
+        warm-started from the last estimate's vector), whose exact value for one spring is √(2 k_s/m).
+        Computed when first asked for (the guard asks on its first check), then kept."""
         if self._omega is None:
             n = self.n_points
             u_in, u_out = ti.ndarray(vec2, n), ti.ndarray(vec2, n)
@@ -808,12 +810,14 @@ class Springs(sandbox.Scene):
 
             def apply(u):
                 u_in.from_numpy(u.astype(fl))
-                stiffness_product(self.x, u_in, u_out, self.kinematic, *self.adjacency, self.p.k_s, self.p.mass)
+                stiffness_product(self._omega_x, u_in, u_out, self.kinematic, *self.adjacency, self.p.k_s,
+                                  self.p.mass)
                 return u_out.to_numpy()
 
             mass = np.full(n, self.p.mass)
             mass[self.network.pinned] = 0.0
-            lam, self._omega_vector = sandbox.guard.lanczos_top(apply, mass, self._omega_vector, steps=LANCZOS_STEPS)
+            steps = LANCZOS_STEPS if self._omega_vector is None else LANCZOS_STEPS // 3  # a warm start needs fewer
+            lam, self._omega_vector = sandbox.guard.lanczos_top(apply, mass, self._omega_vector, steps=steps)
             self._omega = math.sqrt(max(lam, 0.0))
         return self._omega
 
@@ -827,16 +831,16 @@ class Springs(sandbox.Scene):
         return self.p.dt * self.omega_max()
 
     def state_changed(self, rebase_energy=True):
-        if rebase_energy and self.p.integrator != "implicit_euler":
+        if rebase_energy:  # estimated when first needed, from this state (not a later one)
             self._omega = None
-            self.omega_max()  # estimated from the state the energy is measured from, not a later one
+            self._omega_x.copy_from(self.x)
         super().state_changed(rebase_energy)
 
     def set_param(self, name, value):
         super().set_param(name, value)
-        if name == "k_s":  # estimated again now, from the state the guard last accepted
+        if name == "k_s":  # estimated again when needed, at the state the guard last accepted
             self._omega = None
-            self.omega_max()
+            self._omega_x.copy_from(self.x)
 
     def stability_limit(self):
         integrator = self.p.integrator
