@@ -2,7 +2,8 @@
 ω_max of M⁻¹K (K assembled here, independently of the lessons' kernels; M lumped), and each explicit
 integrator run from a small random displacement at 0.97× and 1.03× its limit dt·ω_max. Below, it
 runs thousands of steps unstopped and its invariant holds; above, the guard stops it and quotes the
-limit. And the guard's own ω_max (a Lanczos estimate) against the exact value."""
+limit. And the guard's own ω_max (a Lanczos estimate) against the exact value; for the particles' drag,
+whose limit k·dt < 2 is exact, both sides of it."""
 import math
 
 import numpy as np
@@ -196,3 +197,18 @@ def test_pressure_limit_on_both_sides():
     with pytest.raises(sandbox.InstabilityError) as caught:
         above.run(20)
     assert "unstable" in str(caught.value) and "dt·ω_max = 2.06 > 2 (Lanczos estimate" in str(caught.value)
+
+
+# -- particles: linear drag, whose limit k·dt < 2 is exact -----------------------------------------
+@pytest.mark.parametrize("integrator", ["explicit_euler", "symplectic_euler"])
+def test_particles_drag_limit_on_both_sides(integrator):
+    def load(factor):
+        return sandbox.load("particles", "projectile", integrator=integrator, damping=1000.0, dt=factor * 2 / 1000.0,
+                            substeps=100)
+    below = load(0.97)
+    below.run(20)  # 2,000 steps: v' = (1 - k dt) v + g dt decays to the terminal speed g/k, in sign flips
+    speed = np.linalg.norm(below.state()["v"].astype(np.float64), axis=1)
+    assert speed.max() <= below.p.gravity / below.p.damping * (1 + 1e-6)
+    with pytest.raises(sandbox.InstabilityError) as caught:
+        load(1.03).run(20)
+    assert "unstable" in str(caught.value) and "damping·dt = 2.06 > 2 (exact" in str(caught.value)
