@@ -1,5 +1,6 @@
 """Stability limits where theory puts them, on scenes small enough for a dense eigen-solve: the exact
-ω_max of M⁻¹K (K assembled here, independently of the lessons' kernels; M lumped), and each explicit
+ω_max of M⁻¹K (K assembled here: analytically for the springs, by central differences of the fem
+lesson's forces and of the balloon's forces written here again; M lumped), and each explicit
 integrator run from a small random displacement at 0.97× and 1.03× its limit dt·ω_max. Below, it
 runs thousands of steps unstopped and its invariant holds; above, the guard stops it and quotes the
 limit. And the guard's own ω_max (a Lanczos estimate) against the exact value; for the particles' drag,
