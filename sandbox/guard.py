@@ -15,34 +15,30 @@ The highest frequency ω_max of a scene is what limits its explicit integrators:
 estimates the largest eigenvalue of M⁻¹K from a lesson's matrix-free stiffness product.
 """
 import math
-from dataclasses import dataclass
-
 import numpy as np
 
 from .errors import InstabilityError
 
 
-@dataclass(frozen=True)
-class Limit:
-    """A stability limit: the step is stable while z < bound (z = dt·ω_max, or k·dt for drag).
+class Limit(str):
+    """A stability limit in words that knows whether it holds: the step is stable while z < bound
+    (z = dt·ω_max, or k·dt for drag).
 
     z, bound: the dimensionless step and the integrator's limit on it; how: how z was found
-    ("Lanczos estimate", "Gershgorin bound", "exact"); name: how the message writes z; needs: what
-    the integrator needs, in words, and anything worth quoting beside it."""
-    z: float
-    bound: float
-    how: str
-    name: str = "dt·ω_max"
-    needs: str = ""
+    ("Lanczos estimate", "Gershgorin bound", "exact"); name: how the words write z; needs: what the
+    integrator needs, in words, and anything worth quoting beside it; within: the sign the words put
+    between z and a bound that holds ("<" or "<=")."""
+
+    def __new__(cls, z, bound, how, name="dt·ω_max", needs="", within="<"):
+        relation = within if z < bound else "=" if z == bound else ">"
+        words = f"{name} = {z:.3g} {relation} {bound:.3g} ({how})"
+        self = super().__new__(cls, f"{words}; {needs}" if needs else words)
+        self.z, self.bound, self.how = float(z), float(bound), how
+        return self
 
     @property
     def holds(self):
         return self.z < self.bound
-
-    def __str__(self):
-        relation = "<" if self.z < self.bound else "=" if self.z == self.bound else ">"
-        words = f"{self.name} = {self.z:.3g} {relation} {self.bound:.3g} ({self.how})"
-        return f"{words}; {self.needs}" if self.needs else words
 
 
 def check(scene, metrics, reference_energy):

@@ -269,7 +269,7 @@ class Particles(sandbox.Scene):
         z = self.p.damping * self.p.dt
         if self.p.integrator in ("explicit_euler", "symplectic_euler") and self.p.damping > 0:
             return sandbox.guard.Limit(z, 2.0, "exact: Euler multiplies v by 1 - k·dt a step", name="damping·dt",
-                                       needs="Euler on drag is stable for k·dt <= 2")
+                                       needs="Euler on drag is stable for k·dt <= 2", within="<=")
         return None
 
     def energy_scale(self):

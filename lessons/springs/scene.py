@@ -849,10 +849,10 @@ class Springs(sandbox.Scene):
         z, bound = self.dt_omega(), self.p.dt * self.omega_bound()
         if integrator == "explicit_euler":
             return (f"dt·ω_max = {z:.3g} (Lanczos estimate): explicit Euler multiplies an undamped spring's energy "
-                    "by (1 + (dt·ω)²) every step, at any dt (symplectic Euler and Verlet need dt·ω_max < 2)")
+                    "by (1 + (dt·ω)²) every step, at any dt (symplectic Euler and Verlet need dt·ω < 2)")
         limit = STABILITY_LIMITS[integrator]
         return sandbox.guard.Limit(z, limit, "Lanczos estimate",
-                                   needs=f"{integrator} needs dt·ω_max < {limit:.3g}; the Gershgorin bound "
+                                   needs=f"{integrator} needs dt·ω < {limit:.3g} on every mode; the Gershgorin bound "
                                          f"√(k_s/m · Σ(1 + [far end free])) gives dt·ω <= {bound:.3g}")
 
     @property
