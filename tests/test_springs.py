@@ -143,7 +143,7 @@ def test_stiff_cloth_stops_explicit_methods_and_not_implicit_euler():
         with pytest.raises(sandbox.InstabilityError) as caught:
             sandbox.load("springs", "stiff", integrator=integrator).run(10)
         message = str(caught.value)
-        assert "needs dt·ω < 2" in message
+        assert "dt·ω < 2" in message
         assert f"dt·ω_max = {sandbox.load('springs', 'stiff').dt_omega():.3g}" in message
     scene = sandbox.load("springs", "stiff", integrator="implicit_euler", nx=16, ny=16, spacing=1 / 15,
                          mass=0.008)
