@@ -98,8 +98,13 @@ class Scene:
         return max(abs(self._reference_energy or 0.0), 1e-12)
 
     def stability_limit(self):
-        """The stability limit the parameters are judged against, in words, or None."""
+        """The stability limit the parameters are judged against: a :class:`sandbox.guard.Limit`
+        (which knows whether it holds, so that the guard's message can say so), words, or None."""
         return None
+
+    def accepted(self):
+        """Called after each frame the guard let through: where a lesson estimates its stability
+        limit from the state, the state to estimate it from."""
 
     def key(self, key):
         """A key pressed in the window that the window does not use itself: one character in lower
@@ -156,6 +161,7 @@ class Scene:
         self._metrics = None
         if checked:
             guard.check(self, self.metrics(), None if self.drag_index >= 0 else self._reference_energy)
+            self.accepted()
 
     @property
     def reference_energy(self):

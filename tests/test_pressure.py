@@ -250,17 +250,26 @@ def test_crush_keeps_area_positive_and_forces_finite():
 
 
 def test_pile_settles_without_a_balloon_inside_another():
+    """Judged once the pile has settled: stepped until its kinetic energy is below 0.1% of its
+    weight times the box's width (the top row lands after 0.9 s; still moving at 2 s)."""
     s = load("pile")
-    rec = s.run(120)  # the top row lands after 0.9 s
-    assert rec["contact.overflow"].max() == 0
+    settled = 1e-3 * s.p.n_balloons * s.p.n_points * s.p.mass * s.p.gravity * s.p.box_width
+    rec = s.run(120)
+    overflow = rec["contact.overflow"].max()
+    while s.metrics()["energy.kinetic"] > settled and s.frame < 300:
+        s.step()
+        overflow = max(overflow, s.metrics()["contact.overflow"])
+    assert s.metrics()["energy.kinetic"] <= settled, f"not settled after {s.time:.2f} s"
+    assert overflow == 0
+    final = s.metrics()
     x = s.state()["x"].astype(np.float64).reshape(s.p.n_balloons, s.p.n_points, 2)
     centres = x.mean(axis=1)
     for b in range(s.p.n_balloons):
         others = np.delete(np.arange(s.p.n_balloons), b)
         assert not inside_polygon(centres[others], x[b]).any()
     radius = s.start_radius(s.p)
-    assert rec["contact.max_depth"][-1] < 0.05 * radius
-    assert rec["shell.self_intersections"][-1] == 0
+    assert final["contact.max_depth"] < 0.05 * radius
+    assert final["shell.self_intersections"] == 0
     half = s.p.box_width / 2
     assert (np.abs(x[..., 0]) < half + 0.05 * radius).all() and (x[..., 1] > -0.05 * radius).all()
 
@@ -270,9 +279,9 @@ def test_hard_is_stopped_by_the_guard_beyond_the_limit_and_stable_below():
     quoting the limit; at 1.67 (dt = 1/6000 s) the same stiff balloon bounces stably."""
     with pytest.raises(sandbox.InstabilityError) as caught:
         load("hard").run(20)
-    assert "dt·ω = 2.5 >" in str(caught.value)
+    assert "dt·ω_max = 2.23 > 1.95 (Lanczos estimate" in str(caught.value)
     s = load("hard", dt=1 / 6000, substeps=100)
-    assert "<=" in s.stability_limit()
+    assert s.stability_limit().holds
     rec = s.run(45)  # past the landing at 0.5 s
     assert rec["energy.potential"].min() < rec["energy.potential"][0] - 1.0  # it fell onto the ground
     assert rec["energy.total"].max() <= rec["energy.total"][0] + 1e-3 * s.energy_scale()
@@ -282,7 +291,7 @@ def test_a_shell_slammed_inside_out_is_stopped_and_the_message_names_the_pressur
     """At 12 m/s the plates turn the crushed balloon inside out; A falls to the floor, P = nRT/A
     soars. The limit quoted must use that P (the smallest area of the run), not the starting one."""
     s = load("crush", plate_speed=12.0)
-    assert "<=" in s.stability_limit()  # at the start the step is well inside the limit
+    assert s.stability_limit().holds  # at the start the step is well inside the limit
     with pytest.raises(sandbox.InstabilityError) as caught:
         s.run(30)
     z, bound = (float(v) for v in re.search(r"dt·ω = ([\d.e+]+) > ([\d.]+)", str(caught.value)).groups())
