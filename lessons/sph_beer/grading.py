@@ -117,17 +117,26 @@ def _pressure_hint(got, want, c):
 
 
 # -- scene checks ----------------------------------------------------------------------------------
-def _pairs_within(x, h, block=512):
-    """Every pair (i < j) closer than h, by brute force in blocks of rows: O(N²), but plain NumPy
-    (the grader imports nothing outside the project's dependencies) and obviously right."""
+def _pairs_within(x, h):
+    """Every pair (i < j) closer than h, in plain NumPy (the grader imports nothing outside the
+    project's dependencies): particles sorted into cells of side h, each particle's candidates the
+    particles of the 3 × 3 cells around its own, found by binary search in the sorted cell keys."""
+    cell = np.floor(x / h).astype(np.int64)
+    cell -= cell.min(axis=0) - 1  # a ring of empty cells around the particles
+    width = int(cell[:, 0].max()) + 2
+    key = cell[:, 0] + width * cell[:, 1]
+    order = np.argsort(key, kind="stable")
+    sorted_key = key[order]
     found = []
-    for start in range(0, len(x), block):
-        d2 = ((x[start:start + block, None, :] - x[None, :, :]) ** 2).sum(-1)
-        i, j = np.nonzero(d2 < h * h)
-        i += start
-        keep = i < j
-        found.append(np.stack([i[keep], j[keep]], 1))
-    return np.concatenate(found) if found else np.zeros((0, 2), dtype=np.int64)
+    for dy in (-1, 0, 1):
+        for dx in (-1, 0, 1):
+            lo = np.searchsorted(sorted_key, key + dx + width * dy, "left")
+            counts = np.searchsorted(sorted_key, key + dx + width * dy, "right") - lo
+            i = np.repeat(np.arange(len(x)), counts)
+            j = order[np.arange(counts.sum()) - np.repeat(np.cumsum(counts) - counts - lo, counts)]
+            near = (i < j) & (((x[i] - x[j]) ** 2).sum(axis=1) < h * h)
+            found.append(np.stack([i[near], j[near]], axis=1))
+    return np.concatenate(found)
 
 
 def _reference_density(scene):
