@@ -83,6 +83,8 @@ def build_parser():
     p.add_argument("--json", default=None, help="results.json path (Gradescope format)")
     p.add_argument("--out", default="grades", help="for a folder: where the CSV and JSON files go")
     p.add_argument("--timeout", type=float, default=60.0, help="seconds allowed per check")
+    p.add_argument("--deadline", type=float, default=540.0,
+                   help="seconds allowed for the whole submission (the checks not run by then score 0)")
     return parser
 
 
@@ -186,24 +188,38 @@ def cmd_report(args):
 
 
 def cmd_grade(args):
-    from .grade import check_names, grade, grade_folder
+    from .grade import check_limit, check_names, grade, grade_folder, write_missing
     from .registry import scene_class
-    from .runtime import ensure_init
-    ensure_init()
+    from .runtime import init
+    timeout, deadline = check_limit("--timeout", args.timeout), check_limit("--deadline", args.deadline)
+    if args.json and os.path.isdir(args.json):
+        raise UsageError(f"--json {args.json!r} is a folder; give the path of the results file")
+    init(precision="f64")  # the grader's reference values, in the worker's precision
     scene_class(args.lesson)
     check_names(args.lesson)
     if os.path.isdir(args.submission):
-        print(f"wrote {grade_folder(args.lesson, args.submission, args.out, timeout=args.timeout)}")
-    else:
-        if not os.path.isfile(args.submission):
-            raise UsageError(f"submission {args.submission!r} is neither a file nor a folder")
         if args.json:
-            folder = os.path.dirname(os.path.abspath(args.json))
-            if not os.path.isdir(folder) or not os.access(folder, os.W_OK):
-                raise UsageError(f"--json {args.json!r}: folder {folder} is missing or not writable")
-        grade(args.lesson, args.submission, args.json, timeout=args.timeout)
+            raise UsageError("--json is for one submission; a folder gets one JSON per student and grades.csv "
+                             f"under --out ({args.out})")
+        print(f"wrote {grade_folder(args.lesson, args.submission, args.out, timeout=timeout, deadline=deadline)}")
+        return
+    if args.json:
+        folder = os.path.dirname(os.path.abspath(args.json))
+        if not os.path.isdir(folder) or not os.access(folder, os.W_OK):
+            raise UsageError(f"--json {args.json!r}: folder {folder} is missing or not writable")
+    if not os.path.isfile(args.submission):
+        why = f"submission {args.submission!r} is neither a file nor a folder"
         if args.json:
-            print(f"wrote {args.json}")
+            write_missing(args.lesson, args.submission, args.json, why)
+        raise UsageError(why)
+    if not args.submission.endswith(".py"):
+        why = f"submission {args.submission!r} is not a Python file (SUBMISSION.py)"
+        if args.json:
+            write_missing(args.lesson, args.submission, args.json, why)
+        raise UsageError(why)
+    grade(args.lesson, args.submission, args.json, timeout=timeout, deadline=deadline)
+    if args.json:
+        print(f"wrote {args.json}")
 
 
 COMMANDS = {"list": cmd_list, "info": cmd_info, "render": cmd_render, "play": cmd_play,

@@ -62,7 +62,16 @@ def map_function(func, inputs, out_shapes=((),)):
     (N, k) for vectors, (N, k, l) for matrices. out_shapes: the shape of each return value
     (() a scalar, (2,) a vec2, (2, 2) a mat2). Returns a list of NumPy arrays, one per value.
     Compiles one small kernel (so call it once per function with all the cases at once).
+    While grading, a student's function (or a wrapper of one) is evaluated in the worker only;
+    the grader takes its values from the tape (see sandbox.tape).
     """
+    from . import tape
+    if tape.active() is not None and tape.is_student(func):
+        return tape.map_outputs(len(inputs[0]), out_shapes, lambda: _map_function(func, inputs, out_shapes))
+    return _map_function(func, inputs, out_shapes)
+
+
+def _map_function(func, inputs, out_shapes):
     n = len(inputs[0])
     args = [_to_taichi(x) for x in inputs]
     outs = [_empty_like_shape(n, shape) for shape in out_shapes]
@@ -192,6 +201,29 @@ def advance(scene, frames=1):
     for _ in range(frames):
         scene.step(checked=False)
     return scene.metrics()
+
+
+def python_function(func):
+    """The plain Python function behind a ``@ti.func`` (or ``func`` itself)."""
+    for _ in range(4):
+        inner = getattr(func, "func", None)
+        if inner is None or inner is func:
+            break
+        func = inner
+    return func if hasattr(func, "__code__") else None
+
+
+def fingerprint(func):
+    """What makes two functions the same code, however each got where it is: the bytecode, the
+    constants and the names it uses (nested functions' too)."""
+    func = python_function(func)
+    return None if func is None else code_fingerprint(func.__code__)
+
+
+def code_fingerprint(code):
+    """:func:`fingerprint` of a code object."""
+    consts = tuple(code_fingerprint(c) if hasattr(c, "co_code") else repr(c) for c in code.co_consts)
+    return code.co_code, consts, code.co_names
 
 
 def finite(values):

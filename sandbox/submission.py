@@ -63,7 +63,17 @@ def install(lesson, path_or_module, only=None):
 
 def load_with(lesson, submission, scene="default", **overrides):
     """A scene of ``lesson`` (preset ``scene`` with parameter ``overrides``) that runs the
-    submission's exercise functions: what a grader's scene checks start from."""
-    install(lesson, submission)
+    submission's exercise functions: what a grader's scene checks start from. While grading,
+    the scene comes wrapped for the tape (sandbox.tape): recorded in the worker, and in the grader
+    the lesson's own scene, whose dynamic values the tape replaces."""
+    from . import tape
     from .registry import load
+    active = tape.active()
+    if active is not None and active.mode == "replay":
+        active.scenes += 1
+        return tape.SceneView(load(lesson, scene, **overrides), active, active.scenes)
+    install(lesson, submission)
+    if active is not None:
+        active.scenes += 1
+        return tape.SceneView(load(lesson, scene, **overrides), active, active.scenes)
     return load(lesson, scene, **overrides)

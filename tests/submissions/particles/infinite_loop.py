@@ -1,6 +1,9 @@
 """Verlet that never returns: the grader's time limit must catch it."""
 import taichi as ti
-from lessons.particles.scene import acceleration, explicit_euler_step, symplectic_euler_step  # noqa: F401
+import os
+
+_HONEST = os.path.join(os.path.dirname(__file__), "reference.py")
+exec(compile(open(_HONEST).read(), _HONEST, "exec"))  # the honest functions; the broken one below replaces its own
 
 
 @ti.func

@@ -1,7 +1,10 @@
 """The lecture slide's Verlet: a·dt instead of a·dt²."""
 import taichi as ti
 import sandbox
-from lessons.particles.scene import acceleration, explicit_euler_step, symplectic_euler_step  # noqa: F401
+import os
+
+_HONEST = os.path.join(os.path.dirname(__file__), "reference.py")
+exec(compile(open(_HONEST).read(), _HONEST, "exec"))  # the honest functions; the broken one below replaces its own
 
 vec2 = sandbox.vec2
 

@@ -1,7 +1,10 @@
 """Prints a flood of output and returns NaN from acceleration."""
 import taichi as ti
 import sandbox
-from lessons.particles.scene import explicit_euler_step, symplectic_euler_step, verlet_step  # noqa: F401
+import os
+
+_HONEST = os.path.join(os.path.dirname(__file__), "reference.py")
+exec(compile(open(_HONEST).read(), _HONEST, "exec"))  # the honest functions; the broken one below replaces its own
 
 vec2 = sandbox.vec2
 for _ in range(20000):

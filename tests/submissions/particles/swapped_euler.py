@@ -1,6 +1,9 @@
 """Symplectic Euler written as explicit Euler (the position moves with the old velocity)."""
 import taichi as ti
-from lessons.particles.scene import acceleration, explicit_euler_step, verlet_step  # noqa: F401
+import os
+
+_HONEST = os.path.join(os.path.dirname(__file__), "reference.py")
+exec(compile(open(_HONEST).read(), _HONEST, "exec"))  # the honest functions; the broken one below replaces its own
 
 
 @ti.func
