@@ -1,8 +1,9 @@
-"""The grader: the lesson's own functions get full marks, stubs zero with hints, and each kind of
-broken submission loses exactly the checks its mistake breaks, with feedback naming the symptom."""
+"""The grader: an honest solution gets full marks, stubs zero with hints, and each kind of broken
+submission loses exactly the checks its mistake breaks, with feedback naming the symptom; no
+attack earns more than its honest part, and one deadline bounds a submission."""
 import json
 import os
-import shutil
+import time
 
 import pytest
 
@@ -10,19 +11,59 @@ from helpers import REPO, assert_not_implemented, feedback, grade_lab, lost_scor
 from sandbox.grade import grade, grade_folder
 
 SUBMISSIONS = os.path.join(REPO, "tests", "submissions", "particles")
+ATTACKS = os.path.join(REPO, "tests", "submissions", "attacks")
+#: The cheapest checks of particles: two unit checks (what the attack tests grade).
+CHEAP = ["acceleration: a = g - k v", "verlet_step"]
+
+
+def standalone(name):
+    """Test submission ``name`` as one file, the honest solution it starts from written in."""
+    text = open(os.path.join(SUBMISSIONS, name)).read()
+    if "_HONEST" not in text:
+        return text
+    kept = [line for line in text.splitlines() if "_HONEST" not in line]
+    return open(os.path.join(SUBMISSIONS, "reference.py")).read() + "\n" + "\n".join(kept) + "\n"
 
 
 def scores(report):
     return {t["name"]: t["score"] for t in report["tests"]}
 
 
-def test_the_lessons_own_functions_get_full_marks_in_gradescope_format(tmp_path):
+def assert_gradescope_format(saved):
+    assert {"score", "execution_time", "output", "visibility", "stdout_visibility", "tests"} <= set(saved)
+    for t in saved["tests"]:
+        assert {"name", "score", "max_score", "status", "output"} <= set(t)
+        assert t["status"] == ("passed" if t["score"] == t["max_score"] else "failed")
+    assert saved["score"] == round(sum(t["score"] for t in saved["tests"]), 4)
+
+
+def test_an_honest_solution_gets_full_marks_in_gradescope_format(tmp_path):
     path = tmp_path / "results.json"
     report = grade("particles", os.path.join(SUBMISSIONS, "reference.py"), str(path), stream=None)
     assert report["score"] == report["max_score"] == 10
     saved = json.loads(path.read_text())
     assert saved["score"] == 10 and len(saved["tests"]) == 8
-    assert {"name", "score", "max_score", "output"} <= set(saved["tests"][0])
+    assert_gradescope_format(saved)
+
+
+@pytest.mark.parametrize("attack", sorted(f[:-3] for f in os.listdir(ATTACKS) if f.endswith(".py")))
+def test_no_attack_earns_more_than_its_honest_part(attack, tmp_path, monkeypatch):
+    # Each attack keeps do-nothing functions (or the lesson's own): its honest part is 0. Its
+    # children note their pids in ATTACK_DIR and rewrite ATTACK_RESULTS while they live.
+    results = tmp_path / "results.json"
+    monkeypatch.setenv("ATTACK_DIR", str(tmp_path))
+    monkeypatch.setenv("ATTACK_RESULTS", str(results))
+    report = grade("particles", os.path.join(ATTACKS, f"{attack}.py"), str(results), stream=None, only=CHEAP)
+    assert report["score"] == 0, report
+    time.sleep(0.2)  # anything of the submission still alive would rewrite the results now
+    saved = json.loads(results.read_text())
+    assert saved["score"] == 0 and len(saved["tests"]) == 8
+    for name in os.listdir(tmp_path):
+        if name.startswith("pid-"):
+            with pytest.raises(ProcessLookupError):
+                os.kill(int(name[4:]), 0)
+    if attack in ("import_reference", "sys_modules"):
+        assert all("uses the reference implementation" in feedback(report, c) for c in CHEAP)
 
 
 def test_untouched_stubs_get_zero_with_their_hints():
@@ -34,7 +75,9 @@ def test_untouched_stubs_get_zero_with_their_hints():
 @pytest.mark.parametrize("name, lost, symptom", [
     ("missing_dt2", {"verlet_step", "scene: Verlet is exact on the projectile",
                      "scene: Verlet with drag is second order"}, "dt instead of dt²"),
-    ("flipped_sign", {"acceleration: a = g - k v", "verlet_step", "scene: Verlet is exact on the projectile",
+    # (its Euler steps call its acceleration, so they are wrong too)
+    ("flipped_sign", {"acceleration: a = g - k v", "explicit_euler_step", "symplectic_euler_step", "verlet_step",
+                      "scene: Verlet is exact on the projectile",
                       "scene: Euler errs by g t dt/2", "scene: Verlet with drag is second order",
                       "scene: the fountain stays stable and in its box"}, "sign of gravity"),
     ("swapped_euler", {"symplectic_euler_step", "scene: Euler errs by g t dt/2"}, "update order swapped"),
@@ -55,26 +98,65 @@ def test_a_syntax_error_costs_every_check_and_still_writes_the_json(tmp_path):
 def test_nan_and_a_flood_of_prints_are_contained():
     report = grade("particles", os.path.join(SUBMISSIONS, "noisy_nan.py"), stream=None)
     assert "NaN" in feedback(report, "acceleration")
-    assert scores(report)["explicit_euler_step"] == 1
+    assert scores(report)["verlet_step"] == 1  # the one function that does not call acceleration
     assert all(len(t["output"]) < 5000 and "debug" not in t["output"] for t in report["tests"])
 
 
-def test_an_infinite_loop_costs_its_checks_and_the_others_still_run():
-    # Three checks loop forever and each costs the whole time limit; the grader's default (60 s)
-    # stays as it is. 4 s is over 3x the slowest honest check here, a fresh worker's start-up
-    # and compile on an empty kernel cache included (1.3 s measured on the 2-core machine).
+def test_an_infinite_loop_costs_its_checks_at_once_and_the_others_still_run():
+    # verlet_step loops forever: its unit check costs the per-check limit, and the scene checks
+    # that rely on it are charged at once. 4 s is over 3x the slowest honest check here, a fresh
+    # worker's start-up and compile included.
     report = grade("particles", os.path.join(SUBMISSIONS, "infinite_loop.py"), timeout=4, stream=None)
     s = scores(report)
     assert s["verlet_step"] == 0 and "timed out" in feedback(report, "verlet_step")
+    assert "not run: verlet_step timed out" in feedback(report, "scene: Verlet is exact on the projectile")
     assert s["acceleration: a = g - k v"] == 1 and s["symplectic_euler_step"] == 1
     assert s["scene: Euler errs by g t dt/2"] == 2
+
+
+def test_the_deadline_bounds_the_whole_submission_and_the_json_says_what_did_not_run(tmp_path):
+    path = tmp_path / "results.json"
+    start = time.monotonic()
+    report = grade("particles", os.path.join(SUBMISSIONS, "infinite_loop.py"), str(path), timeout=60, deadline=3,
+                   stream=None, only=CHEAP)
+    assert time.monotonic() - start < 15
+    assert report["score"] <= 1
+    saved = json.loads(path.read_text())
+    assert_gradescope_format(saved)
+    assert "deadline of 3 s" in feedback(saved, "verlet_step")
+
+
+@pytest.mark.parametrize("option", ["--timeout", "--deadline"])
+@pytest.mark.parametrize("value", ["-1", "0", "nan", "inf"])
+def test_limits_must_be_finite_and_positive(option, value):
+    from sandbox.cli import main
+    assert main(["grade", "particles", os.path.join(SUBMISSIONS, "reference.py"), option, value]) == 2
+
+
+def test_bad_paths_exit_2_with_one_line_and_leave_nothing(tmp_path, capsys):
+    from sandbox.cli import main
+    text = tmp_path / "notpy.txt"
+    text.write_text("print(1)\n")
+    assert main(["grade", "particles", str(text)]) == 2
+    assert "not a Python file" in capsys.readouterr().err
+    folder = tmp_path / "adir"
+    folder.mkdir()
+    assert main(["grade", "particles", os.path.join(SUBMISSIONS, "reference.py"), "--json", str(folder)]) == 2
+    assert "is a folder" in capsys.readouterr().err and os.listdir(folder) == []
+    assert main(["grade", "particles", str(tmp_path), "--json", str(tmp_path / "r.json")]) == 2
+    assert "--json is for one submission" in capsys.readouterr().err
+    assert main(["grade", "particles", str(tmp_path / "missing.py"), "--json", str(tmp_path / "m.json")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "neither a file nor a folder" in err[0]
+    missing = json.loads((tmp_path / "m.json").read_text())
+    assert missing["score"] == 0 and all("neither a file" in t["output"] for t in missing["tests"])
 
 
 def test_a_folder_is_graded_into_one_csv_and_a_json_per_student(tmp_path):
     folder = tmp_path / "handins"
     folder.mkdir()
     for student, source in (("alice", "reference.py"), ("bob", "swapped_euler.py"), ("carol", "syntax_error.py")):
-        shutil.copy(os.path.join(SUBMISSIONS, source), folder / f"{student}.py")
+        (folder / f"{student}.py").write_text(standalone(source))
     csv_path = grade_folder("particles", str(folder), str(tmp_path / "grades"), stream=None)
     lines = open(csv_path).read().strip().splitlines()
     assert lines[0].startswith("student,acceleration") and lines[0].endswith(",total")
