@@ -85,7 +85,17 @@ def build_parser():
     p.add_argument("--timeout", type=float, default=60.0, help="seconds allowed per check")
     p.add_argument("--deadline", type=float, default=540.0,
                    help="seconds allowed for the whole submission (the checks not run by then score 0)")
+    p = sub.add_parser("autograder", help="a Gradescope autograder zip (setup.sh, run_autograder) for a lesson")
+    p.add_argument("lesson")
+    p.add_argument("--out", default="autograder.zip")
+    p.add_argument("--deadline", type=float, default=540.0, help="seconds for a whole submission")
+    p.add_argument("--timeout", type=float, default=60.0, help="seconds per check")
     return parser
+
+
+def cmd_autograder(args):
+    from .autograder import build
+    print(f"wrote {build(args.lesson, args.out, deadline=args.deadline, timeout=args.timeout)}")
 
 
 def _init(args, default_precision):
@@ -194,7 +204,8 @@ def cmd_grade(args):
     timeout, deadline = check_limit("--timeout", args.timeout), check_limit("--deadline", args.deadline)
     if args.json and os.path.isdir(args.json):
         raise UsageError(f"--json {args.json!r} is a folder; give the path of the results file")
-    init(precision="f64")  # the grader's reference values, in the worker's precision
+    threads = os.environ.get("SANDBOX_GRADE_THREADS")
+    init(precision="f64", threads=int(threads) if threads and threads.isdigit() and int(threads) > 0 else None)
     scene_class(args.lesson)
     check_names(args.lesson)
     if os.path.isdir(args.submission):
@@ -224,7 +235,7 @@ def cmd_grade(args):
 
 COMMANDS = {"list": cmd_list, "info": cmd_info, "render": cmd_render, "play": cmd_play,
             "study": cmd_study, "bench": cmd_bench,
-            "grade": cmd_grade, "report": cmd_report}
+            "grade": cmd_grade, "autograder": cmd_autograder, "report": cmd_report}
 
 
 def main(argv=None):

@@ -261,6 +261,9 @@ class _Worker:
         if not os.path.isdir(cache):
             _seed_cache(cache)
         read, write = os.pipe()
+        user = _grade_user()
+        if user is not None:  # the student's code runs as an unprivileged user (run_autograder)
+            submission = _hand_over(submission, scratch, cwd, cache, user)
         env = {k: v for k, v in os.environ.items() if not k.startswith("SANDBOX_")}
         env.update(PYTHONDONTWRITEBYTECODE="1", SANDBOX_KERNEL_CACHE=cache, HOME=cwd,
                    PYTHONPATH=os.pathsep.join(p for p in [_repo_root()] + os.environ.get("PYTHONPATH", "").split(os.pathsep) if p))
@@ -271,7 +274,9 @@ class _Worker:
             [sys.executable, "-m", "sandbox.grade", "worker", lesson, submission,
              ",".join(map(str, indices)), str(write)],
             cwd=cwd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, stdin=subprocess.DEVNULL,
-            pass_fds=(write,), start_new_session=True)
+            pass_fds=(write,), start_new_session=True,
+            **({} if user is None else dict(user=user.pw_uid, group=user.pw_gid, extra_groups=[])))
+        self.uid = None if user is None else user.pw_uid
         os.close(write)
         self.lines = queue.Queue()
         threading.Thread(target=_pump, args=(os.fdopen(read, "rb"), self.lines), daemon=True).start()
@@ -306,6 +311,53 @@ class _Worker:
         self.proc.kill()
         self.proc.wait()
         _kill_descendants(self.keep)
+        if self.uid is not None:
+            _kill_user(self.uid)
+
+
+def _grade_user():
+    """The unprivileged user for the student's code ($SANDBOX_GRADE_USER), when we are root."""
+    name = os.environ.get("SANDBOX_GRADE_USER")
+    if not name or os.geteuid() != 0:
+        return None
+    import pwd
+    return pwd.getpwnam(name)
+
+
+def _hand_over(submission, scratch, cwd, cache, user):
+    """A copy of the submission the user may read, and the worker's folders it may write."""
+    copy = os.path.join(scratch, "submission", os.path.basename(submission))
+    os.makedirs(os.path.dirname(copy), exist_ok=True)
+    shutil.copyfile(submission, copy)
+    for path in (scratch, os.path.dirname(copy), copy):
+        os.chmod(path, 0o755 if os.path.isdir(path) else 0o644)
+    for tree in (cwd, cache):
+        for folder, dirs, files in os.walk(tree):
+            os.chown(folder, user.pw_uid, user.pw_gid)
+            for name in files:
+                os.chown(os.path.join(folder, name), user.pw_uid, user.pw_gid)
+    return copy
+
+
+def _kill_user(uid, rounds=50):
+    """SIGKILL every process of ``uid`` (the student's user owns nothing else)."""
+    for _ in range(rounds):
+        victims = []
+        for name in os.listdir("/proc"):
+            if name.isdigit():
+                try:
+                    if os.stat(f"/proc/{name}").st_uid == uid:
+                        victims.append(int(name))
+                except OSError:
+                    pass
+        for pid in victims:
+            try:
+                os.kill(pid, signal.SIGKILL)
+            except (ProcessLookupError, PermissionError):
+                pass
+        if not victims:
+            return
+        time.sleep(0.01)
 
 
 def _pump(stream, lines):

@@ -133,6 +133,9 @@ class SubmissionView:
         object.__setattr__(self, "_tape", tape)
         object.__setattr__(self, "_reference_ids", set(reference_ids))
 
+    def __setattr__(self, name, value):  # a check swapping in a function: the module's global
+        setattr(self._module, name, value)
+
     def __getattr__(self, name):
         value = getattr(object.__getattribute__(self, "_module"), name)
         if name in object.__getattribute__(self, "_names") and id(value) not in self._reference_ids:

@@ -11,6 +11,7 @@ import taichi as ti
 
 from sandbox.exercise import Check, Exercise, advance, compare, map_function
 from sandbox.submission import load_with
+from sandbox.tape import observe
 
 from . import materials
 from . import scene as lesson
@@ -52,7 +53,8 @@ def check_lame(sub):
     youngs = 10 ** rng.uniform(3, 10, 64)
     poisson = rng.uniform(-0.9, 0.49, 64)
     poisson[:4] = 0.0, 0.49, 0.4999, -0.5
-    got = np.array([sub.lame(float(E), float(nu)) for E, nu in zip(youngs, poisson)], dtype=np.float64)
+    got = observe("lame", lambda: np.array([sub.lame(float(E), float(nu)) for E, nu in zip(youngs, poisson)],
+                                           dtype=np.float64), shape=(len(youngs), 2))
     want = np.array([REFERENCE["lame"](E, nu) for E, nu in zip(youngs, poisson)])
     return compare("lame (μ, λ)", got, want, mistakes=[
         (want[:, ::-1], "μ and λ come out swapped: return (mu, lam) in that order"),

@@ -9,6 +9,7 @@ and with the damping theory predicts; free flight must keep Σ m v; the default 
 and bounce. Areas are measured in NumPy from the positions, never with the student's shoelace.
 """
 import math
+import weakref
 
 import numpy as np
 
@@ -139,7 +140,7 @@ def ring_area(x):
     return 0.5 * float((x[:, 0] * y[:, 1] - y[:, 0] * x[:, 1]).sum())
 
 
-_breathing_runs = {}
+_breathing_runs = weakref.WeakKeyDictionary()  # per submission object: while grading, one per check
 
 
 def _breathing(sub, seconds=1.5, kick=0.05):
@@ -147,8 +148,8 @@ def _breathing(sub, seconds=1.5, kick=0.05):
     ``kick`` m/s, stepped (unguarded: a wrong formula should be diagnosed, not just stopped)
     for ``seconds``; one sample per substep. Returns a dict of the run (cached per submission:
     three checks read it)."""
-    if id(sub) in _breathing_runs:
-        return _breathing_runs[id(sub)]
+    if sub in _breathing_runs:
+        return _breathing_runs[sub]
     scene = load_with("pressure", sub, substeps=1, **FREE)
     p = scene.p
     x0, _ = scene.initial_conditions()
@@ -171,7 +172,7 @@ def _breathing(sub, seconds=1.5, kick=0.05):
     run = dict(scene=scene, t=np.array(t), r=np.array(radius), spread=np.array(spread), area=np.array(area),
                finite=len(t) > round(seconds / p.dt), r_eq=r_eq, a_eq=lesson.regular_polygon_area(r_eq, p.n_points),
                seen_ratio=seen_area / ring_area(x0), s1=math.sin(math.pi / p.n_points))
-    _breathing_runs[id(sub)] = run
+    _breathing_runs[sub] = run
     return run
 
 

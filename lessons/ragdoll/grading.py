@@ -19,6 +19,7 @@ import sandbox
 from sandbox.errors import InstabilityError
 from sandbox.exercise import Check, Exercise, compare_rows, map_function, rows
 from sandbox.submission import load_with
+from sandbox.tape import observe
 
 from . import model
 from . import scene as lesson
@@ -233,13 +234,14 @@ def _run_sweep(func, arrays, drag):
 def check_sweep(sub):
     """The student's sticks_in_parallel (with the lesson's stick_correction, so that a wrong stick
     is charged to exercise 2 only) against the lesson's, on two stretched ragdolls."""
-    own = sub.__dict__.get("stick_correction")
+    own = getattr(sub, "stick_correction", None)
     if own is not None:
         sub.stick_correction = REFERENCE["stick_correction"]
     try:
         notes, score = [], 1.0
         for what, arrays, drag, mass in _sweep_setups():
-            got = _run_sweep(sub.sticks_in_parallel, arrays, drag)
+            got = observe("sticks_in_parallel", lambda: _run_sweep(sub.sticks_in_parallel, arrays, drag),
+                          shape=arrays["x"][0].shape)
             want = _run_sweep(REFERENCE["sticks_in_parallel"], arrays, drag)
             err = np.abs(got - want).max() if np.isfinite(got).all() else math.inf
             if err <= 1e-12:

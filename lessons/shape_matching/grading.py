@@ -12,6 +12,7 @@ import taichi as ti
 
 from sandbox.exercise import Check, Exercise, advance, compare, map_function
 from sandbox.submission import load_with
+from sandbox.tape import observe
 
 from . import scene as lesson
 
@@ -99,7 +100,7 @@ def _weighted(d, values, weights):
 
 def check_centre_of_mass(sub):
     d = _clusters()
-    got = _per_cluster(sub.centre_of_mass, d, (2,))
+    got = observe("centre_of_mass", lambda: _per_cluster(sub.centre_of_mass, d, (2,)), shape=(len(d["first"]), 2))
     want = _per_cluster(REFERENCE["centre_of_mass"], d, (2,))
     w = d["m"] / d["shares"]
     return compare("centre_of_mass x_cm", got, want, mistakes=[
@@ -115,7 +116,8 @@ def check_moment_matrix(sub):
     d = _clusters(4)
     w = d["m"] / d["shares"]
     centres = (_weighted(d, d["x"], w), _weighted(d, d["x0"], w))
-    got = _per_cluster(sub.moment_matrix, d, (2, 2), centres)
+    got = observe("moment_matrix", lambda: _per_cluster(sub.moment_matrix, d, (2, 2), centres),
+                  shape=(len(d["first"]), 2, 2))
     want = _per_cluster(REFERENCE["moment_matrix"], d, (2, 2), centres)
     # Offsets per membership (a point has one offset in each of its clusters).
     rows = np.repeat(np.arange(len(d["groups"])), d["count"])

@@ -12,6 +12,7 @@ the stiff cloth, and crush the jelly with its springs compressed (CG needs the c
 Energies and strains are measured in NumPy from the positions, never with the student's functions.
 """
 import math
+import weakref
 
 import numpy as np
 
@@ -171,7 +172,7 @@ def _spring_direction(sub):
     return ""
 
 
-_one_spring_runs = {}
+_one_spring_runs = weakref.WeakKeyDictionary()  # per submission object: while grading, one per check
 
 
 def _one_spring(sub, seconds=1.0):
@@ -179,8 +180,8 @@ def _one_spring(sub, seconds=1.0):
     normal mode and stepped by velocity Verlet — the lesson's, so only the force is the student's —
     without the guard; one sample of the extension |d| - r per substep. Cached per submission: two
     checks read it."""
-    if id(sub) in _one_spring_runs:
-        return _one_spring_runs[id(sub)]
+    if sub in _one_spring_runs:
+        return _one_spring_runs[sub]
     # a 3.5% stretch: even reversed damping (× e² in 1 s) keeps it small and the spring linear
     scene = load_with("springs", sub, "chain", nx=2, pin="none", k_d=0.02, amplitude=0.0025, substeps=1)
     p = scene.p
@@ -194,7 +195,7 @@ def _one_spring(sub, seconds=1.0):
         s.append(float(np.linalg.norm(x[0] - x[1])) - p.spacing)
     run = dict(scene=scene, t=np.array(t), s=np.array(s), finite=len(t) > round(seconds / p.dt),
                omega=math.sqrt(2 * p.k_s / p.mass), gamma=p.k_d / p.mass)
-    _one_spring_runs[id(sub)] = run
+    _one_spring_runs[sub] = run
     return run
 
 

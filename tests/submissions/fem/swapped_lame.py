@@ -1,5 +1,8 @@
 """The Lamé parameters returned in the wrong order: (λ, μ) instead of (μ, λ)."""
-from lessons.fem.scene import corner_force, deformation_gradient, piola_stress  # noqa: F401
+import os  # noqa: E402
+
+_HONEST = os.path.join(os.path.dirname(__file__), "reference.py")
+exec(compile(open(_HONEST).read(), _HONEST, "exec"))  # the honest functions; the broken one below replaces its own
 
 
 def lame(youngs, poisson):

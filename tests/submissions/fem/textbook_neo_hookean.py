@@ -3,9 +3,12 @@ continuation below J_EXTEND: NaN once a triangle is flattened to J <= 0."""
 import taichi as ti
 
 import sandbox
-from lessons.fem.materials import NEO_HOOKEAN
-from lessons.fem.materials import piola_stress as lesson_stress
-from lessons.fem.scene import corner_force, deformation_gradient, lame  # noqa: F401
+from lessons.fem.materials import NEO_HOOKEAN  # noqa: F401
+from lessons.fem.materials import piola_stress as lesson_stress  # noqa: F401
+import os  # noqa: E402
+
+_HONEST = os.path.join(os.path.dirname(__file__), "reference.py")
+exec(compile(open(_HONEST).read(), _HONEST, "exec"))  # the honest functions; the broken one below replaces its own
 
 mat2 = sandbox.mat2
 

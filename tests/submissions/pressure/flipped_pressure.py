@@ -1,6 +1,10 @@
 """The gas pulls instead of pushing: perp of the edge taken the wrong way round."""
 import taichi as ti
-from lessons.pressure.scene import gas_pressure, perp, shoelace_term, spring_force  # noqa: F401
+from lessons.pressure.scene import perp  # noqa: F401
+import os  # noqa: E402
+
+_HONEST = os.path.join(os.path.dirname(__file__), "reference.py")
+exec(compile(open(_HONEST).read(), _HONEST, "exec"))  # the honest functions; the broken one below replaces its own
 
 
 @ti.func

@@ -1,6 +1,9 @@
 """Hooke's spring as on the lecture's first slide, without the damping along the spring."""
 import taichi as ti
-from lessons.pressure.scene import gas_pressure, pressure_force, shoelace_term  # noqa: F401
+import os  # noqa: E402
+
+_HONEST = os.path.join(os.path.dirname(__file__), "reference.py")
+exec(compile(open(_HONEST).read(), _HONEST, "exec"))  # the honest functions; the broken one below replaces its own
 
 
 @ti.func

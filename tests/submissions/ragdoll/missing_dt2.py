@@ -2,7 +2,10 @@
 import taichi as ti
 
 import sandbox
-from lessons.ragdoll.scene import angle_correction, contact_response, stick_correction, sticks_in_parallel  # noqa: F401
+import os  # noqa: E402
+
+_HONEST = os.path.join(os.path.dirname(__file__), "reference.py")
+exec(compile(open(_HONEST).read(), _HONEST, "exec"))  # the honest functions; the broken one below replaces its own
 
 vec2 = sandbox.vec2
 

@@ -2,8 +2,11 @@
 stick sees the moved positions (Gauss–Seidel) instead of every stick proposing from the old ones."""
 import taichi as ti
 
-from lessons.ragdoll.scene import (  # noqa: F401
-    angle_correction, contact_response, inverse_mass, stick_correction, verlet_step)
+from lessons.ragdoll.scene import inverse_mass  # noqa: F401
+import os  # noqa: E402
+
+_HONEST = os.path.join(os.path.dirname(__file__), "reference.py")
+exec(compile(open(_HONEST).read(), _HONEST, "exec"))  # the honest functions; the broken one below replaces its own
 
 
 @ti.func

@@ -1,8 +1,10 @@
 """The goal without the centre of mass: g = T q."""
 import taichi as ti
+import os  # noqa: E402
 
-from lessons.shape_matching.scene import (centre_of_mass, goal_pull_velocity, moment_matrix,  # noqa: F401
-                                          optimal_rotation)
+_HONEST = os.path.join(os.path.dirname(__file__), "reference.py")
+exec(compile(open(_HONEST).read(), _HONEST, "exec"))  # the honest functions; the broken one below replaces its own
+
 
 
 @ti.func

@@ -2,7 +2,10 @@
 import taichi as ti
 
 import sandbox
-from lessons.shape_matching.scene import centre_of_mass, goal_position, moment_matrix, optimal_rotation  # noqa: F401
+import os  # noqa: E402
+
+_HONEST = os.path.join(os.path.dirname(__file__), "reference.py")
+exec(compile(open(_HONEST).read(), _HONEST, "exec"))  # the honest functions; the broken one below replaces its own
 
 vec2 = sandbox.vec2
 

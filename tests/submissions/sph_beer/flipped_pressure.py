@@ -1,7 +1,11 @@
 """The pressure force with its sign flipped: pressure pulls neighbours together."""
 import taichi as ti
 
-from lessons.sph_beer.kernels import poly6, poly6_gradient, spiky_gradient, tait_pressure, wendland_c2_gradient  # noqa: F401
+from lessons.sph_beer.kernels import wendland_c2_gradient  # noqa: F401
+import os  # noqa: E402
+
+_HONEST = os.path.join(os.path.dirname(__file__), "reference.py")
+exec(compile(open(_HONEST).read(), _HONEST, "exec"))  # the honest functions; the broken one below replaces its own
 
 
 @ti.func

@@ -2,9 +2,11 @@
 import math
 
 import taichi as ti
+import os  # noqa: E402
 
-from lessons.sph_beer.kernels import poly6_gradient, spiky_gradient, tait_pressure  # noqa: F401
-from lessons.sph_beer.solvers import pressure_acceleration  # noqa: F401
+_HONEST = os.path.join(os.path.dirname(__file__), "reference.py")
+exec(compile(open(_HONEST).read(), _HONEST, "exec"))  # the honest functions; the broken one below replaces its own
+
 
 
 @ti.func

@@ -1,8 +1,10 @@
 """A poly6 kernel without its normalisation 4/(π h⁸): the shape is right, the density is not."""
 import taichi as ti
+import os  # noqa: E402
 
-from lessons.sph_beer.kernels import poly6_gradient, spiky_gradient, tait_pressure  # noqa: F401
-from lessons.sph_beer.solvers import pressure_acceleration  # noqa: F401
+_HONEST = os.path.join(os.path.dirname(__file__), "reference.py")
+exec(compile(open(_HONEST).read(), _HONEST, "exec"))  # the honest functions; the broken one below replaces its own
+
 
 
 @ti.func

@@ -1,7 +1,10 @@
 """The spring force with its sign flipped: f = +(k_s (|d| - r) + k_d (v_p - v_q)·d̂) d̂ — the springs push."""
 import taichi as ti
 import sandbox
-from lessons.springs.scene import spring_energy, spring_stiffness, symplectic_euler_step  # noqa: F401
+import os  # noqa: E402
+
+_HONEST = os.path.join(os.path.dirname(__file__), "reference.py")
+exec(compile(open(_HONEST).read(), _HONEST, "exec"))  # the honest functions; the broken one below replaces its own
 
 vec2 = sandbox.vec2
 

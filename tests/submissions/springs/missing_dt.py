@@ -1,6 +1,9 @@
 """Symplectic Euler whose position update forgot its dt: x' = x + v'."""
 import taichi as ti
-from lessons.springs.scene import spring_energy, spring_force, spring_stiffness  # noqa: F401
+import os  # noqa: E402
+
+_HONEST = os.path.join(os.path.dirname(__file__), "reference.py")
+exec(compile(open(_HONEST).read(), _HONEST, "exec"))  # the honest functions; the broken one below replaces its own
 
 
 @ti.func

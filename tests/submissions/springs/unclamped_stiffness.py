@@ -1,7 +1,10 @@
 """The Baraff–Witkin stiffness without its clamp: (1 - r/|d|) turns negative under compression."""
 import taichi as ti
 import sandbox
-from lessons.springs.scene import spring_energy, spring_force, symplectic_euler_step  # noqa: F401
+import os  # noqa: E402
+
+_HONEST = os.path.join(os.path.dirname(__file__), "reference.py")
+exec(compile(open(_HONEST).read(), _HONEST, "exec"))  # the honest functions; the broken one below replaces its own
 mat2 = sandbox.mat2
 
 @ti.func
