@@ -116,11 +116,18 @@ def check_drag_second_order(sub):
 
 def check_fountain(sub):
     """The default fountain runs 60 frames with the student's symplectic Euler: no instability,
-    no particle escapes, the energy never grows."""
+    no particle escapes, the energy never grows, and it rises (its highest particle above a tenth
+    of the ballistic apex v²/(2g))."""
     scene = load_with("particles", sub, integrator="symplectic_euler", n_particles=400)
+    nozzle = scene.initial_conditions()[0][:, 1].max()
     rec = scene.run(60)
     if rec["particles.escaped"].max() > 0:
         return 0.0, "particles escaped the box"
+    apex = scene.p.speed ** 2 / (2 * scene.p.gravity)
+    rise = float(np.nan_to_num(scene.state()["x"][:, 1].max() - nozzle, nan=0.0))
+    if not rise > 0.1 * apex:  # a fountain that does nothing stays in its nozzle
+        return 0.0, (f"the fountain does not rise: its highest particle is {rise:.3g} m above the nozzle, under a "
+                     f"tenth of v²/(2g) = {apex:.3g} m — does the step move the particles?")
     growth = (rec["energy.total"].max() - rec["energy.total"][0]) / rec["energy.total"][0]
     if growth > 0.01:
         return 0.0, f"the fountain's energy grew by {100 * growth:.1f}%"

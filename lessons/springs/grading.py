@@ -327,9 +327,11 @@ def check_free_fall(sub):
 
 def check_default_cloth(sub):
     """The default cloth hangs from its corners for 0.5 s: finite, strain below 50%, its energy
-    (kinetic + gravitational + elastic, from the state) never above its start."""
+    (kinetic + gravitational + elastic, from the state) never above its start, and it sags: its
+    weight does more than 10⁻³ of weight·height of work (a motionless cloth does none)."""
     scene = load_with("springs", sub)
     start, scale = _energy(scene), scene.energy_scale()
+    height = scene.state()["x"][:, 1].astype(np.float64)
     for frame in range(1, 31):
         scene.step(checked=False)
         energy, strain = _energy(scene), _max_strain(scene)
@@ -339,8 +341,15 @@ def check_default_cloth(sub):
             hint = _spring_direction(sub) or (" — the springs pull as they should: check the integrator step "
                                               "(the free-fall check)")
             return 0.0, f"the cloth explodes: after {frame} frames ({scene.time:.3f} s) {what}{hint}"
+    # held at two corners, it must sag: its weight does work (a motionless cloth does nothing)
+    sag = scene.p.mass * scene.p.gravity * float((height - scene.state()["x"][:, 1]).sum()) / scale
+    if not sag > 1e-3:
+        return 0.0, (f"the cloth does not sag: in {scene.time:.1f} s its weight did {sag:.2g} × weight·height of "
+                     "work (a cloth held at two corners must fall until its springs carry it) — do the forces "
+                     "and the step move the points at all?")
     return 1.0, (f"the cloth hangs for {scene.time:.1f} s, largest strain {100 * _max_strain(scene):.1f}%, "
-                 f"energy {(_energy(scene) - start) / scale:+.3f} × weight·height from its start")
+                 f"sagging by {sag:.2g} × weight·height, energy {(_energy(scene) - start) / scale:+.3f} × "
+                 "weight·height from its start")
 
 
 def check_implicit_stiff(sub):
@@ -372,10 +381,13 @@ def check_implicit_stiff(sub):
 
 def check_implicit_crush(sub):
     """Implicit Euler crushes the jelly under the disc (preset ``inversion``, k_s 10× larger, dt·ω ≈ 12):
-    with the springs compressed, CG converges only if S stays positive semi-definite (the clamp)."""
+    with the springs compressed, CG converges only if S stays positive semi-definite (the clamp), and
+    the springs carry the disc (the jelly stays above a third of its rest height; without them it is
+    flattened)."""
     scene = load_with("springs", sub, "inversion", integrator="implicit_euler", k_s=20_000.0, dt=1 / 600,
                       substeps=10)
     tolerance, worst = scene.p.cg_tolerance, 0.0
+    rest_height = float(np.ptp(scene.state()["x"][:, 1]))
     for frame in range(1, 41):
         scene.step(checked=False)
         residual = scene.metrics()["cg.residual"]
@@ -388,7 +400,13 @@ def check_implicit_crush(sub):
                          f"frames {what}" + (_spring_direction(sub) or
                                              " — is spring_stiffness clamped, max(0, 1 - r/|d|)? Without the clamp "
                                              "a compressed spring makes the matrix indefinite"))
-    return 1.0, (f"implicit Euler crushes the jelly at dt·ω = {scene.dt_omega():.3g} for {scene.time:.2f} s: CG "
+    height = float(np.ptp(scene.state()["x"][:, 1])) / rest_height
+    if not height > 1 / 3:  # without springs that push back, the disc flattens it
+        return 0.0, (f"the jelly does not carry the disc: after {scene.time:.2f} s it is {100 * height:.0f}% of its "
+                     "rest height (its springs must push back and keep it above a third) — does the spring force "
+                     "act, and spring_stiffness give -∂f/∂p?")
+    return 1.0, (f"implicit Euler crushes the jelly at dt·ω = {scene.dt_omega():.3g} for {scene.time:.2f} s, its "
+                 f"springs carrying the disc at {100 * height:.0f}% of its rest height: CG "
                  f"residual ≤ {worst:.1e}, largest strain {100 * _max_strain(scene):.0f}%")
 
 
