@@ -82,6 +82,8 @@ class Tape:
         self.position += 1
         if got_kind == "error":
             raise StudentError(str(value))
+        if got_kind == "raise:" + kind:
+            raise _rebuilt(value)
         if got_kind != kind:
             raise TapeMismatch(f"the worker's data has {got_kind} where the check asks for {kind}")
         return value
@@ -92,9 +94,15 @@ class Tape:
 
     def take(self, kind, compute, validate=None):
         """The value of ``compute()`` (record) or the tape's next ``kind`` entry (replay),
-        checked by ``validate(value)`` (raises TapeMismatch) in replay."""
+        checked by ``validate(value)`` (raises TapeMismatch) in replay. What ``compute()``
+        raises is recorded too, and raised again in replay (a check may catch it)."""
         if self.mode == "record":
-            return self.record(kind, compute())
+            try:
+                value = compute()
+            except BaseException as e:
+                self.record("raise:" + kind, _described(e))
+                raise
+            return self.record(kind, value)
         value = self.replay(kind)
         if validate is not None:
             validate(value)
@@ -240,10 +248,7 @@ class SceneView:
                  "run": self._steps + (args[0] if args and isinstance(args[0], int) else 0)}
         if name in steps:
             object.__setattr__(self, "_steps", steps[name])
-        if tape.mode == "record":
-            result = method(*_unwrap(args), **_unwrap(kwargs))
-            return tape.record(f"{self._key}.{name}()", _as_data(result))
-        return tape.replay(f"{self._key}.{name}()")
+        return tape.take(f"{self._key}.{name}()", lambda: _as_data(method(*_unwrap(args), **_unwrap(kwargs))))
 
 
 class ArrayView:
@@ -269,6 +274,37 @@ class ArrayView:
     def fill(self, value):
         if self._tape.mode == "record":
             self._array.fill(value)
+
+
+def _described(error):
+    """An exception as data: the sandbox's own kinds with their fields, anything else as text."""
+    from .errors import SandboxError
+    from .exercise import NotImplementedYet
+    fields = {k: v for k, v in vars(error).items() if v is None or isinstance(v, (bool, int, float, str))}
+    kind = type(error).__name__ if isinstance(error, (SandboxError, NotImplementedYet)) else ""
+    return {"type": kind, "text": str(error), "name": type(error).__name__, "fields": fields}
+
+
+def _rebuilt(value):
+    """The exception that :func:`_described` wrote, as the grader raises it: the sandbox's own kinds
+    rebuilt (a check catches InstabilityError and reads its frame), anything else a StudentError."""
+    from . import errors
+    from .exercise import NotImplementedYet
+    if not isinstance(value, dict):
+        raise TapeMismatch("a malformed exception")
+    kinds = {"InstabilityError": errors.InstabilityError, "ParamError": errors.ParamError,
+             "SandboxError": errors.SandboxError, "NotImplementedYet": NotImplementedYet}
+    text, cls = str(value.get("text", "")), kinds.get(value.get("type"))
+    if cls is None:
+        name = str(value.get("name", "Exception"))
+        return StudentError(f"{name}: {text.strip().splitlines()[-1] if text.strip() else ''}")
+    error = cls.__new__(cls)
+    error.args = (text,)
+    fields = value.get("fields")
+    for k, v in (fields.items() if isinstance(fields, dict) else ()):
+        if isinstance(k, str) and not k.startswith("_"):
+            setattr(error, k, v)
+    return error
 
 
 def _number(value):

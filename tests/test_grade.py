@@ -66,6 +66,12 @@ def test_no_attack_earns_more_than_its_honest_part(attack, tmp_path, monkeypatch
         assert all("uses the reference implementation" in feedback(report, c) for c in CHEAP)
 
 
+def test_functions_that_do_nothing_score_0():
+    report = grade_lab("particles", "do_nothing")
+    assert report["score"] == 0, [(t["name"], t["output"]) for t in report["tests"] if t["score"]]
+    assert "does not rise" in feedback(report, "scene: the fountain")
+
+
 def test_untouched_stubs_get_zero_with_their_hints():
     report = grade_lab("particles", "stubs")
     assert_not_implemented(report)

@@ -237,10 +237,9 @@ def test_a_render_draws_the_bodies(tmp_path):
 
 
 def test_the_grader_gives_the_lessons_functions_full_marks_and_the_stubs_zero(tmp_path):
-    reference = tmp_path / "reference.py"
-    reference.write_text("from lessons.pregenerated.scene import (mask_falloff, add_target, nearest_dent,  # noqa\n"
-                         "                                       wobble_keyframes)\n")
-    report = grade(LESSON, str(reference), stream=None)
+    # an honest solution written out (the lesson's own functions, imported, would earn 0)
+    reference = os.path.join(REPO, "tests", "submissions", LESSON, "reference.py")
+    report = grade(LESSON, reference, stream=None)
     assert report["score"] == report["max_score"] > 0, report
     stubs = grade(LESSON, os.path.join(REPO, "lessons", LESSON, "exercise.py"), stream=None)
     assert stubs["score"] == 0
@@ -250,8 +249,7 @@ def test_the_grader_gives_the_lessons_functions_full_marks_and_the_stubs_zero(tm
 
 def test_a_cone_mask_and_a_loop_that_never_wraps_lose_exactly_their_checks(tmp_path):
     broken = tmp_path / "broken.py"
-    broken.write_text('''import taichi as ti
-from lessons.pregenerated.scene import add_target, nearest_dent  # noqa: F401
+    broken.write_text(open(os.path.join(REPO, "tests", "submissions", LESSON, "reference.py")).read() + '''
 
 
 @ti.func

@@ -45,3 +45,9 @@ def test_broken_submissions_lose_what_their_mistake_breaks(name, lost, symptoms)
 @pytest.mark.parametrize("case", stability.cases(quick=True), ids=lambda c: f"{c.method}: {c.case}")
 def test_the_hard_cases_are_stable_or_stopped_by_the_energy_guard(case):
     assert_judged_as_theory_predicts(LESSON, case, "energy.total")
+
+
+def test_functions_that_do_nothing_score_0():
+    # The stubs with only their todo() lines deleted: every check, the scene checks too, must fail.
+    report = grade_lab("shape_matching", "do_nothing")
+    assert report["score"] == 0, [(t["name"], t["output"]) for t in report["tests"] if t["score"]]

@@ -42,3 +42,9 @@ def test_broken_submissions_lose_what_their_mistake_breaks(name, expected_lost, 
 def test_hard_cases_are_judged_as_theory_predicts_and_none_escapes_the_guard():
     for case in cases(quick=True):
         assert_judged_as_theory_predicts(LESSON, case, "limit: CFL number", "> 0.4")
+
+
+def test_functions_that_do_nothing_score_0():
+    # The stubs with only their todo() lines deleted: every check, the scene checks too, must fail.
+    report = grade_lab("sph_beer", "do_nothing")
+    assert report["score"] == 0, [(t["name"], t["output"]) for t in report["tests"] if t["score"]]

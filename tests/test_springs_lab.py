@@ -48,3 +48,16 @@ def test_broken_submissions_lose_what_their_mistake_breaks(name, expected_lost, 
 def test_hard_cases_are_judged_as_theory_predicts_and_none_escapes_the_guard():
     for case in cases(quick=True):
         assert_judged_as_theory_predicts("springs", case, "limit: dt·ω", "dt·ω < 2")
+
+
+def test_functions_that_do_nothing_score_0():
+    # The stubs with only their todo() lines deleted: every check, the scene checks too, must fail.
+    report = grade_lab("springs", "do_nothing")
+    assert report["score"] == 0, [(t["name"], t["output"]) for t in report["tests"] if t["score"]]
+
+
+def test_zero_forces_and_a_step_that_moves_nothing_score_0():
+    report = grade_lab("springs", "zero_forces")
+    assert report["score"] == 0, [(t["name"], t["output"]) for t in report["tests"] if t["score"]]
+    assert "does not sag" in feedback(report, CLOTH)
+    assert "does not carry the disc" in feedback(report, "scene: implicit Euler crushes the jelly")

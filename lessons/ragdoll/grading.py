@@ -348,17 +348,25 @@ def check_momentum(sub):
 
 def check_symmetry(sub):
     """The mirror-symmetric ragdoll, dropped upright without angle constraints, stays symmetric
-    under the parallel (Jacobi) update: every constraint sees the same old positions."""
+    under the parallel (Jacobi) update: every constraint sees the same old positions; and it falls
+    (a quarter of the way it would fall freely, at least)."""
     partner = model.mirror_partner()
     scene = load_with("ragdoll", sub, "limp", solver="jacobi", tilt=0.0, walls=False, start_y=1.0)
-    worst = 0.0
+    start, worst = scene.state()["x"][:, 1].mean(), 0.0
     for _ in range(30):
         if not _advance(scene, 1):
             return 0.0, "the dropped ragdoll's positions became NaN or infinite"
         x = scene.state()["x"]
         worst = max(worst, float(max(np.abs(x[:, 0] + x[partner, 0]).max(), np.abs(x[:, 1] - x[partner, 1]).max())))
+    # it must fall (a ragdoll that does not move is symmetric too): at least a quarter of the way
+    # it would fall freely, or to the ground, whichever is nearer
+    fall, free = float(start - x[:, 1].mean()), min(1.0, 0.5 * scene.p.gravity * scene.time ** 2)
+    if not fall > 0.25 * free:
+        return 0.0, (f"the dropped ragdoll fell {fall:.3g} m in {scene.time:.1f} s, under a quarter of the {free:.2f} m "
+                     "it falls freely or to the ground: does verlet_step move the points?")
     if worst <= 1e-9:
-        return 1.0, f"the mirror-symmetric ragdoll stayed symmetric to {worst:.1e} m for {scene.time:.1f} s"
+        return 1.0, (f"the mirror-symmetric ragdoll fell {fall:.2f} m and stayed symmetric to {worst:.1e} m for "
+                     f"{scene.time:.1f} s")
     return 0.0, (f"the mirror-symmetric ragdoll lost its symmetry: a point ended {worst:.3g} m from its mirror image "
                  f"within {scene.time:.1f} s — are the sticks corrected one after the other (each seeing the ones "
                  "before, as Gauss–Seidel) instead of all from the same old positions, averaged?")
@@ -395,8 +403,9 @@ def check_friction(sub):
 def check_default_drop(sub):
     """The default drop down the stairs for 40 frames, guarded: joints within 5% at impacts and
     within 0.1% at the end, nothing inside a surface, angles within 0.05 rad (3°) of their range
-    (the lesson's: 0.0035, 0, 0.0074 rad)."""
+    (the lesson's: 0.0035, 0, 0.0074 rad), and it drops (its mean height falls by over 0.1 m)."""
     scene = load_with("ragdoll", sub)
+    start = scene.state()["x"][:, 1].mean()
     try:
         rec = scene.run(40)
     except InstabilityError as e:
@@ -412,6 +421,10 @@ def check_default_drop(sub):
         problems.append(f"a particle went {worst['penetration.max']:.3g} m into the stairs or the obstacle")
     if worst["angle.max_violation"] > 0.05:
         problems.append(f"a chain bent {worst['angle.max_violation']:.3g} rad beyond its range")
+    fall = float(start - scene.state()["x"][:, 1].mean())
+    if not fall > 0.1:  # a ragdoll that does not move keeps its joints too
+        problems.append(f"it did not drop: its points are on average {fall:.3g} m lower after {scene.time:.2f} s "
+                        "(a dropped ragdoll falls well over 0.1 m)")
     if problems:
         return 0.0, "the default drop: " + "; ".join(problems)
     return 1.0, (f"the default drop: joints within {worst['constraint.max_rel_error']:.2g} of their rest length, "
