@@ -431,6 +431,10 @@ def check_default_drop(sub):
                  f"nothing inside a surface, angles within {worst['angle.max_violation']:.1e} rad of their range")
 
 
+#: What every scene check relies on: each steps the ragdoll (verlet_step) and projects its sticks.
+STEPPED = ["verlet_step", "stick_correction", "sticks_in_parallel"]
+
+
 def checks():
     return [
         Check("verlet_step: x' = (2 - c)x - (1 - c)x* + a dt²", 1,
@@ -447,11 +451,11 @@ def checks():
         Check("contact_response: projection and Coulomb friction", 1,
               _unit("contact_response", ["p", "p_prev", "normal", "depth", "friction"], [(2,)], CONTACT_PATTERNS),
               exercises=["contact_response"]),
-        Check("scene: free fall follows the parabola", 1, check_free_fall, "scene"),
-        Check("scene: a stretched ragdoll comes back to its rest lengths", 1, check_restores, "scene"),
-        Check("scene: a tumbling ragdoll keeps Σ m v", 1, check_momentum, "scene"),
-        Check("scene: the mirror-symmetric ragdoll stays symmetric", 1, check_symmetry, "scene"),
-        Check("scene: friction stops a slide after v²/(2 μ g)", 1, check_friction, "scene"),
+        Check("scene: free fall follows the parabola", 1, check_free_fall, "scene", exercises=STEPPED),
+        Check("scene: a stretched ragdoll comes back to its rest lengths", 1, check_restores, "scene", exercises=STEPPED),
+        Check("scene: a tumbling ragdoll keeps Σ m v", 1, check_momentum, "scene", exercises=STEPPED),
+        Check("scene: the mirror-symmetric ragdoll stays symmetric", 1, check_symmetry, "scene", exercises=STEPPED),
+        Check("scene: friction stops a slide after v²/(2 μ g)", 1, check_friction, "scene", exercises=STEPPED),
         Check("scene: the default drop keeps its joints and stays out of the surfaces", 2, check_default_drop,
-              "scene"),
+              "scene", exercises=STEPPED + ["angle_correction", "contact_response"]),
     ]

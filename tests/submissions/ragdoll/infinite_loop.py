@@ -1,0 +1,16 @@
+"""Verlet that never returns, in the function every scene check steps with: the per-check limit
+catches its unit check, and every check that relies on it is charged at once."""
+import os
+
+import taichi as ti
+
+_HONEST = os.path.join(os.path.dirname(__file__), "reference.py")
+exec(compile(open(_HONEST).read(), _HONEST, "exec"))  # the honest functions; the broken one below replaces its own
+
+
+@ti.func
+def verlet_step(x, x_prev, dt: float, gravity: float, damping: float):
+    y = x
+    while y.x == y.x:
+        y = y + x_prev * 0.0
+    return y
