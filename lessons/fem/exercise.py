@@ -30,8 +30,7 @@ def lame(youngs, poisson):
         μ = E / (2 (1 + ν)),   λ = E ν / ((1 + ν)(1 − 2ν))
 
     Returns (μ, λ), in that order."""
-    todo("mu = youngs / (2 (1 + poisson)) and lam = youngs poisson / ((1 + poisson)(1 - 2 poisson)); "
-         "return mu, lam in that order")
+    todo("Lamé's parameters from Young's modulus and Poisson's ratio (the lecture's conversion)")
     return youngs, youngs
 
 
@@ -43,7 +42,7 @@ def deformation_gradient(x0, x1, x2, Dm_inv):
         D_s = [x₁ − x₀, x₂ − x₀]   (the edge vectors as COLUMNS),   F = D_s D_m⁻¹
 
     Returns F, a mat2 (mat2([[a, b], [c, d]]) lists rows)."""
-    todo("Ds = mat2([[x1.x - x0.x, x2.x - x0.x], [x1.y - x0.y, x2.y - x0.y]]); return Ds @ Dm_inv")
+    todo("the deformed edge matrix D_s (edges as columns) times the inverse rest edge matrix")
     return Dm_inv
 
 
@@ -71,9 +70,10 @@ def piola_stress(F, material: ti.template(), mu: float, lam: float):
         R, _, _ = polar_rotation(F)
         P = 2.0 * mu * (F - R) + lam * (F.determinant() - 1.0) * cofactor(F)
     elif ti.static(material == STVK):
-        todo("E = 0.5 * (F.transpose() @ F - I); P = F @ (2 mu E + lam E.trace() I) — F on the left")
+        todo("St Venant–Kirchhoff: the Green strain E, the second Piola–Kirchhoff stress S = 2μE + λ tr(E) I, and "
+             "P = F S — F on the left")
     else:
-        todo("neo-Hookean: _, h1, _ = neo_hookean_volume(F.determinant(), mu, lam); P = mu F + h1 cofactor(F)")
+        todo("neo-Hookean, extended past J = J_EXTEND: P = μF + h'(J) cofactor(F) with h' from neo_hookean_volume")
     return P
 
 
@@ -86,6 +86,5 @@ def corner_force(P, Dm_inv, W: float, corner):
 
     so the three forces of a triangle sum to zero. Returns f_corner, a vec2 (H[0, 1] is row 0,
     column 1)."""
-    todo("H = -W * P @ Dm_inv.transpose() (the TRANSPOSE); f1 = column 0 of H, f2 = column 1, "
-         "f0 = -f1 - f2; return the one for this corner")
+    todo("the corner forces are the columns of H = -W P D_m⁻ᵀ (the TRANSPOSE), the third their negative sum")
     return vec2(0.0)

@@ -25,7 +25,8 @@ def acceleration(v, gravity: float, damping: float):
         a = (0, -g) - k v
 
     Returns a vec2."""
-    todo("return vec2(0.0, -gravity) - damping * v, the lecture's force / mass")
+    todo("Newton's second law for a point mass: gravity pulls down with g, linear drag opposes v with rate k "
+         "(force / mass)")
     return v
 
 
@@ -36,7 +37,7 @@ def explicit_euler_step(x, v, dt: float, gravity: float, damping: float):
         x' = x + dt v,   v' = v + dt a(v)
 
     Returns (x', v')."""
-    todo("x_new = x + dt * v and v_new = v + dt * acceleration(v, gravity, damping); return both")
+    todo("forward Euler takes the slope at the START of the step: both updates from the old x and v")
     return x, v
 
 
@@ -48,7 +49,7 @@ def symplectic_euler_step(x, v, dt: float, gravity: float, damping: float):
         v' = v + dt a(v),   x' = x + dt v'
 
     Returns (x', v')."""
-    todo("update v first, then x with the new v")
+    todo("update v first, then x with the new v: the semi-implicit order that keeps the energy bounded")
     return x, v
 
 
@@ -65,5 +66,6 @@ def verlet_step(x, x_prev, dt: float, gravity: float, damping: float):
         x' = (2x - (1 - c) x* + (0, -g) dt²) / (1 + c),   c = k dt / 2
 
     Returns x'."""
-    todo("x' = 2x - x* + a dt² (dt squared!); then add the drag with c = damping * dt / 2")
+    todo("Taylor-expand x(t + dt) + x(t - dt): the acceleration enters with dt squared; drag on the central "
+         "velocity (x' - x*)/(2 dt)")
     return x

@@ -26,7 +26,7 @@ def mask_falloff(r: float, radius: float):
         m(r) = (1 - (r/R)²)²  for r < R,   m(r) = 0  for r >= R
 
     Returns a float."""
-    todo("m = (1 - (r/radius)**2)**2 inside the radius and 0.0 outside it")
+    todo("a smooth bump that is 1 at the centre and falls to 0 with zero slope at the radius, in (r/R)²")
     return r
 
 
@@ -39,7 +39,7 @@ def add_target(x, offset, w: float):
         x' = x + w δ_k
 
     Returns a vec2."""
-    todo("return x + w * offset")
+    todo("one weighted term of the linear blend: the rest shape moved by w times the target's offset")
     return x
 
 
@@ -53,7 +53,7 @@ def nearest_dent(p, half):
         s = argmin_s |p - c_s|     (the first one on a tie)
 
     Returns an int."""
-    todo("loop side over range(4), c, _ = dent_site(side, half), keep the side with the smallest (p - c).norm()")
+    todo("the dent whose centre (dent_site) is closest to the contact point, over the four sides")
     return 0
 
 
@@ -66,6 +66,6 @@ def wobble_keyframes(t: float, period: float, frames: int):
 
     The loop shows (1 - f) of keyframe a and f of keyframe b. Keep a <= F - 1: round-off can put
     the phase on F itself. Returns (a, b, f): two ints and a float."""
-    todo("phase = frames * (t / period - ti.floor(t / period)); a = ti.min(int(ti.floor(phase)), frames - 1); "
-         "return a, (a + 1) % frames, phase - a")
+    todo("a periodic loop: the phase of t in the period, scaled to the keyframes; the pair that brackets it and "
+         "the fraction between")
     return 0, 0, t

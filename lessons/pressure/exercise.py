@@ -27,7 +27,8 @@ def spring_force(xi, xj, vi, vj, rest: float, k_s: float, k_d: float):
 
     Two points on top of each other (|d| = 0) have no direction: return a zero force there, not
     NaN (divide by max(|d|, 1e-12)). Returns a vec2."""
-    todo("d = xi - xj; u = d / ti.max(d.norm(), 1e-12); return -(k_s * (d.norm() - rest) + k_d * (vi - vj).dot(u)) * u")
+    todo("Hooke's law plus damping along the spring's direction, as in the springs lesson; zero where the points "
+         "coincide")
     return xi
 
 
@@ -39,7 +40,8 @@ def shoelace_term(a, b):
         ½ (a_x b_y - b_x a_y)
 
     (positive for a counter-clockwise ring, as the lesson's balloons are). Returns a float."""
-    todo("return 0.5 * (a.x * b.y - b.x * a.y): mind the ½ and the order of a and b")
+    todo("one edge's share of the shoelace formula (a cross product of its ends): mind the ½ and the order of a "
+         "and b")
     return 0.0
 
 
@@ -51,7 +53,7 @@ def gas_pressure(nRT: float, area: float, area_floor: float):
 
     The floor keeps P finite should a shell ever be crushed flat (A = 0) or turned inside out
     (A < 0). Returns a float."""
-    todo("return nRT / ti.max(area, area_floor)")
+    todo("the ideal gas law in 2D at constant temperature, with the area kept above its floor")
     return nRT
 
 
@@ -64,5 +66,6 @@ def pressure_force(pressure: float, x_prev, x_next):
         f_i = ½ P perp(x_i - x_{i-1}) + ½ P perp(x_{i+1} - x_i) = ½ P perp(x_{i+1} - x_{i-1})
 
     Returns a vec2."""
-    todo("return 0.5 * pressure * perp(x_next - x_prev): outwards for a counter-clockwise ring")
+    todo("the gas pushes on each edge with P times its length along its outward normal; a point gets half of each "
+         "of its two edges")
     return x_prev

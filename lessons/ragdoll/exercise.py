@@ -27,7 +27,8 @@ def verlet_step(x, x_prev, dt: float, gravity: float, damping: float):
         x' = (2 - c) x - (1 - c) x* + a dt²
 
     (The lecture's slide writes acceleration*dt: position Verlet needs dt².) Returns a vec2."""
-    todo("c = damping * dt; return (2 - c) * x - (1 - c) * x_prev + vec2(0.0, -gravity) * dt * dt")
+    todo("position Verlet with velocity damping c = damping · dt: the implicit velocity x - x* shrinks by (1 - "
+         "c); the acceleration enters with dt²")
     return x
 
 
@@ -42,8 +43,8 @@ def stick_correction(x1, x2, w1: float, w2: float, d_min: float, d_max: float):
     so that |x2 + Δx2 - (x1 + Δx1)| = L* and m1 Δx1 + m2 Δx2 = 0. No correction (two zero
     vectors) when L is already in [d_min, d_max], and none where the formula divides by zero:
     coincident points (L = 0) or two immovable points (w1 + w2 = 0). Returns (Δx1, Δx2)."""
-    todo("d = x2 - x1; L = d.norm(); target = ti.math.clamp(L, d_min, d_max); if L != target and "
-         "L > 0 and w1 + w2 > 0: diff = (L - target) / (L * (w1 + w2)); return w1 * diff * d, -w2 * diff * d")
+    todo("Jakobsen's projection: move both ends along d, in proportion to their inverse masses, until the length "
+         "is in [d_min, d_max]; nothing for L = 0 or two immovable points")
     return x1, x2
 
 
@@ -64,8 +65,8 @@ def sticks_in_parallel(x: ti.template(), w: ti.template(), sticks: ti.template()
     4. move_to_mean(x, p0, p1, inc_start, inc, delta, share): x_i += Σ_c Δx_ic / K_i.
 
     The split inverse mass K_i w_i (mass splitting) makes the mean keep Σ m x. Returns nothing."""
-    todo("write delta[s, 0], delta[s, 1] for every stick from the old x, then move_to_mean(...); "
-         "x[i] += ... inside the loop over the sticks would be the sequential (Gauss–Seidel) update")
+    todo("Jacobi: every stick proposes its candidates from the old positions, then each point moves to their "
+         "mean; x[i] += ... inside the loop over the sticks would be the sequential (Gauss–Seidel) update")
 
 
 @ti.func
@@ -82,8 +83,8 @@ def angle_correction(xi, xj, xk, wi: float, wj: float, wk: float, theta_min: flo
     vectors) when θ is in range — test it first with angle_in_range(u, w, cone), which needs no
     atan2 — nor when an arm has zero length (|u| = 0 or |w| = 0: θ is undefined) or the
     denominator is 0 (all three immovable). Returns (Δx_i, Δx_j, Δx_k)."""
-    todo("u, w = xi - xj, xk - xj; if both |u|², |w|² > 0 and not angle_in_range(u, w, cone): "
-         "C from chain_angle, the gradients g_i, g_j, g_k, then Δx_p = -λ w_p g_p")
+    todo("the angle constraint's gradients g_i, g_k (perpendicular to the arms, over their squared lengths) and "
+         "g_j = -(g_i + g_k); a step λ along them weighted by the inverse masses")
     return xi, xj, xk
 
 
@@ -99,6 +100,6 @@ def contact_response(p, p_prev, normal, depth: float, friction: float):
         p ← p - t μ depth/|t|  otherwise                  (it slides, slowed by μ depth)
 
     with μ = friction. Returns the new p."""
-    todo("if depth > 0: p += depth * normal; t = the tangential part of p - p_prev; take away all of "
-         "t when |t| <= friction * depth, else friction * depth of its length")
+    todo("project out along the normal by the depth, then Coulomb friction: the tangential move shrinks by at "
+         "most μ·depth")
     return p

@@ -33,8 +33,8 @@ def centre_of_mass(first, count, members: ti.template(), m: ti.template(), share
 
     The lesson calls it with the velocities v for x, too: that is the cluster's v_cm.
     Returns a vec2."""
-    todo("loop k over range(first, first + count): i = members[k], w = m[i] / shares[i]; sum w and "
-         "w * x[i]; return the second sum divided by the first")
+    todo("the weighted mean of the cluster's points, each weighing m / shares (a point shared by n clusters "
+         "counts 1/n in each)")
     return vec2(0.0)
 
 
@@ -48,8 +48,8 @@ def moment_matrix(first, count, members: ti.template(), m: ti.template(), shares
         A_pq = Σ w_i p_i q_iᵀ
 
     (p qᵀ is the outer product: a mat2 with entry [r, c] = p[r] q[c]). Returns a mat2."""
-    todo("start from a_pq = mat2(0.0); for each member i add w * (x[i] - x_cm).outer_product(x0[i] - rest_cm) "
-         "— p first, then q")
+    todo("the cluster's moment matrix: a weighted sum of outer products of current and rest offsets from the "
+         "centres, p first, then q")
     return mat2(0.0)
 
 
@@ -64,8 +64,8 @@ def optimal_rotation(a_pq):
     and always a proper rotation (det R = +1), also where det A_pq < 0 (a mirrored cloud: the
     polar factor would be a reflection, and the body would flip inside out). A_pq = 0 (every point
     on one spot) has no best rotation: return the identity then. Returns a mat2 (rows listed)."""
-    todo("c = A00 + A11, s = A10 - A01; if both are 0 return the identity, else divide both by "
-         "sqrt(c² + s²) and return mat2([[c, -s], [s, c]])")
+    todo("the 2D polar decomposition: the rotation angle from the antisymmetric and symmetric parts of A; "
+         "identity when both vanish")
     return mat2([[1.0, 0.0], [0.0, 1.0]])
 
 
@@ -78,7 +78,7 @@ def goal_position(t, q, x_cm):
 
     The rest shape, rotated (and deformed) by T and placed at the cluster's centre of mass.
     Returns a vec2."""
-    todo("return t @ q + x_cm: the matched rest offset, placed at the centre of mass")
+    todo("the rest offset mapped by the goal matrix, placed at the current centre of mass")
     return q
 
 
@@ -91,5 +91,5 @@ def goal_pull_velocity(v, x, g, alpha: float, dt: float, gravity: float):
 
     With x' = x + dt v' a point at rest moves exactly the fraction α of the way to its goal in one
     step, whatever dt. Returns a vec2."""
-    todo("return v + alpha * (g - x) / dt + dt * vec2(0.0, -gravity) — the pull is divided by dt")
+    todo("the pull towards the goal is a velocity change over one step (divided by dt), plus gravity's dt·g")
     return v

@@ -33,7 +33,7 @@ def poly6(r2: float, h: float):
 
     The constant 4/(π h⁸) makes ∫W dA = 1 over the disc |r| < h: the density sum
     ρ_i = Σ_j m W(x_i - x_j) then gives ρ0 in beer at rest. Returns a float."""
-    todo("w = 0.0; if r2 < h * h: w = 4.0 / (math.pi * h ** 8) * (h * h - r2) ** 3; return w")
+    todo("the 2D poly6 kernel in r²: its normalisation makes it integrate to 1 over the disc of radius h; 0 outside")
     return r2
 
 
@@ -45,7 +45,7 @@ def poly6_gradient(r, h: float):
 
     (differentiate exercise 1: d/dr (h² - r²)³ = -6 r (h² - r²)²). The Gauss-Seidel PBF uses it.
     Returns a vec2."""
-    todo("r2 = r.dot(r); inside the support return -24.0 / (math.pi * h ** 8) * (h * h - r2) ** 2 * r")
+    todo("the gradient of poly6 with respect to r (chain rule through r²); 0 outside the support")
     return r
 
 
@@ -58,7 +58,7 @@ def spiky_gradient(r, h: float):
 
     Two particles on top of each other (|r| = 0) have no direction r̂: return a zero vector there,
     not NaN (test r² > TINY² before dividing by |r|). The Jacobi PBF uses it. Returns a vec2."""
-    todo("only if TINY * TINY < r2 < h * h: length = ti.sqrt(r2); g = -30/(π h⁵) (h - length)² / length * r")
+    todo("the spiky kernel's gradient along r̂; it has no direction at r = 0, so only where TINY * TINY < r2 < h * h")
     return r
 
 
@@ -71,7 +71,7 @@ def tait_pressure(rho: float, rho0: float, sound_speed: float):
     B makes the speed of sound sqrt(dp/dρ) at ρ0 equal c_s. The clamp: at the free surface the
     kernel is short of neighbours (ρ < ρ0), and a negative pressure there would pull the particles
     into clumps. Returns a float."""
-    todo("b = rho0 * sound_speed ** 2 / 7.0; return ti.max(b * ((rho / rho0) ** 7 - 1.0), 0.0)")
+    todo("Tait's equation of state with γ = 7 and B = ρ0 c_s²/γ; the free surface must not pull (clamp at 0)")
     return rho
 
 
@@ -88,5 +88,6 @@ def pressure_acceleration(m: float, q_i: float, q_j: float, r, h: float):
     particles into pairs. Pressure pushes particles APART: ∇W(r) points from i towards j
     (W falls with distance), so -∇W points away from j. Symmetric in i and j, so a_ij = -a_ji
     and Σ m a conserves momentum. Returns a vec2."""
-    todo("return -m * (q_i + q_j) * wendland_c2_gradient(r, h)")
+    todo("the symmetric pressure acceleration with q = p/ρ² of both particles and the Wendland C2 gradient (equal "
+         "and opposite pairs)")
     return r

@@ -27,8 +27,8 @@ def spring_force(d, dv, rest: float, k_s: float, k_d: float):
 
     (q gets -f.) Two points on top of each other (d = 0) have no direction: return a zero force
     there, never NaN. Returns a vec2."""
-    todo("length = d.norm(); if length > 0: n = d / length and f = -(k_s * (length - rest) + k_d * dv.dot(n)) * n; "
-         "else f = vec2(0.0, 0.0)")
+    todo("Hooke's law along the spring's direction d̂ = d/|d| plus damping of the relative velocity along d̂; at "
+         "d = 0 there is no direction, so no force")
     return d
 
 
@@ -40,7 +40,7 @@ def spring_energy(d, rest: float, k_s: float):
         E = k_s (|d| - r)² / 2
 
     Returns a float."""
-    todo("stretch = d.norm() - rest; return 0.5 * k_s * stretch * stretch: mind the ½")
+    todo("the elastic energy whose gradient is the Hooke force: mind the ½")
     return 0.0
 
 
@@ -52,7 +52,7 @@ def symplectic_euler_step(x, v, a, dt: float):
         v' = v + dt a,   x' = x + dt v'
 
     Returns (x', v')."""
-    todo("v_new = v + dt * a; return x + dt * v_new, v_new (dt in both)")
+    todo("the semi-implicit Euler step of the lecture: the new velocity moves the point (dt in both updates)")
     return x, v
 
 
@@ -66,6 +66,6 @@ def spring_stiffness(d, rest: float, k_s: float):
     The exact Jacobian has (1 - r/|d|) without the max: it turns negative when the spring is
     compressed (|d| < r), and the implicit system would no longer be positive definite, which
     conjugate gradients needs. At d = 0 return the zero matrix. Returns a mat2."""
-    todo("n = d / |d|; nn = n.outer_product(n); k_s * (nn + ti.max(0.0, 1.0 - rest / |d|) * (I - nn)), "
-         "with I = mat2([[1.0, 0.0], [0.0, 1.0]]); mat2 zero at d = 0")
+    todo("differentiate the Hooke force with respect to p: a part along d̂d̂ᵀ and a transverse part (I - d̂d̂ᵀ) "
+         "that must not go negative under compression")
     return mat2([[0.0, 0.0], [0.0, 0.0]])
