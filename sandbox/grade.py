@@ -77,6 +77,8 @@ def grade(lesson, submission, json_path=None, timeout=DEFAULT_TIMEOUT, stream=sy
     """Grade one submission file; returns the Gradescope-style results dict (and writes it).
     only: the names of the checks to run (the others score 0, "not selected"); None for all."""
     timeout, deadline = check_limit("timeout", timeout), check_limit("deadline", deadline)
+    if threading.current_thread() is not threading.main_thread():
+        raise RuntimeError("grade() judges in this process's Taichi runtime, which only the main thread may use")
     grading = _grading(lesson)
     checks = grading.checks()
     exercises = [ex.name for ex in grading.EXERCISES]

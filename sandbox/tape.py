@@ -282,7 +282,8 @@ def _described(error):
     from .exercise import NotImplementedYet
     fields = {k: v for k, v in vars(error).items() if v is None or isinstance(v, (bool, int, float, str))}
     kind = type(error).__name__ if isinstance(error, (SandboxError, NotImplementedYet)) else ""
-    return {"type": kind, "text": str(error), "name": type(error).__name__, "fields": fields}
+    from .grade import _explain
+    return {"type": kind, "text": str(error), "explained": _explain(error), "fields": fields}
 
 
 def _rebuilt(value):
@@ -295,9 +296,8 @@ def _rebuilt(value):
     kinds = {"InstabilityError": errors.InstabilityError, "ParamError": errors.ParamError,
              "SandboxError": errors.SandboxError, "NotImplementedYet": NotImplementedYet}
     text, cls = str(value.get("text", "")), kinds.get(value.get("type"))
-    if cls is None:
-        name = str(value.get("name", "Exception"))
-        return StudentError(f"{name}: {text.strip().splitlines()[-1] if text.strip() else ''}")
+    if cls is None:  # the student's own exception: only its explanation comes across
+        return StudentError(str(value.get("explained", "")))
     error = cls.__new__(cls)
     error.args = (text,)
     fields = value.get("fields")

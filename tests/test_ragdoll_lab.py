@@ -1,8 +1,6 @@
 """The ragdoll lab: the lesson's own functions get full marks, the stubs zero with their hints,
 each broken submission loses exactly the checks its mistake breaks, with feedback naming the
 symptom; and the lesson's hard cases are judged as theory predicts, none of them "not caught"."""
-from concurrent.futures import ThreadPoolExecutor
-
 import pytest
 
 from helpers import (assert_full_marks, assert_judged_as_theory_predicts, assert_lost, assert_not_implemented,
@@ -25,11 +23,9 @@ BROKEN = {  # submission: (the checks it loses, a symptom its feedback names)
 
 @pytest.fixture(scope="module")
 def reports():
-    """Every submission graded once, side by side (each grade runs in its own worker process)."""
-    names = ["reference", "stubs", *BROKEN]
-    with ThreadPoolExecutor(len(names)) as pool:
-        futures = {name: pool.submit(grade_lab, "ragdoll", name) for name in names}
-        return {name: f.result() for name, f in futures.items()}
+    """Every submission graded once (one after the other: the grader judges in this process's
+    Taichi runtime, which only its main thread may use)."""
+    return {name: grade_lab("ragdoll", name) for name in ["reference", "stubs", *BROKEN]}
 
 
 def test_the_lessons_own_functions_get_full_marks(reports):
