@@ -276,7 +276,7 @@ class _Worker:
             [sys.executable, "-m", "sandbox.grade", "worker", lesson, submission,
              ",".join(map(str, indices)), str(write)],
             cwd=cwd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, stdin=subprocess.DEVNULL,
-            pass_fds=(write,), start_new_session=True,
+            pass_fds=(write,), start_new_session=True, preexec_fn=_die_with_the_grader,
             **({} if user is None else dict(user=user.pw_uid, group=user.pw_gid, extra_groups=[])))
         self.uid = None if user is None else user.pw_uid
         os.close(write)
@@ -315,6 +315,15 @@ class _Worker:
         _kill_descendants(self.keep)
         if self.uid is not None:
             _kill_user(self.uid)
+
+
+def _die_with_the_grader():
+    """In the worker, before it runs anything: SIGKILL when the grader dies (a grader killed from
+    outside takes its worker along, though the worker has a session of its own)."""
+    try:
+        ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGKILL, 0, 0, 0)  # PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        pass
 
 
 def _grade_user():
