@@ -101,8 +101,9 @@ def grade(lesson, submission, json_path=None, timeout=DEFAULT_TIMEOUT, stream=sy
             _write_json(json_path, report())
 
     save()
-    from .runtime import init
-    init(precision="f64")  # the grader's reference values, in the worker's precision
+    from .runtime import init, settings
+    if settings() is None or settings()["precision"] != "f64":
+        init(precision="f64")  # the grader's reference values, in the worker's precision
     _become_subreaper()
     keep = _descendants()
     referenced = _reference_by_source(submission, grading, exercises)
