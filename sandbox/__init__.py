@@ -15,12 +15,12 @@ from .scene import Scene, register
 
 __all__ = ["init", "settings", "lessons", "load", "render", "register", "Scene", "Param",
            "scene_class", "lesson_module", "ParamError", "InstabilityError", "RuntimeConflict",
-           "SandboxError", "vec2", "vec3", "vec4", "mat2", "ivec2"]
+           "SandboxError", "vec2", "vec3", "vec4", "mat2", "mat3", "ivec2"]
 
 
 def __getattr__(name):
     # vec2 & co. exist only once the runtime's precision is known (see sandbox/types.py).
-    if name in ("vec2", "vec3", "vec4", "mat2", "ivec2"):
+    if name in ("vec2", "vec3", "vec4", "mat2", "mat3", "ivec2"):
         from . import types
         return types.get(name)
     raise AttributeError(f"module 'sandbox' has no attribute {name!r}")

@@ -21,7 +21,11 @@ def render(scene, path, frames=120, size=512, fps=30, metrics=None, progress=Non
     check_writable(path)
     if metrics is not None:
         _check_csv_path(metrics)
-    canvas = Canvas(size, scene.view)
+    if scene.camera is not None:  # a 3D lesson
+        from .view3d import View3D
+        canvas, draw = View3D(size, scene.camera.copy(), ground=scene.ground_y), scene.draw3d
+    else:
+        canvas, draw = Canvas(size, scene.view), scene.draw
     from .recording import Recording
     rec = Recording(scene.lesson, scene.preset)
     rec.append(scene.frame, scene.metrics())
@@ -30,7 +34,7 @@ def render(scene, path, frames=120, size=512, fps=30, metrics=None, progress=Non
             scene.step()
             rec.append(scene.frame, scene.metrics())
             canvas.clear()
-            scene.draw(canvas)
+            draw(canvas)
             gif.append(canvas.to_numpy())
             if progress:
                 progress(i + 1, frames)

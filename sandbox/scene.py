@@ -18,8 +18,8 @@ from .recording import Recording
 from .runtime import ensure_init, float_dtype, settings
 
 _SCALARS = {"float": None, "int": ti.i32, "u8": ti.u8}
-_VECTORS = {"vec2": (2,), "vec3": (3,), "vec4": (4,), "mat2": (2, 2), "ivec2": (2,), "ivec3": (3,),
-            "ivec4": (4,)}
+_VECTORS = {"vec2": (2,), "vec3": (3,), "vec4": (4,), "mat2": (2, 2), "mat3": (3, 3), "ivec2": (2,),
+            "ivec3": (3,), "ivec4": (4,)}
 
 
 class Scene:
@@ -35,6 +35,14 @@ class Scene:
         ``energy_scale()``, before the guard stops the run; None to check finiteness only.
       grab_radius: how near (metres) the mouse must be to a particle to grab it.
       KEYS: the lesson's own keys in the window, in words ("c: crash"); see :meth:`key`.
+
+    A 3D lesson (positions (N, 3), y up) sets instead of ``view``:
+      camera: the :class:`sandbox.view3d.Camera` its view starts from (often
+        ``Camera.fit(bounds)``); None for a 2D lesson, which is how the renderer and the window
+        tell the two apart.
+      bounds: ((xmin, ymin, zmin), (xmax, ymax, zmax)) in metres, where the scene lives.
+      ground_y: the height of the ground plane drawn (with shadows), or None for none.
+    and draws in :meth:`draw3d`.
     """
 
     lesson = "?"
@@ -46,6 +54,9 @@ class Scene:
     energy_growth = None
     grab_radius = 0.05
     KEYS = ""
+    camera = None
+    bounds = None
+    ground_y = None
 
     def __init__(self, scene="default", **overrides):
         ensure_init()
@@ -89,6 +100,9 @@ class Scene:
     def draw(self, canvas):
         """Draw the current state onto a :class:`sandbox.canvas.Canvas`."""
 
+    def draw3d(self, view):
+        """A 3D lesson draws the current state onto a :class:`sandbox.view3d.View3D`."""
+
     def energy_scale(self):
         """The energy that the guard's growth bound is measured in (J); positive."""
         return max(abs(self._reference_energy or 0.0), 1e-12)
@@ -103,7 +117,7 @@ class Scene:
         return False
 
     def positions(self):
-        """The positions that the mouse can grab, (N, 2)."""
+        """The positions that the mouse can grab, (N, 2), or (N, 3) in a 3D lesson."""
         return self.state()["x"]
 
     # -- what the base class does ------------------------------------------------------------

@@ -9,11 +9,11 @@ import taichi as ti
 from .runtime import ensure_init
 
 _made = {}
-_shapes = {"vec2": (2,), "vec3": (3,), "vec4": (4,), "mat2": (2, 2), "ivec2": (2,)}
+_shapes = {"vec2": (2,), "vec3": (3,), "vec4": (4,), "mat2": (2, 2), "mat3": (3, 3), "ivec2": (2,)}
 
 
 def get(name):
-    """The type called ``name`` (vec2, vec3, vec4, mat2 or ivec2) for this process's precision."""
+    """The type called ``name`` (vec2, vec3, vec4, mat2, mat3 or ivec2) for this process's precision."""
     if name not in _made:
         ensure_init()
         shape = _shapes[name]

@@ -60,8 +60,13 @@ def play(scene, size=640, frames=None, state_out=None):
         _check_int("frames", frames, 1)
     if not os.environ.get("DISPLAY"):
         raise _no_window(scene, "DISPLAY is not set")
-    xmin, ymin, xmax, ymax = scene.view
-    canvas = Canvas((size, max(1, round(size * (ymax - ymin) / (xmax - xmin)))), scene.view)
+    if scene.camera is not None:  # a 3D lesson: its view, orbited and zoomed by the mouse
+        from .window3d import Window3D as window_class, view_for
+        canvas = view_for(scene, size)
+    else:
+        window_class = Window
+        xmin, ymin, xmax, ymax = scene.view
+        canvas = Canvas((size, max(1, round(size * (ymax - ymin) / (xmax - xmin)))), scene.view)
     # Taichi logs its own line when the window fails; ours, raised below, is the one to read.
     level = next(lv for lv in (ti.TRACE, ti.DEBUG, ti.INFO, ti.WARN, ti.ERROR, ti.CRITICAL)
                  if ti.is_logging_effective(lv))
@@ -74,7 +79,7 @@ def play(scene, size=640, frames=None, state_out=None):
     finally:
         ti.set_logging_level(level)
     with gui:
-        Window(scene, gui, canvas).run(frames)
+        window_class(scene, gui, canvas).run(frames)
     if state_out is not None:
         np.savez(state_out, **scene.state())
 
@@ -116,13 +121,21 @@ class Window:
             if self.release_pending:
                 self.scene.release()
                 self.release_pending = False
-            self.canvas.clear()
-            self.scene.draw(self.canvas)
+            self.draw_scene()
             self.gui.set_image(self.canvas.image.to_numpy())
             self.frame_ms.append(1000.0 * (time.perf_counter() - start))
             self.draw_overlay()
             self.gui.show()
             shown += 1
+
+    def draw_scene(self):
+        """The scene's current state into the canvas."""
+        self.canvas.clear()
+        self.scene.draw(self.canvas)
+
+    def view_event(self, e):
+        """An event that moves the view rather than the scene (3D: orbit, zoom); True if used."""
+        return False
 
     def step(self, raise_instability):
         """One frame of the simulation; an instability pauses the window (or is raised)."""
@@ -138,6 +151,8 @@ class Window:
         """Apply this frame's keys and mouse events; returns True when s asked for one step."""
         single = False
         for e in self.gui.get_events():
+            if self.view_event(e):
+                continue
             key = e.key.lower() if len(e.key) == 1 else e.key  # Shift+Q arrives as "Q"
             if e.type == ti.GUI.PRESS:
                 if key in ("q", ti.GUI.ESCAPE, ti.GUI.EXIT):
