@@ -113,6 +113,7 @@ def core_figures(quick=False):
     from . import bench_render
     figures = bench_render.canvas_figures(repeats=3 if quick else 7)
     figures += bench_render.gif_figures(repeats=3 if quick else 7)
+    figures += bench_render.view3d_figures(repeats=3 if quick else 7)
     cold, warm = render_wall_times(repeats=1 if quick else 3)
     figures.append(figure("render particles --frames 120, cold cache", cold, "s", "target ≤ 15 s"))
     figures.append(figure("render particles --frames 120, warm cache", warm, "s", "target ≤ 5 s"))

@@ -128,3 +128,90 @@ def gif_figures(repeats=3):
                f"{SIZE}x{SIZE}, {scene}, median of {repeats}; target ≤ 15 ms"),
         figure("gif size per frame", size / len(frames) / 1e3, "kB", scene),
     ]
+
+
+# --- the 3D view ------------------------------------------------------------------------------------
+SURFACE_VERTICES = 224  # per side: 2 · 223² ≈ 100,000 triangles
+SPHERES = 20_000
+
+
+def _surface(n=SURFACE_VERTICES):
+    """A wavy square sheet of n × n vertices (2 (n − 1)² triangles), 1 m across, 0.4 m up."""
+    g = np.linspace(-0.5, 0.5, n)
+    x, z = np.meshgrid(g, g, indexing="ij")
+    y = 0.4 + 0.06 * np.sin(9.0 * x) * np.cos(7.0 * z)
+    points = np.stack([x, y, z], axis=-1).reshape(-1, 3)
+    vid = np.arange(n * n).reshape(n, n)
+    a, b, c, d = vid[:-1, :-1], vid[1:, :-1], vid[1:, 1:], vid[:-1, 1:]
+    tris = np.concatenate([np.stack([a, b, c], -1).reshape(-1, 3), np.stack([a, c, d], -1).reshape(-1, 3)])
+    return points, tris
+
+
+def view3d_figures(repeats=5, mplot3d=True):
+    """Median ms per 512 x 512 frame of the 3D view (f32 in a bench process, 2x2 supersampling,
+    read-back included): a ~100,000-triangle sheet filling about half the image with its ground
+    shadow, and 20,000 spheres of 2-4 px radius; and the same sheet drawn by matplotlib's mplot3d
+    (Agg, read-back included), timed in the same run."""
+    from .view3d import Camera, View3D
+
+    points, tris = _surface()
+    camera = Camera(target=(0.0, 0.3, 0.0), distance=2.6, yaw=0.6, pitch=0.6, fov=40.0)
+    view = View3D(SIZE, camera, ssaa=2, ground=0.0)
+    colors = np.array([0.3, 0.55, 0.85])
+
+    def sheet():
+        view.clear()
+        view.triangles(points, tris, colors)
+        view.to_numpy()
+
+    sheet_s = median_seconds(sheet, repeats)
+    rng = np.random.default_rng(0)
+    # 2-4 px radius at this camera: f r / z with f = 256 / tan 20° ≈ 703 px and z ≈ 2.6 m.
+    f = camera.focal(SIZE)
+    centres = rng.uniform(-0.6, 0.6, (SPHERES, 3)) + [0.0, 0.6, 0.0]
+    depth = camera.project(centres, SIZE, SIZE)[2]
+    radius = rng.uniform(2.0, 4.0, SPHERES) * depth / f
+    sphere_colors = rng.random((SPHERES, 3))
+
+    def spheres():
+        view.clear()
+        view.spheres(centres, radius, sphere_colors)
+        view.to_numpy()
+
+    spheres_s = median_seconds(spheres, repeats)
+    out = [
+        figure("3D view: sheet of triangles", sheet_s * 1e3, "ms",
+               f"{SIZE}x{SIZE}, {len(tris):,} shaded triangles + ground shadow, ssaa 2, read-back; target ≤ 30 ms"),
+        figure("3D view: spheres", spheres_s * 1e3, "ms",
+               f"{SIZE}x{SIZE}, {SPHERES:,} impostor spheres of 2-4 px + shadows, ssaa 2, read-back; target ≤ 20 ms"),
+    ]
+    if mplot3d:
+        mpl_s = _mplot3d_seconds(points, tris, camera)
+        if mpl_s is not None:
+            out.append(figure("mplot3d: the same sheet", mpl_s * 1e3, "ms", "plot_trisurf, Agg, 512x512, read-back"))
+            out.append(figure("3D view speed-up over mplot3d", mpl_s / sheet_s, "x", "same triangles, same run"))
+    return out
+
+
+def _mplot3d_seconds(points, tris, camera, repeats=1):
+    """Seconds per frame of matplotlib's mplot3d drawing the sheet (None without matplotlib)."""
+    try:
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        return None
+    fig = plt.figure(figsize=(5.12, 5.12), dpi=100)
+    ax = fig.add_subplot(projection="3d")
+
+    def frame():
+        ax.cla()
+        ax.plot_trisurf(points[:, 0], points[:, 2], points[:, 1], triangles=tris, color=(0.3, 0.55, 0.85),
+                        shade=True, linewidth=0)
+        ax.view_init(elev=np.degrees(camera.pitch), azim=np.degrees(camera.yaw))
+        fig.canvas.draw()
+        np.asarray(fig.canvas.buffer_rgba())
+
+    seconds = median_seconds(frame, repeats)
+    plt.close(fig)
+    return seconds

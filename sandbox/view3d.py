@@ -69,25 +69,39 @@ def _depth_key(z, ident):
 
 
 @ti.func
+def _keep_nearer(keys: ti.template(), x, y, key):
+    """keys[x, y] = min(keys[x, y], key), atomically. A key only ever falls, so a sample that
+    already holds a smaller one needs no atomic (most samples of a deep scene)."""
+    if key < keys[x, y]:
+        ti.atomic_min(keys[x, y], key)
+
+
+@ti.func
 def _key_id(key):
     return ti.cast(key & ti.i64(ID_MASK), ti.i32)  # EMPTY gives −1: no item
 
 
 @ti.func
-def _ray(cam: ti.template(), sx, sy, f: float, cx: float, cy: float):
-    """The camera ray through sample position (sx, sy): d = forward + ((sx − cx) right + (sy − cy) up)/f.
-    d·forward = 1, so eye + z d is the point at view depth z."""
-    return _vec(cam, 3) + ((sx - cx) * _vec(cam, 1) + (sy - cy) * _vec(cam, 2)) / f
+def _basis(cam: ti.template()):
+    """The camera's eye, right, up and forward vectors (rows of ``cam``), read once per kernel."""
+    return _vec(cam, 0), _vec(cam, 1), _vec(cam, 2), _vec(cam, 3)
 
 
 @ti.func
-def _project(cam: ti.template(), p, f: float, cx: float, cy: float):
+def _ray(right, up, forward, sx, sy, f: float, cx: float, cy: float):
+    """The camera ray through sample position (sx, sy): d = forward + ((sx − cx) right + (sy − cy) up)/f.
+    d·forward = 1, so eye + z d is the point at view depth z."""
+    return forward + ((sx - cx) * right + (sy - cy) * up) / f
+
+
+@ti.func
+def _project(eye, right, up, forward, p, f: float, cx: float, cy: float):
     """(px, py, z) of world point p: z = (p − eye)·forward, px = cx + f (p − eye)·right / z,
     py = cy + f (p − eye)·up / z (z <= 0 behind the camera; px, py are then meaningless)."""
-    d = p - _vec(cam, 0)
-    z = d.dot(_vec(cam, 3))
+    d = p - eye
+    z = d.dot(forward)
     inv = 1.0 / ti.max(z, 1e-30)
-    return ti.Vector([cx + f * d.dot(_vec(cam, 1)) * inv, cy + f * d.dot(_vec(cam, 2)) * inv, z])
+    return ti.Vector([cx + f * d.dot(right) * inv, cy + f * d.dot(up) * inv, z])
 
 
 @ti.func
@@ -160,18 +174,38 @@ def _span(lo, hi, first, last):
 
 @ti.kernel
 def _clear(keys: ti.types.ndarray(), shadow: ti.types.ndarray()):
-    for x, y in keys:
-        keys[x, y] = ti.i64(EMPTY)
-        shadow[x, y] = 0
+    for x in range(keys.shape[0]):
+        for y in range(keys.shape[1]):
+            keys[x, y] = ti.i64(EMPTY)
+            shadow[x, y] = 0
 
 
 @ti.kernel
 def _project_points(points: ti.types.ndarray(), cam: ti.types.ndarray(), out: ti.types.ndarray(),
                     f: float, cx: float, cy: float):
+    eye, right, up, forward = _basis(cam)
     for i in range(points.shape[0]):
-        s = _project(cam, _vec(points, i), f, cx, cy)
+        s = _project(eye, right, up, forward, _vec(points, i), f, cx, cy)
         for k in ti.static(range(3)):
             out[i, k] = s[k]
+
+
+@ti.kernel
+def _vertex_normals(points: ti.types.ndarray(), tris: ti.types.ndarray(), start: ti.types.ndarray(),
+                    incident: ti.types.ndarray(), out: ti.types.ndarray()):
+    # Per vertex: the sum of (b − a) × (c − a) over its triangles, in the sorted order of
+    # ``incident`` (a gather, so the same sum on any number of threads), normalised.
+    for i in range(points.shape[0]):
+        n = ti.Vector([0.0, 0.0, 0.0])
+        for k in range(start[i], start[i + 1]):
+            t = incident[k]
+            a = _vec(points, tris[t, 0])
+            n += (_vec(points, tris[t, 1]) - a).cross(_vec(points, tris[t, 2]) - a)
+        length = n.norm()
+        if length == 0.0:
+            n, length = ti.Vector([0.0, 1.0, 0.0]), 1.0
+        for k in ti.static(range(3)):
+            out[i, k] = n[k] / length
 
 
 @ti.kernel
@@ -188,19 +222,20 @@ def _raster_triangles(keys: ti.types.ndarray(), screen: ti.types.ndarray(), tris
                     w = _barycentric(a, b, c, ti.Vector([x + 0.5, y + 0.5, 0.0]))
                     if w.min() >= 0.0:
                         _, z = _perspective_weights(w, a.z, b.z, c.z)
-                        ti.atomic_min(keys[x, y], _depth_key(z, base + t))
+                        _keep_nearer(keys, x, y, _depth_key(z, base + t))
 
 
 @ti.kernel
 def _raster_spheres(keys: ti.types.ndarray(), centers: ti.types.ndarray(), radius: ti.types.ndarray(),
                     cam: ti.types.ndarray(), f: float, cx: float, cy: float, base: int):
+    eye, right, up, forward = _basis(cam)
     for s in range(centers.shape[0]):
-        oc = _vec(centers, s) - _vec(cam, 0)
+        oc = _vec(centers, s) - eye
         r = ti.cast(radius[s % radius.shape[0]], float)
-        z = oc.dot(_vec(cam, 3))
+        z = oc.dot(forward)
         if z - r > NEAR:
             # The sphere lies in the box lateral ± r, depth z ± r; its corners bound the silhouette.
-            lx, ly = oc.dot(_vec(cam, 1)), oc.dot(_vec(cam, 2))
+            lx, ly = oc.dot(right), oc.dot(up)
             lo, hi = ti.Vector([1e30, 1e30]), ti.Vector([-1e30, -1e30])
             for corner in ti.static(range(8)):
                 q = ti.Vector([lx + (2 * (corner & 1) - 1) * r, ly + (2 * ((corner >> 1) & 1) - 1) * r])
@@ -211,9 +246,9 @@ def _raster_spheres(keys: ti.types.ndarray(), centers: ti.types.ndarray(), radiu
             y0, y1 = _span(lo.y, hi.y + 1.0, 0, keys.shape[1])
             for y in range(y0, y1):
                 for x in range(x0, x1):
-                    hit = _sphere_hit(_ray(cam, x + 0.5, y + 0.5, f, cx, cy), oc, r)
+                    hit = _sphere_hit(_ray(right, up, forward, x + 0.5, y + 0.5, f, cx, cy), oc, r)
                     if hit > NEAR:
-                        ti.atomic_min(keys[x, y], _depth_key(hit, base + s))
+                        _keep_nearer(keys, x, y, _depth_key(hit, base + s))
 
 
 @ti.func
@@ -239,7 +274,7 @@ def _raster_lines(keys: ti.types.ndarray(), screen: ti.types.ndarray(), edges: t
                     t, dist = _segment_param(a, b, ti.Vector([x + 0.5, y + 0.5]))
                     if dist <= half_width:
                         z = 1.0 / ((1.0 - t) / a.z + t / b.z)  # 1/z is linear on the screen
-                        ti.atomic_min(keys[x, y], _depth_key(z * (1.0 - LINE_DEPTH_BIAS), base + e))
+                        _keep_nearer(keys, x, y, _depth_key(z * (1.0 - LINE_DEPTH_BIAS), base + e))
 
 
 # --- kernels: shadows on the ground (planar projection along the light) ---------------------------
@@ -248,11 +283,12 @@ def _raster_lines(keys: ti.types.ndarray(), screen: ti.types.ndarray(), edges: t
 def _shadow_triangles(shadow: ti.types.ndarray(), points: ti.types.ndarray(), tris: ti.types.ndarray(),
                       cam: ti.types.ndarray(), f: float, cx: float, cy: float, to_light: ti.types.ndarray(),
                       ground: float):
+    eye, right, up, forward = _basis(cam)
     l = _vec(to_light, 0)
     for t in range(tris.shape[0]):
-        a = _project(cam, _on_ground(_vec(points, tris[t, 0]), l, ground), f, cx, cy)
-        b = _project(cam, _on_ground(_vec(points, tris[t, 1]), l, ground), f, cx, cy)
-        c = _project(cam, _on_ground(_vec(points, tris[t, 2]), l, ground), f, cx, cy)
+        a = _project(eye, right, up, forward, _on_ground(_vec(points, tris[t, 0]), l, ground), f, cx, cy)
+        b = _project(eye, right, up, forward, _on_ground(_vec(points, tris[t, 1]), l, ground), f, cx, cy)
+        c = _project(eye, right, up, forward, _on_ground(_vec(points, tris[t, 2]), l, ground), f, cx, cy)
         if ti.min(a.z, b.z, c.z) > NEAR and ti.abs(_edge(a, b, c)) > 1e-12:
             x0, x1 = _span(ti.min(a.x, b.x, c.x), ti.max(a.x, b.x, c.x) + 1.0, 0, shadow.shape[0])
             y0, y1 = _span(ti.min(a.y, b.y, c.y), ti.max(a.y, b.y, c.y) + 1.0, 0, shadow.shape[1])
@@ -266,8 +302,8 @@ def _shadow_triangles(shadow: ti.types.ndarray(), points: ti.types.ndarray(), tr
 def _shadow_spheres(shadow: ti.types.ndarray(), centers: ti.types.ndarray(), radius: ti.types.ndarray(),
                     cam: ti.types.ndarray(), f: float, cx: float, cy: float, to_light: ti.types.ndarray(),
                     ground: float):
+    eye, right, up, forward = _basis(cam)
     l = _vec(to_light, 0)
-    eye = _vec(cam, 0)
     for s in range(centers.shape[0]):
         c = _vec(centers, s)
         r = ti.cast(radius[s % radius.shape[0]], float)
@@ -276,7 +312,7 @@ def _shadow_spheres(shadow: ti.types.ndarray(), centers: ti.types.ndarray(), rad
         lo, hi = ti.Vector([1e30, 1e30]), ti.Vector([-1e30, -1e30])
         behind = False
         for corner in ti.static(range(4)):
-            p = _project(cam, q + ti.Vector([(2 * (corner & 1) - 1) * reach, 0.0, (2 * (corner >> 1) - 1) * reach]),
+            p = _project(eye, right, up, forward, q + ti.Vector([(2 * (corner & 1) - 1) * reach, 0.0, (2 * (corner >> 1) - 1) * reach]),
                          f, cx, cy)
             behind = behind or p.z <= NEAR
             lo, hi = ti.min(lo, p.xy), ti.max(hi, p.xy)
@@ -285,7 +321,7 @@ def _shadow_spheres(shadow: ti.types.ndarray(), centers: ti.types.ndarray(), rad
             y0, y1 = _span(lo.y, hi.y + 1.0, 0, shadow.shape[1])
             for y in range(y0, y1):
                 for x in range(x0, x1):
-                    d = _ray(cam, x + 0.5, y + 0.5, f, cx, cy)
+                    d = _ray(right, up, forward, x + 0.5, y + 0.5, f, cx, cy)
                     if d.y < 0.0:
                         g = eye + ((ground - eye.y) / d.y) * d  # the ground under this sample
                         gc = c - g
@@ -301,43 +337,53 @@ def _shade_ground(keys: ti.types.ndarray(), shadow: ti.types.ndarray(), samples:
                   cam: ti.types.ndarray(), f: float, cx: float, cy: float, to_light: ti.types.ndarray(),
                   ground: float, with_ground: ti.template(), sky: _rgb, ground_color: _rgb, tile: float,
                   ambient: float, diffuse: float, shadow_keep: float):
+    eye, right, up, forward = _basis(cam)
     l = _vec(to_light, 0)
-    eye = _vec(cam, 0)
-    for x, y in keys:
-        color = sky
-        if ti.static(with_ground):
-            d = _ray(cam, x + 0.5, y + 0.5, f, cx, cy)
-            if d.y < 0.0 and eye.y > ground:
-                z = (ground - eye.y) / d.y
-                key = _depth_key(z, GROUND_ID)
-                if key < keys[x, y]:
-                    keys[x, y] = key
-                    g = eye + z * d
-                    # A faint checkerboard of side ``tile`` shows distance and motion.
-                    check = (ti.cast(ti.floor(g.x / tile), ti.i32) + ti.cast(ti.floor(g.z / tile), ti.i32)) & 1
-                    light = ambient + diffuse * l.y
-                    if shadow[x, y] != 0:
-                        light = ambient + shadow_keep * diffuse * l.y
-                    color = ground_color * ti.cast(light * (1.0 - 0.06 * check), ti.f32)
-        samples[x, y] = color
+    for x in range(keys.shape[0]):
+        for y in range(keys.shape[1]):
+            color = sky
+            if ti.static(with_ground):
+                d = _ray(right, up, forward, x + 0.5, y + 0.5, f, cx, cy)
+                if d.y < 0.0 and eye.y > ground:
+                    z = (ground - eye.y) / d.y
+                    key = _depth_key(z, GROUND_ID)
+                    if key < keys[x, y]:
+                        keys[x, y] = key
+                        g = eye + z * d
+                        # A faint checkerboard of side ``tile`` shows distance and motion.
+                        check = (ti.cast(ti.floor(g.x / tile), ti.i32) + ti.cast(ti.floor(g.z / tile), ti.i32)) & 1
+                        light = ambient + diffuse * l.y
+                        if shadow[x, y] != 0:
+                            light = ambient + shadow_keep * diffuse * l.y
+                        color = ground_color * ti.cast(light * (1.0 - 0.06 * check), ti.f32)
+            samples[x, y] = color
 
 
 @ti.kernel
 def _shade_triangles(keys: ti.types.ndarray(), samples: ti.types.ndarray(), screen: ti.types.ndarray(),
                      tris: ti.types.ndarray(), normals: ti.types.ndarray(), colors: ti.types.ndarray(),
                      cam: ti.types.ndarray(), f: float, cx: float, cy: float, to_light: ti.types.ndarray(),
-                     base: int, ambient: float, diffuse: float, specular: float, shininess: float):
+                     base: int, ambient: float, diffuse: float, specular: float, shininess: float,
+                     flat: ti.template()):
+    eye, right, up, forward = _basis(cam)
+    # flat: ``normals`` holds the points, and each triangle is shaded with its own face normal.
     l = _vec(to_light, 0)
-    for x, y in keys:
-        t = _key_id(keys[x, y]) - base
-        if 0 <= t < tris.shape[0]:
-            ia, ib, ic = tris[t, 0], tris[t, 1], tris[t, 2]
-            a, b, c = _vec(screen, ia), _vec(screen, ib), _vec(screen, ic)
-            w = ti.math.clamp(_barycentric(a, b, c, ti.Vector([x + 0.5, y + 0.5, 0.0])), 0.0, 1.0)
-            w, _ = _perspective_weights(w, a.z, b.z, c.z)
-            n = (w[0] * _vec(normals, ia) + w[1] * _vec(normals, ib) + w[2] * _vec(normals, ic)).normalized()
-            to_eye = -_ray(cam, x + 0.5, y + 0.5, f, cx, cy).normalized()
-            samples[x, y] = _shade(_color(colors, t), n, to_eye, l, ambient, diffuse, specular, shininess)
+    for x in range(keys.shape[0]):
+        for y in range(keys.shape[1]):
+            t = _key_id(keys[x, y]) - base
+            if 0 <= t < tris.shape[0]:
+                ia, ib, ic = tris[t, 0], tris[t, 1], tris[t, 2]
+                a, b, c = _vec(screen, ia), _vec(screen, ib), _vec(screen, ic)
+                w = ti.math.clamp(_barycentric(a, b, c, ti.Vector([x + 0.5, y + 0.5, 0.0])), 0.0, 1.0)
+                w, _ = _perspective_weights(w, a.z, b.z, c.z)
+                n = ti.Vector([0.0, 1.0, 0.0])
+                if ti.static(flat):
+                    pa = _vec(normals, ia)
+                    n = (_vec(normals, ib) - pa).cross(_vec(normals, ic) - pa).normalized()
+                else:
+                    n = (w[0] * _vec(normals, ia) + w[1] * _vec(normals, ib) + w[2] * _vec(normals, ic)).normalized()
+                to_eye = -_ray(right, up, forward, x + 0.5, y + 0.5, f, cx, cy).normalized()
+                samples[x, y] = _shade(_color(colors, t), n, to_eye, l, ambient, diffuse, specular, shininess)
 
 
 @ti.kernel
@@ -345,34 +391,49 @@ def _shade_spheres(keys: ti.types.ndarray(), samples: ti.types.ndarray(), center
                    radius: ti.types.ndarray(), colors: ti.types.ndarray(), cam: ti.types.ndarray(),
                    f: float, cx: float, cy: float, to_light: ti.types.ndarray(), base: int,
                    ambient: float, diffuse: float, specular: float, shininess: float):
+    eye, right, up, forward = _basis(cam)
     l = _vec(to_light, 0)
-    for x, y in keys:
-        s = _key_id(keys[x, y]) - base
-        if 0 <= s < centers.shape[0]:
-            oc = _vec(centers, s) - _vec(cam, 0)
-            r = ti.cast(radius[s % radius.shape[0]], float)
-            d = _ray(cam, x + 0.5, y + 0.5, f, cx, cy)
-            z = ti.max(_sphere_hit(d, oc, r), 0.0)
-            n = (z * d - oc) / r
-            samples[x, y] = _shade(_color(colors, s), n, -d.normalized(), l, ambient, diffuse, specular, shininess)
+    for x in range(keys.shape[0]):
+        for y in range(keys.shape[1]):
+            s = _key_id(keys[x, y]) - base
+            if 0 <= s < centers.shape[0]:
+                oc = _vec(centers, s) - eye
+                r = ti.cast(radius[s % radius.shape[0]], float)
+                d = _ray(right, up, forward, x + 0.5, y + 0.5, f, cx, cy)
+                z = ti.max(_sphere_hit(d, oc, r), 0.0)
+                n = (z * d - oc) / r
+                samples[x, y] = _shade(_color(colors, s), n, -d.normalized(), l, ambient, diffuse, specular, shininess)
 
 
 @ti.kernel
 def _shade_lines(keys: ti.types.ndarray(), samples: ti.types.ndarray(), colors: ti.types.ndarray(),
                  count: int, base: int):
-    for x, y in keys:
-        e = _key_id(keys[x, y]) - base
-        if 0 <= e < count:
-            samples[x, y] = _color(colors, e)
+    for x in range(keys.shape[0]):
+        for y in range(keys.shape[1]):
+            e = _key_id(keys[x, y]) - base
+            if 0 <= e < count:
+                samples[x, y] = _color(colors, e)
 
 
 @ti.kernel
 def _resolve(samples: ti.types.ndarray(), image: ti.types.ndarray(), ssaa: int):
-    for i, j in image:
-        acc = ti.Vector([0.0, 0.0, 0.0], dt=ti.f32)
-        for a, b in ti.ndrange(ssaa, ssaa):
-            acc += samples[i * ssaa + a, j * ssaa + b]
-        image[i, j] = acc / ti.cast(ssaa * ssaa, ti.f32)
+    for i in range(image.shape[0]):
+        for j in range(image.shape[1]):
+            acc = ti.Vector([0.0, 0.0, 0.0], dt=ti.f32)
+            for a, b in ti.ndrange(ssaa, ssaa):
+                acc += samples[i * ssaa + a, j * ssaa + b]
+            image[i, j] = acc / ti.cast(ssaa * ssaa, ti.f32)
+
+
+@ti.kernel
+def _to_rgb8(image: ti.types.ndarray(), out: ti.types.ndarray()):
+    # As the canvas's read-back (row 0 at the top), with nested ranges: Taichi's struct-for over an
+    # ndarray is several times slower than these loops.
+    for i in range(image.shape[0]):
+        for j in range(image.shape[1]):
+            c = ti.math.clamp(image[i, j], 0.0, 1.0) * 255.0 + 0.5
+            for k in ti.static(range(3)):
+                out[image.shape[1] - 1 - j, i, k] = ti.cast(c[k], ti.u8)
 
 
 # --- the camera -----------------------------------------------------------------------------------
@@ -549,13 +610,22 @@ class View3D:
 
     def triangles(self, points, triangles, color, normals=None):
         """Shaded triangles: points (N, 3) metres, triangles (T, 3) vertex indices, color (3,) or
-        (T, 3). normals: (N, 3) per vertex, interpolated across each triangle; by default the
-        area-weighted mean of the normals of the triangles at each vertex (smooth shading)."""
+        (T, 3). normals: (N, 3) per vertex, interpolated across each triangle; None (the default)
+        for the area-weighted mean of the normals of the triangles at each vertex (smooth
+        shading); "flat" for each triangle's own normal (sharp edges)."""
         points = _points3(points, "points")
         tris = _index_array(triangles, 3, points.shape[0], "triangles")
         if tris.shape[0] == 0:
             return
-        normals = vertex_normals(points, tris) if normals is None else _points3(normals, "normals")
+        flat = isinstance(normals, str) and normals == "flat"
+        if flat:
+            normals = points  # the shading kernel takes the face normal from the corners
+        elif normals is None:
+            start, incident = self._incidence(tris, points.shape[0])
+            normals = np.empty(points.shape, np_float())
+            _vertex_normals(points, tris, start, incident, normals)
+        else:
+            normals = _points3(normals, "normals")
         if normals.shape != points.shape:
             raise ParamError(f"normals have shape {normals.shape}, points {points.shape}; give one normal per point")
         screen = np.empty(points.shape, np_float())
@@ -565,7 +635,18 @@ class View3D:
         if self.ground is not None:
             _shadow_triangles(self.shadow, points, tris, self._cam, self._f, self._cx, self._cy,
                               self.to_light, self.ground)
-        self._batches.append(("triangles", base, (screen, tris, normals, _colors(color, tris.shape[0]))))
+        self._batches.append(("triangles", base, (screen, tris, normals, _colors(color, tris.shape[0])), flat))
+
+    def _incidence(self, tris, n):
+        """The triangles at each vertex as CSR (start (n + 1,), triangle ids sorted), kept for the
+        last topology drawn: a mesh keeps its triangles from frame to frame."""
+        cached = getattr(self, "_incidence_of", None)
+        if cached is None or cached[0] != n or not np.array_equal(cached[1], tris):
+            flat = tris.reshape(-1)
+            order = np.argsort(flat, kind="stable")
+            start = np.searchsorted(flat[order], np.arange(n + 1)).astype(np.int32)
+            self._incidence_of = (n, tris.copy(), start, (order // 3).astype(np.int32))
+        return self._incidence_of[2], self._incidence_of[3]
 
     def spheres(self, centers, radius, color):
         """Shaded spheres with exact depth: centers (N, 3) metres, radius metres, one or (N,),
@@ -582,7 +663,7 @@ class View3D:
         if self.ground is not None:
             _shadow_spheres(self.shadow, centers, radius, self._cam, self._f, self._cx, self._cy,
                             self.to_light, self.ground)
-        self._batches.append(("spheres", base, (centers, radius, _colors(color, n))))
+        self._batches.append(("spheres", base, (centers, radius, _colors(color, n)), None))
 
     def lines(self, points, edges, width_px, color):
         """Lines of ``width_px`` pixels between points[edges[k, 0]] and points[edges[k, 1]]
@@ -597,7 +678,7 @@ class View3D:
         _project_points(points, self._cam, screen, self._f, self._cx, self._cy)
         base = self._ids(edges.shape[0])
         _raster_lines(self.keys, screen, edges, 0.5 * width_px * self.ssaa, base)
-        self._batches.append(("lines", base, (edges.shape[0], _colors(color, edges.shape[0]))))
+        self._batches.append(("lines", base, (edges.shape[0], _colors(color, edges.shape[0])), None))
 
     def finish(self):
         """Shade every sample by the item that won it, and average the samples into ``image``."""
@@ -609,9 +690,9 @@ class View3D:
                       0.0 if self.ground is None else self.ground, self.ground is not None, self.sky,
                       self.ground_color, self.tile, self.AMBIENT, self.DIFFUSE, self.SHADOW_KEEP)
         material = (self.AMBIENT, self.DIFFUSE, self.SPECULAR, self.SHININESS)
-        for kind, base, data in self._batches:
+        for kind, base, data, flat in self._batches:
             if kind == "triangles":
-                _shade_triangles(self.keys, self.samples, *data, *cam, light[0], base, *material)
+                _shade_triangles(self.keys, self.samples, *data, *cam, light[0], base, *material, flat)
             elif kind == "spheres":
                 _shade_spheres(self.keys, self.samples, *data, *cam, light[0], base, *material)
             else:
@@ -622,7 +703,6 @@ class View3D:
     def to_numpy(self):
         """The finished frame as uint8 RGB of shape (height, width, 3), row 0 at the top (what
         the GIF writer takes, as from ``Canvas.to_numpy``)."""
-        from .canvas import _to_rgb8
         self.finish()
         out = np.empty((self.height, self.width, 3), np.uint8)
         _to_rgb8(self.image, out)
@@ -633,23 +713,6 @@ class View3D:
     def world_to_pixel(self, points):
         """Pixel coordinates (px, py) and view depth z of world points (N, 3) in this image."""
         return self.camera.project(points, self.width, self.height)
-
-
-def vertex_normals(points, triangles):
-    """Per-vertex normals: the sum of the (area-weighted) normals (b − a) × (c − a) of the
-    triangles at each vertex, normalised; (0, 1, 0) where that sum vanishes. Sums by bincount,
-    in a fixed order."""
-    p = np.asarray(points, dtype=np.float64)
-    a, b, c = p[triangles[:, 0]], p[triangles[:, 1]], p[triangles[:, 2]]
-    face = np.cross(b - a, c - a)
-    n = np.zeros_like(p)
-    flat = triangles.reshape(-1)
-    for k in range(3):
-        n[:, k] = np.bincount(flat, weights=np.repeat(face[:, k], 3), minlength=len(p))
-    length = np.linalg.norm(n, axis=1)
-    n[length == 0] = (0.0, 1.0, 0.0)
-    length[length == 0] = 1.0
-    return (n / length[:, None]).astype(np_float())
 
 
 # --- argument checks --------------------------------------------------------------------------------

@@ -161,9 +161,8 @@ def test_tiny_scene_matches_numpy():
     cam = Camera.look_at((1.0, 2.0, 4.0), (0.1, 0.2, 0.0), fov=28.0)
     view = View3D((24, 17), cam, ssaa=1, ground=None)
     points = np.array([[-1.13, -0.71, 0.23], [1.21, -0.37, -0.41], [0.07, 1.29, 0.19]])
-    normal = np.cross(points[1] - points[0], points[2] - points[0])
     view.clear()
-    view.triangles(points, [[0, 1, 2]], (0.8, 0.3, 0.2), normals=np.tile(normal / np.linalg.norm(normal), (3, 1)))
+    view.triangles(points, [[0, 1, 2]], (0.8, 0.3, 0.2), normals="flat")
     got = view.to_numpy()
     expected, inside = numpy_flat_triangle(view, cam, points, (0.8, 0.3, 0.2))
     assert 40 < inside.sum() < inside.size - 40

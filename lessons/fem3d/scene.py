@@ -266,7 +266,7 @@ class Fem3d(sandbox.Scene):
         Param("substeps", 20, "substeps per frame", low=1, high=100_000),
         Param("gravity", 9.81, "gravitational acceleration (downward)", "m/s²", low=0.0, high=1000.0,
               interactive=True),
-        Param("damping", 0.5, "mass-proportional drag rate c: a = g − c v", "1/s", low=0.0, high=1e4,
+        Param("damping", 1.0, "mass-proportional drag rate c: a = g − c v", "1/s", low=0.0, high=1e4,
               interactive=True),
         Param("ground", True, "collide with the ground y = 0"),
         Param("friction", 0.5, "Coulomb friction coefficient of the contacts", low=0.0, high=10.0, interactive=True),
@@ -338,7 +338,7 @@ class Fem3d(sandbox.Scene):
 
     @property
     def camera(self):
-        return Camera.fit(self.bounds, yaw=0.6, pitch=0.3, margin=0.8)
+        return Camera.fit(self.bounds, yaw=0.6, pitch=0.3, margin=0.95)
 
     @property
     def ground_y(self):
@@ -523,8 +523,8 @@ class Fem3d(sandbox.Scene):
         colors = np.where(ratio < 1, (1 - ratio) * [0.2, 0.4, 0.9] + ratio * [0.85, 0.85, 0.8],
                           (2 - ratio) * [0.85, 0.85, 0.8] + (ratio - 1) * [0.95, 0.6, 0.2])
         colors[volume < 0] = [0.9, 0.1, 0.1]
-        # Each face its own corners: flat shading, so the body's edges stay sharp.
-        view.triangles(x[self.faces].reshape(-1, 3), np.arange(3 * len(self.faces)).reshape(-1, 3), colors)
+        # Flat shading: the body's edges stay sharp.
+        view.triangles(x, self.faces, colors, normals="flat")
         edges = np.unique(np.sort(self.faces[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1), axis=0)
         view.lines(x, edges, 1.0, (0.25, 0.25, 0.3))
         if self.pinned_np.any():
@@ -534,7 +534,8 @@ class Fem3d(sandbox.Scene):
             view.spheres([[self.p.obstacle_x, self.p.obstacle_y, self.p.obstacle_z]], self.p.obstacle_radius,
                          (0.45, 0.45, 0.5))
         if self.p.plate:
-            plate_y, _ = self.plate_motion(self.time)
+            # Drawn a little above its contact plane, so that the body's top face stays beneath it.
+            plate_y = self.plate_motion(self.time)[0] + 0.01 * float(np.ptp(self.X, axis=0).max())
             lo, hi = self.bounds
             quad = np.array([[lo[0], plate_y, lo[2]], [hi[0], plate_y, lo[2]], [hi[0], plate_y, hi[2]],
                              [lo[0], plate_y, hi[2]]])
