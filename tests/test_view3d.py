@@ -190,11 +190,14 @@ def test_same_image_on_one_thread_and_on_all():
     script = ("import sys; sys.path.insert(0, 'tests'); import sandbox; "
               "sandbox.init(precision='f64', threads=1); import test_view3d; "
               "print('digest', test_view3d.busy_scene_digest())")
-    out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, cwd=REPO, timeout=300)
-    assert out.returncode == 0, out.stderr
-    one_thread = [line.split()[1] for line in out.stdout.splitlines() if line.startswith("digest ")][0]
-    assert busy_scene_digest() == one_thread
-    assert busy_scene_digest() == one_thread  # and again in this process
+    # The one-thread process starts first and runs while this one draws the same frame.
+    child = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                             text=True, cwd=REPO)
+    here = [busy_scene_digest(), busy_scene_digest()]
+    out, err = child.communicate(timeout=300)
+    assert child.returncode == 0, err
+    one_thread = [line.split()[1] for line in out.splitlines() if line.startswith("digest ")][0]
+    assert here == [one_thread, one_thread]
 
 
 def test_bad_input_is_refused_in_one_line():

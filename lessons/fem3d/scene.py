@@ -10,8 +10,9 @@ Per tetrahedron (rest positions X, current positions x, corners 0..3):
     P   = P(F)                          the first Piola–Kirchhoff stress (materials.py)
     H   = −V P D_m⁻ᵀ = [f₁ f₂ f₃],  f₀ = −f₁ − f₂ − f₃   the forces on the corners
 
-The forces are gathered at each vertex through a vertex → (tetrahedron, corner) list (no atomic
-scatter, so a run is bit-identical on any number of threads) and integrated by symplectic Euler,
+Each substep evaluates H once per tetrahedron into its own slot, then each vertex gathers its
+corners' forces through a vertex → (tetrahedron, corner) list (no atomic scatter, so a run is
+bit-identical on any number of threads); symplectic Euler integrates them,
 stable for dt·ω_max < 2 with ω_max the mesh's highest frequency (power iteration on M⁻¹K).
 """
 import math
@@ -55,23 +56,39 @@ def shape_gradient(Dm_inv, corner):
 
 
 @ti.func
-def corner_force(P, Dm_inv, V: float, corner):
-    """f_c = −V P ∇N_c: corner c's column of H = −V P D_m⁻ᵀ (f₀ = −f₁ − f₂ − f₃: the forces of a
-    tetrahedron sum to zero, so momentum is conserved)."""
-    return -V * (P @ shape_gradient(Dm_inv, corner))
+def element_forces(P, Dm_inv, V: float):
+    """H = −V P D_m⁻ᵀ = [f₁ f₂ f₃]: the forces on corners 1 to 3 of a tetrahedron (f_c = −V P ∇N_c)."""
+    return -V * (P @ Dm_inv.transpose())
 
 
 @ti.func
-def vertex_force(x: ti.template(), tets: ti.template(), rest_inverse: ti.template(), rest_volume: ti.template(),
-                 adjacency_start: ti.template(), adjacency: ti.template(), i, material: ti.template(),
-                 mu: float, lam: float):
+def corner_force(H, corner):
+    """f_c, column c − 1 of H for corners 1 to 3, and f₀ = −f₁ − f₂ − f₃: the forces of a
+    tetrahedron sum to zero, so momentum is conserved."""
+    f = -(ti.Vector([H[0, 0], H[1, 0], H[2, 0]]) + ti.Vector([H[0, 1], H[1, 1], H[2, 1]])
+          + ti.Vector([H[0, 2], H[1, 2], H[2, 2]]))
+    if corner > 0:
+        f = ti.Vector([H[0, corner - 1], H[1, corner - 1], H[2, corner - 1]])
+    return f
+
+
+@ti.func
+def store_element_forces(x: ti.template(), tets: ti.template(), rest_inverse: ti.template(),
+                         rest_volume: ti.template(), H: ti.template(), material: ti.template(),
+                         mu: float, lam: float):
+    """H_e of every tetrahedron: P evaluated once per element (its own slot: no race)."""
+    for e in range(tets.shape[0]):
+        F = deformation_gradient(x, tets[e], rest_inverse[e])
+        H[e] = element_forces(piola_stress(F, material, mu, lam), rest_inverse[e], rest_volume[e])
+
+
+@ti.func
+def vertex_force(H: ti.template(), adjacency_start: ti.template(), adjacency: ti.template(), i):
     """f_i = Σ over the tetrahedra e at vertex i (corner c) of f_c(e), in the sorted order of
     ``adjacency`` (codes e·4 + c): the same sum on any number of threads."""
     f = ti.Vector([0.0, 0.0, 0.0])
     for k in range(adjacency_start[i], adjacency_start[i + 1]):
-        e, c = adjacency[k] // 4, adjacency[k] % 4
-        F = deformation_gradient(x, tets[e], rest_inverse[e])
-        f += corner_force(piola_stress(F, material, mu, lam), rest_inverse[e], rest_volume[e], c)
+        f += corner_force(H[adjacency[k] // 4], adjacency[k] % 4)
     return f
 
 
@@ -136,7 +153,7 @@ def symplectic_euler_step(x, v, f, m: float, dt: float, gravity: float, damping:
 @ti.kernel
 def symplectic_substep(x: ti.types.ndarray(), v: ti.types.ndarray(), x_next: ti.types.ndarray(),
                        v_next: ti.types.ndarray(), rest: ti.types.ndarray(), tets: ti.types.ndarray(),
-                       rest_inverse: ti.types.ndarray(), rest_volume: ti.types.ndarray(),
+                       rest_inverse: ti.types.ndarray(), rest_volume: ti.types.ndarray(), H: ti.types.ndarray(),
                        adjacency_start: ti.types.ndarray(), adjacency: ti.types.ndarray(),
                        mass: ti.types.ndarray(), pinned: ti.types.ndarray(),
                        material: ti.template(), ground: ti.template(), obstacle: ti.template(),
@@ -145,8 +162,10 @@ def symplectic_substep(x: ti.types.ndarray(), v: ti.types.ndarray(), x_next: ti.
                        obstacle_radius: float, plate_y: float, plate_vy: float, twist_angle: float,
                        twist_rate: float, axis_y: float, axis_z: float,
                        drag_index: int, drag_x: float, drag_y: float, drag_z: float):
-    """(x, v) → (x_next, v_next): the forces read the old positions only (Jacobi style)."""
-    for i in x:
+    """(x, v) → (x_next, v_next): the forces read the old positions only (Jacobi style); the
+    elements' forces first, then each vertex gathers its own."""
+    store_element_forces(x, tets, rest_inverse, rest_volume, H, material, mu, lam)
+    for i in range(x.shape[0]):
         xi, vi = x[i], v[i]
         if i == drag_index:
             target = ti.Vector([drag_x, drag_y, drag_z])
@@ -155,7 +174,7 @@ def symplectic_substep(x: ti.types.ndarray(), v: ti.types.ndarray(), x_next: ti.
             target = held_position(rest[i], pinned[i], twist_angle, axis_y, axis_z)
             xi, vi = target, (target - xi) / dt
         else:
-            f = vertex_force(x, tets, rest_inverse, rest_volume, adjacency_start, adjacency, i, material, mu, lam)
+            f = vertex_force(H, adjacency_start, adjacency, i)
             xi, vi = symplectic_euler_step(xi, vi, f, mass[i], dt, gravity, damping)
             xi, vi = contacts(xi, vi, ground, obstacle, plate, friction,
                               ti.Vector([obstacle_x, obstacle_y, obstacle_z]), obstacle_radius, plate_y, plate_vy)
@@ -164,12 +183,13 @@ def symplectic_substep(x: ti.types.ndarray(), v: ti.types.ndarray(), x_next: ti.
 
 @ti.kernel
 def elastic_forces(x: ti.types.ndarray(), tets: ti.types.ndarray(), rest_inverse: ti.types.ndarray(),
-                   rest_volume: ti.types.ndarray(), adjacency_start: ti.types.ndarray(),
+                   rest_volume: ti.types.ndarray(), H: ti.types.ndarray(), adjacency_start: ti.types.ndarray(),
                    adjacency: ti.types.ndarray(), out: ti.types.ndarray(), material: ti.template(),
                    mu: float, lam: float):
     """The elastic force on every vertex (what the integrator uses), for tests and plots."""
-    for i in x:
-        out[i] = vertex_force(x, tets, rest_inverse, rest_volume, adjacency_start, adjacency, i, material, mu, lam)
+    store_element_forces(x, tets, rest_inverse, rest_volume, H, material, mu, lam)
+    for i in range(x.shape[0]):
+        out[i] = vertex_force(H, adjacency_start, adjacency, i)
 
 
 @ti.kernel
@@ -178,11 +198,11 @@ def measure_terms(x: ti.types.ndarray(), v: ti.types.ndarray(), tets: ti.types.n
                   element_terms: ti.types.ndarray(), vertex_terms: ti.types.ndarray(),
                   material: ti.template(), mu: float, lam: float, gravity: float):
     """Per tetrahedron: V Ψ(F) and the signed volume V det F; per vertex: E_k and E_p."""
-    for e in tets:
+    for e in range(tets.shape[0]):
         F = deformation_gradient(x, tets[e], rest_inverse[e])
         element_terms[e, 0] = rest_volume[e] * energy_density(F, material, mu, lam)
         element_terms[e, 1] = rest_volume[e] * F.determinant()
-    for i in x:
+    for i in range(x.shape[0]):
         vertex_terms[i, 0] = kinetic_energy(mass[i], v[i])
         vertex_terms[i, 1] = potential_energy(mass[i], x[i], gravity)
 
@@ -374,6 +394,7 @@ class Fem3d(sandbox.Scene):
         self.x_next, self.v_next = self.array("x_next", n, "vec3"), self.array("v_next", n, "vec3")
         self.tet = self.array("tets", t, "ivec4")
         self.rest_inverse, self.rest_volume = self.array("rest_inverse", t, "mat3"), self.array("rest_volume", t)
+        self.H = self.array("element_forces", t, "mat3")  # −V P D_m⁻ᵀ of each tetrahedron, per substep
         self.mass, self.pinned = self.array("mass", n), self.array("pinned", n, "int")
         self.adjacency_start, self.adjacency = self.array("adjacency_start", n + 1, "int"), self.array("adjacency", 4 * t, "int")
         self.element_terms, self.vertex_terms = self.array("element_terms", (t, 2)), self.array("vertex_terms", (n, 2))
@@ -432,7 +453,7 @@ class Fem3d(sandbox.Scene):
         for _ in range(p.substeps):
             plate_y, plate_vy = self.plate_motion(t + p.dt) if p.plate else (0.0, 0.0)
             symplectic_substep(self.x, self.v, self.x_next, self.v_next, self.rest, self.tet, self.rest_inverse,
-                               self.rest_volume, self.adjacency_start, self.adjacency, self.mass, self.pinned,
+                               self.rest_volume, self.H, self.adjacency_start, self.adjacency, self.mass, self.pinned,
                                MATERIALS.index(p.material), p.ground, p.obstacle, p.plate, mu, lam, p.dt,
                                p.gravity, p.damping, p.friction, p.obstacle_x, p.obstacle_y, p.obstacle_z,
                                p.obstacle_radius, plate_y, plate_vy, self.twist_angle(t + p.dt), p.twist_rate,
@@ -474,7 +495,7 @@ class Fem3d(sandbox.Scene):
         mu, lam = lame(self.p.youngs, self.p.poisson)
         if not hasattr(self, "forces"):  # allocated on first use: the integrator does not need it
             self.forces = self.array("forces", len(self.X), "vec3")
-        elastic_forces(self.x, self.tet, self.rest_inverse, self.rest_volume, self.adjacency_start,
+        elastic_forces(self.x, self.tet, self.rest_inverse, self.rest_volume, self.H, self.adjacency_start,
                        self.adjacency, self.forces, MATERIALS.index(self.p.material), mu, lam)
         return self.forces.to_numpy().astype(np.float64)
 
