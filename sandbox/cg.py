@@ -1,13 +1,14 @@
 """A Jacobi-preconditioned conjugate-gradient solver for A x = b, A symmetric positive definite and
-sparse in 2×2 blocks (one block per pair of coupled points): the implicit step of the mass-spring
-and FEM lessons.
+sparse in d×d blocks (one block per pair of coupled points; d = 2 in the plane, 3 in space): the
+implicit step of the mass-spring and FEM lessons.
 
 The lesson describes A as a ``BlockSparseMatrix``: which points couple to which (fixed when the
-scene is built) and, each step, the 2×2 blocks its own kernel writes (a spring's C_s, a triangle's
+scene is built) and, each step, the d×d blocks its own kernel writes (a spring's C_s, a triangle's
 K_ab summed over the triangles two vertices share). The solver owns everything else:
 
     A = BlockSparseMatrix.from_neighbours(start, neighbours, array)   # row i: i, then its neighbours
     cg = ConjugateGradient(n, array)                                  # allocates its work vectors once
+    (dim=3 for both in a 3D lesson: blocks of mat3, unknowns of vec3)
     ... the lesson's kernel writes A.blocks ...
     iterations, residual = cg.solve(A, b, x, tolerance=1e-6, max_iterations=200)
 
@@ -54,46 +55,50 @@ def _default_array(name, shape, dtype):
 
 
 class BlockSparseMatrix:
-    """A sparse 2n × 2n matrix stored as 2×2 blocks, row by row (block compressed sparse rows).
+    """A sparse dn × dn matrix stored as d×d blocks, row by row (block compressed sparse rows).
+    dim: the block size d, 2 or 3.
 
     row_start: (n + 1,) ints; row i's blocks are row_start[i] .. row_start[i + 1] - 1.
     columns: the point each block couples row i to; the FIRST block of every row is its diagonal
       block (columns[row_start[i]] == i), so kernels find it without a search.
-    blocks: an ndarray of mat2, one per entry of ``columns``, written by the lesson's kernels.
+    blocks: an ndarray of mat2 (mat3 for dim=3), one per entry of ``columns``, written by the lesson's kernels.
     array: the allocator, ``array(name, shape, dtype)`` (a scene's ``Scene.array``); None: plain ndarrays.
     """
 
-    def __init__(self, row_start, columns, array=None):
+    def __init__(self, row_start, columns, array=None, dim=2):
         array = array or _default_array
+        if dim not in (2, 3):
+            raise ValueError(f"dim={dim!r}: blocks are 2×2 or 3×3")
         row_start, columns = np.asarray(row_start, dtype=np.int32), np.asarray(columns, dtype=np.int32)
         n = len(row_start) - 1
         if n < 1 or row_start[0] != 0 or row_start[-1] != len(columns) or np.any(np.diff(row_start) < 1):
             raise ValueError("row_start must rise from 0 to len(columns), every row holding at least its diagonal")
         if not np.array_equal(columns[row_start[:-1]], np.arange(n)):
             raise ValueError("the first block of every row must be its diagonal block")
-        self.n, self.nonzeros = n, len(columns)
+        self.n, self.nonzeros, self.dim = n, len(columns), dim
         self.row_start = array("matrix.row_start", n + 1, "int")
         self.columns = array("matrix.columns", self.nonzeros, "int")
-        self.blocks = array("matrix.blocks", self.nonzeros, "mat2")
+        self.blocks = array("matrix.blocks", self.nonzeros, f"mat{dim}")
         self.row_start.from_numpy(row_start)
         self.columns.from_numpy(columns)
 
     @classmethod
-    def from_neighbours(cls, start, neighbours, array=None):
+    def from_neighbours(cls, start, neighbours, array=None, dim=2):
         """The pattern of a graph given as neighbour lists (start (n + 1,), neighbours): row i holds
         i, then neighbours[start[i]:start[i + 1]] in their order, so neighbour entry e of point i is
         block e + i + 1 (``neighbour_block``) and i's diagonal block is start[i] + i (``diagonal_block``)."""
         start, neighbours = np.asarray(start), np.asarray(neighbours)
         n = len(start) - 1
-        return cls(start + np.arange(n + 1), np.insert(neighbours, start[:-1], np.arange(n)), array)
+        return cls(start + np.arange(n + 1), np.insert(neighbours, start[:-1], np.arange(n)), array, dim)
 
     def to_numpy(self):
-        """The dense 2n × 2n matrix (for tests and small cross-checks)."""
+        """The dense dn × dn matrix (for tests and small cross-checks)."""
         start, columns, blocks = self.row_start.to_numpy(), self.columns.to_numpy(), self.blocks.to_numpy()
-        dense = np.zeros((2 * self.n, 2 * self.n))
+        d = self.dim
+        dense = np.zeros((d * self.n, d * self.n))
         for i in range(self.n):
             for k in range(start[i], start[i + 1]):
-                dense[2 * i:2 * i + 2, 2 * columns[k]:2 * columns[k] + 2] += blocks[k]
+                dense[d * i:d * i + d, d * columns[k]:d * columns[k] + d] += blocks[k]
         return dense
 
 
@@ -122,7 +127,10 @@ def row_product(row_start: ti.template(), columns: ti.template(), blocks: ti.tem
 def jacobi(row_start: ti.template(), blocks: ti.template(), r, i):
     """z_i = M⁻¹ r_i, M = diag(A): r_i divided by the diagonal of row i's diagonal block."""
     d = blocks[row_start[i]]
-    return ti.Vector([r[0] / d[0, 0], r[1] / d[1, 1]])
+    z = r * 0.0
+    for k in ti.static(range(r.n)):
+        z[k] = r[k] / d[k, k]
+    return z
 
 
 # -- on the CPU: the whole solve in one serial launch -----------------------------------------------
@@ -254,24 +262,27 @@ def _iterate(row_start: ti.types.ndarray(), blocks: ti.types.ndarray(), x: ti.ty
 
 
 class ConjugateGradient:
-    """Jacobi-preconditioned CG on n unknowns of vec2, with its work vectors allocated once.
+    """Jacobi-preconditioned CG on n unknowns of vec2 (vec3 for dim=3), with its work vectors
+    allocated once.
 
-    n: the number of points (2n scalar unknowns).
+    n: the number of points (dim·n scalar unknowns).
     array: the allocator of the work vectors, ``array(name, shape, dtype)`` (pass a scene's
       ``Scene.array`` so that ``sandbox info`` lists them); None allocates plain ti.ndarrays.
     serial: one serial launch per solve (the CPU's way) or parallel launches per iteration (a
       GPU's); None picks by the runtime's arch.
     """
 
-    def __init__(self, n, array=None, serial=None):
+    def __init__(self, n, array=None, serial=None, dim=2):
         array = array or _default_array
-        self.n = int(n)
+        if dim not in (2, 3):
+            raise ValueError(f"dim={dim!r}: unknowns are vec2 or vec3")
+        self.n, self.dim = int(n), dim
         self.serial = runtime.settings()["actual_arch"] == "cpu" if serial is None else bool(serial)
-        self.r, self.z, self.p, self.q = (array(f"cg.{name}", self.n, "vec2") for name in "rzpq")
+        self.r, self.z, self.p, self.q = (array(f"cg.{name}", self.n, f"vec{dim}") for name in "rzpq")
         if self.serial:
             self._result = np.zeros(2, dtype=np_float())
         else:
-            self.s = array("cg.s", self.n, "vec2")
+            self.s = array("cg.s", self.n, f"vec{dim}")
             self.blocks = max(1, min(BLOCKS, self.n))
             self._sums = np.zeros((self.blocks, 5), dtype=np_float())
             self._scalars = np.zeros((2, 2), dtype=np_float())  # (γ, α) of the last iteration, two slots
@@ -279,8 +290,8 @@ class ConjugateGradient:
     def solve(self, matrix, b, x, tolerance=1e-6, max_iterations=200):
         """Solve A x = b from the guess in ``x``; returns (iterations, relative residual).
 
-        matrix: a BlockSparseMatrix with positive diagonal entries. b, x: ndarrays of n vec2; x is
-        overwritten with the solution.
+        matrix: a BlockSparseMatrix of this solver's dim with positive diagonal entries. b, x:
+        ndarrays of n vec2 (vec3); x is overwritten with the solution.
         """
         if self.serial:
             _solve_serial(matrix.row_start, matrix.columns, matrix.blocks, b, x, self.r, self.z, self.p, self.q,

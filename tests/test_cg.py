@@ -126,3 +126,23 @@ def test_zero_right_hand_side_gives_zero(serial):
     a, _ = spd_system()
     x, iterations, residual = solve(a, np.zeros(2 * N), np.zeros(2 * N), tolerance=1e-8, serial=serial)
     assert iterations == 0 and residual == 0.0 and not x.any()
+
+
+def test_three_by_three_blocks_solve_as_numpy_does(serial):
+    """The same solver on 3×3 blocks and vec3 unknowns (the 3D lessons): a dense SPD system of
+    n = 12 points, every block stored."""
+    n, rng = 12, np.random.default_rng(4)
+    q, _ = np.linalg.qr(rng.normal(size=(3 * n, 3 * n)))
+    a = q @ np.diag(np.geomspace(1.0, 50.0, 3 * n)) @ q.T
+    b = rng.normal(size=3 * n)
+    neighbours = [j for i in range(n) for j in range(n) if j != i]
+    matrix = BlockSparseMatrix.from_neighbours(np.arange(n + 1) * (n - 1), neighbours, dim=3)
+    columns = matrix.columns.to_numpy()
+    matrix.blocks.from_numpy(a.reshape(n, 3, n, 3).transpose(0, 2, 1, 3)[np.repeat(np.arange(n), n), columns])
+    assert np.allclose(matrix.to_numpy(), a)
+    rhs, x = ti.ndarray(dtype=sandbox.vec3, shape=n), ti.ndarray(dtype=sandbox.vec3, shape=n)
+    rhs.from_numpy(b.reshape(n, 3))
+    x.from_numpy(np.zeros((n, 3)))
+    iterations, residual = ConjugateGradient(n, serial=serial, dim=3).solve(matrix, rhs, x, 1e-10, 500)
+    assert residual <= 1e-10 and 0 < iterations < 500
+    assert np.allclose(x.to_numpy().reshape(-1), np.linalg.solve(a, b), atol=1e-8)
