@@ -212,6 +212,29 @@ def test_stability_limit_on_both_sides(factor, stable):
             s.run(frames=25)
 
 
+def test_implicit_euler_is_stable_far_past_the_limit_and_settles_on_the_static_solution():
+    """Implicit Euler at 100× the explicit limit: no blow-up, and (its linearisation exact for the
+    linear material) the beam comes to rest where K u = f says, CG to a tight tolerance."""
+    tiny = dict(SMALL, pin="left", gravity=9.81, youngs=1e5, material="linear", substeps=1)
+    limit = 2.0 / sandbox.load("fem3d", "default", **tiny).omega_max()
+    s = sandbox.load("fem3d", "default", **dict(tiny, integrator="implicit_euler", dt=100 * limit,
+                                               tolerance=1e-10, iterations=1000))
+    assert s.stability_limit() is None
+    rec = s.run(frames=40)
+    mu, lam = lame(s.p.youngs, s.p.poisson)
+    rows, cols, vals = linear_stiffness_triplets(s.tets, s.grads, s.rest_volume_np, mu, lam)
+    N = len(s.X)
+    K = sp.coo_matrix((vals, (rows, cols)), shape=(3 * N, 3 * N)).toarray()
+    free = np.repeat(s.free(), 3)
+    weight = np.zeros((N, 3))
+    weight[:, 1] = -s.mass_np * s.p.gravity
+    u = np.zeros(3 * N)
+    u[free] = np.linalg.solve(-K[free][:, free], weight.reshape(-1)[free])
+    assert np.abs(s.state()["x"] - s.X - u.reshape(N, 3)).max() < 1e-6 * np.abs(u).max()
+    assert rec["energy.total"].max() <= rec["energy.total"][0] + 1e-9 * abs(rec["energy.total"][0])
+    assert 0 < rec["solver.iterations"][1] < 1000
+
+
 def test_stiff_preset_is_stopped_by_the_guard_naming_the_limit():
     s = sandbox.load("fem3d", "stiff", nx=4, ny=1, nz=1, material="neo_hookean")
     with pytest.raises(InstabilityError, match=r"dt·ω_max = [0-9.]+ > 2"):

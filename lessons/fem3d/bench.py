@@ -1,8 +1,8 @@
 """``sandbox bench fem3d``: throughput of symplectic Euler on tetrahedra, per tetrahedron-substep,
 for the jelly cube (neo-Hookean, no SVD) and the cantilever (corotated, one 3×3 SVD per
-tetrahedron and corner)."""
+tetrahedron), and implicit Euler's steps per second at dt = 1/60 s on a jelly of 10,368 tetrahedra."""
 import sandbox
-from sandbox.bench import figure, substeps_per_second
+from sandbox.bench import figure, median_seconds, substeps_per_second
 
 
 def bench(quick=False):
@@ -16,4 +16,20 @@ def bench(quick=False):
         rate = substeps_per_second(scene, substeps=100 if quick else 400, repeats=repeats)
         figures.append(figure(f"symplectic Euler, {label}", rate * tets / 1e6, "M tet-substeps/s",
                               f"{tets:,} tetrahedra, {rate:.4g} substeps/s; target ≥ 3"))
+    for tolerance in (1e-2, 1e-3):
+        # The jelly hanging from one face (no contacts: the step is the solve), at the default E.
+        scene = sandbox.load("fem3d", "default", nx=12, ny=12, nz=12, ground=False, pin="left",
+                             integrator="implicit_euler", dt=1 / 60, substeps=1, tolerance=tolerance)
+        scene.run_unchecked(3)  # compile, and let the warm start settle
+        iterations = []
+
+        def four_steps():
+            for _ in range(4):
+                scene.time += scene.advance()
+                iterations.append(scene.iterations)
+
+        seconds = median_seconds(four_steps, repeats=repeats) / 4
+        figures.append(figure(f"implicit Euler, jelly 12³ cells, dt = 1/60 s, CG tolerance {tolerance:g}",
+                              1 / seconds, "steps/s", f"{len(scene.tets):,} tetrahedra, median "
+                              f"{sorted(iterations)[len(iterations) // 2]} CG iterations per step; target ≥ 30"))
     return figures

@@ -12,8 +12,9 @@ Per tetrahedron (rest positions X, current positions x, corners 0..3):
 
 Each substep evaluates H once per tetrahedron into its own slot, then each vertex gathers its
 corners' forces through a vertex → (tetrahedron, corner) list (no atomic scatter, so a run is
-bit-identical on any number of threads); symplectic Euler integrates them,
-stable for dt·ω_max < 2 with ω_max the mesh's highest frequency (power iteration on M⁻¹K).
+bit-identical on any number of threads). Symplectic Euler integrates them, stable for
+dt·ω_max < 2 with ω_max the mesh's highest frequency (power iteration on M⁻¹K); implicit Euler
+solves one linearised step in 3×3 blocks with the shared conjugate-gradient solver.
 """
 import math
 
@@ -23,12 +24,13 @@ import taichi as ti
 import sandbox
 from sandbox import Param, ParamError
 from sandbox.mechanics import kinetic_energy, potential_energy
+from sandbox.cg import BlockSparseMatrix, ConjugateGradient
 from sandbox.view3d import Camera
 
 from . import mesh as meshes
-from .materials import MATERIALS, energy_density, lame, piola_stress
+from .materials import LINEAR, MATERIALS, energy_density, lame, piola_stress, polar_rotation
 
-INTEGRATORS = ("symplectic_euler",)
+INTEGRATORS = ("symplectic_euler", "implicit_euler")
 PINS = ("none", "left", "ends")
 
 
@@ -90,6 +92,26 @@ def vertex_force(H: ti.template(), adjacency_start: ti.template(), adjacency: ti
     for k in range(adjacency_start[i], adjacency_start[i + 1]):
         f += corner_force(H[adjacency[k] // 4], adjacency[k] % 4)
     return f
+
+
+@ti.func
+def store_element_stiffness(stiffness: ti.template(), e, F, Dm_inv, V: float, material: ti.template(),
+                            mu: float, lam: float):
+    """K_ab = ∂f_a/∂x_b of tetrahedron e, the corotated linear stiffness (stiffness warping,
+    Müller & Gross 2004): K_ab = R K⁰_ab Rᵀ with R the polar rotation of F (I for the linear
+    material) and K⁰ linear elasticity at rest,
+    K⁰_ab = −V (μ (∇N_a·∇N_b) I + μ ∇N_b ⊗ ∇N_a + λ ∇N_a ⊗ ∇N_b).
+    Negative semi-definite for every F, and exact for the linear material and at rest for all."""
+    R = sandbox.mat3([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
+    if ti.static(material != LINEAR):
+        R = polar_rotation(F)
+    I = sandbox.mat3([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
+    for a in range(4):  # (run-time loops: unrolled, the kernel takes minutes to compile)
+        ga = shape_gradient(Dm_inv, a)
+        for b in range(4):
+            gb = shape_gradient(Dm_inv, b)
+            K0 = -V * (mu * ga.dot(gb) * I + mu * gb.outer_product(ga) + lam * ga.outer_product(gb))
+            stiffness[e, a, b] = R @ K0 @ R.transpose()
 
 
 @ti.func
@@ -182,6 +204,69 @@ def symplectic_substep(x: ti.types.ndarray(), v: ti.types.ndarray(), x_next: ti.
 
 
 @ti.kernel
+def implicit_system(x: ti.types.ndarray(), v: ti.types.ndarray(), tets: ti.types.ndarray(),
+                    rest_inverse: ti.types.ndarray(), rest_volume: ti.types.ndarray(), H: ti.types.ndarray(),
+                    stiffness: ti.types.ndarray(), adjacency_start: ti.types.ndarray(),
+                    adjacency: ti.types.ndarray(), corner_blocks: ti.types.ndarray(), mass: ti.types.ndarray(),
+                    pinned: ti.types.ndarray(), row_start: ti.types.ndarray(), blocks: ti.types.ndarray(),
+                    rhs: ti.types.ndarray(), dv: ti.types.ndarray(), material: ti.template(),
+                    mu: float, lam: float, dt: float, gravity: float, damping: float, drag_index: int):
+    """One linearised step of implicit Euler (Baraff & Witkin 1998):
+    (M (1 + c dt) − dt² K) Δv = dt (f + M a_ext(v) + dt K v),  K = ∂f/∂x in 3×3 blocks from each
+    tetrahedron's K_ab (``store_element_stiffness``): row i gathers −dt² K_cb of every tetrahedron
+    at i (corner c) into the block of its vertex b (``corner_blocks``), in the adjacency's order.
+    Held vertices (pinned, dragged) keep Δv = 0: their rows are the identity, the other rows drop
+    their columns."""
+    I = sandbox.mat3([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
+    for e in range(tets.shape[0]):
+        F = deformation_gradient(x, tets[e], rest_inverse[e])
+        H[e] = element_forces(piola_stress(F, material, mu, lam), rest_inverse[e], rest_volume[e])
+        store_element_stiffness(stiffness, e, F, rest_inverse[e], rest_volume[e], material, mu, lam)
+    for i in range(x.shape[0]):
+        for k in range(row_start[i], row_start[i + 1]):
+            blocks[k] = I * 0.0
+        if pinned[i] != 0 or i == drag_index:
+            rhs[i], dv[i] = ti.Vector([0.0, 0.0, 0.0]), ti.Vector([0.0, 0.0, 0.0])
+            blocks[row_start[i]] = I
+        else:
+            kv = ti.Vector([0.0, 0.0, 0.0])
+            for k in range(adjacency_start[i], adjacency_start[i + 1]):
+                e, c = adjacency[k] // 4, adjacency[k] % 4
+                for b in range(4):
+                    j = tets[e][b]
+                    kv += stiffness[e, c, b] @ v[j]
+                    if pinned[j] == 0 and j != drag_index:
+                        slot = corner_blocks[k, b]  # (a plain store: only this row's thread writes it)
+                        blocks[slot] = blocks[slot] - dt * dt * stiffness[e, c, b]
+            blocks[row_start[i]] += mass[i] * (1.0 + damping * dt) * I
+            f = vertex_force(H, adjacency_start, adjacency, i)
+            rhs[i] = dt * (f + mass[i] * external_acceleration(v[i], gravity, damping) + dt * kv)
+
+
+@ti.kernel
+def implicit_finish(x: ti.types.ndarray(), v: ti.types.ndarray(), dv: ti.types.ndarray(), rest: ti.types.ndarray(),
+                    pinned: ti.types.ndarray(), ground: ti.template(), obstacle: ti.template(),
+                    plate: ti.template(), dt: float, friction: float, obstacle_x: float, obstacle_y: float,
+                    obstacle_z: float, obstacle_radius: float, plate_y: float, plate_vy: float,
+                    twist_angle: float, axis_y: float, axis_z: float,
+                    drag_index: int, drag_x: float, drag_y: float, drag_z: float):
+    """v' = v + Δv;  x' = x + dt v'; then the contacts. Held vertices go where they are held."""
+    for i in range(x.shape[0]):
+        xi, vi = x[i], v[i]
+        if i == drag_index or pinned[i] != 0:
+            target = ti.Vector([drag_x, drag_y, drag_z])
+            if i != drag_index:
+                target = held_position(rest[i], pinned[i], twist_angle, axis_y, axis_z)
+            xi, vi = target, (target - xi) / dt
+        else:
+            vi = vi + dv[i]
+            xi = xi + dt * vi
+            xi, vi = contacts(xi, vi, ground, obstacle, plate, friction,
+                              ti.Vector([obstacle_x, obstacle_y, obstacle_z]), obstacle_radius, plate_y, plate_vy)
+        x[i], v[i] = xi, vi
+
+
+@ti.kernel
 def elastic_forces(x: ti.types.ndarray(), tets: ti.types.ndarray(), rest_inverse: ti.types.ndarray(),
                    rest_volume: ti.types.ndarray(), H: ti.types.ndarray(), adjacency_start: ti.types.ndarray(),
                    adjacency: ti.types.ndarray(), out: ti.types.ndarray(), material: ti.template(),
@@ -225,6 +310,27 @@ def vertex_adjacency(n, tets):
     order = np.lexsort((codes, tets.reshape(-1)))
     start = np.searchsorted(tets.reshape(-1)[order], np.arange(n + 1))
     return start.astype(np.int32), codes[order].astype(np.int32)
+
+
+def vertex_neighbours(n, tets):
+    """CSR lists of the vertices that share a tetrahedron with each vertex, sorted: start (n + 1,)
+    and neighbours; the pattern of the implicit step's matrix (sandbox.cg.BlockSparseMatrix)."""
+    edges = tets[:, [0, 1, 0, 2, 0, 3, 1, 2, 1, 3, 2, 3]].reshape(-1, 2)
+    pairs = np.unique(np.concatenate([edges, edges[:, ::-1]]), axis=0)  # sorted by row, then column
+    return np.searchsorted(pairs[:, 0], np.arange(n + 1)).astype(np.int32), pairs[:, 1].astype(np.int32)
+
+
+def corner_blocks(tets, adjacency_start, codes, neighbour_start, neighbours):
+    """For adjacency entry k of vertex i (tetrahedron e, corner c) and each corner b of e: the block
+    of row i, column tets[e, b] in the from_neighbours pattern (its diagonal when b = c)."""
+    n = len(neighbour_start) - 1
+    row = np.repeat(np.arange(n), np.diff(adjacency_start))  # the vertex of each adjacency entry
+    column = tets[codes // 4]  # (4T, 4): the vertices of each entry's tetrahedron
+    keys = np.repeat(np.arange(n), np.diff(neighbour_start)) * n + neighbours  # sorted: rows, then columns
+    entry = np.searchsorted(keys, row[:, None] * n + column)
+    blocks = np.where(column == row[:, None], neighbour_start[row][:, None] + row[:, None],
+                      entry + row[:, None] + 1)
+    return blocks.astype(np.int32)
 
 
 def shape_gradients(Dm_inv):
@@ -284,6 +390,8 @@ class Fem3d(sandbox.Scene):
         Param("integrator", "symplectic_euler", "time integrator", choices=INTEGRATORS),
         Param("dt", 1 / 1200, "seconds per substep", "s", low=0.0, high=10.0, low_open=True),
         Param("substeps", 20, "substeps per frame", low=1, high=100_000),
+        Param("iterations", 200, "implicit: most conjugate-gradient iterations per step", low=1, high=100_000),
+        Param("tolerance", 1e-3, "implicit: CG stops at this relative residual", low=0.0, high=1.0, low_open=True),
         Param("gravity", 9.81, "gravitational acceleration (downward)", "m/s²", low=0.0, high=1000.0,
               interactive=True),
         Param("damping", 1.0, "mass-proportional drag rate c: a = g − c v", "1/s", low=0.0, high=1e4,
@@ -319,7 +427,8 @@ class Fem3d(sandbox.Scene):
         "beam": "a cantilever, pinned at its left end, bending under gravity",
         "twist": "a bar whose ends are turned in opposite directions about its axis",
         "crush": "a cube crushed by a heavy plate until tetrahedra invert, then released: it recovers",
-        "stiff": "the beam with E 1000× higher: symplectic Euler is beyond its limit and the guard stops it",
+        "stiff": "the beam with E 1000× higher: symplectic Euler is beyond its limit and the guard stops it; "
+                 "integrator=implicit_euler is stable",
         "incompressible": "the jelly cube with ν = 0.49: its volume barely changes; linear tetrahedra "
                           "lock (too stiff in bending) as ν → 1/2",
     }
@@ -335,6 +444,7 @@ class Fem3d(sandbox.Scene):
         "elements.inverted": "tetrahedra with negative signed volume",
         "volume.rel_error": "(Σ signed volume − Σ rest volume) / Σ rest volume",
         "tip.deflection": "pin=left: how far the free end's centre has sunk below its rest height (m)",
+        "solver.iterations": "implicit: CG iterations of the last step",
     }
     grab_radius = 0.1
 
@@ -406,6 +516,14 @@ class Fem3d(sandbox.Scene):
         self.pinned.from_numpy(self.pinned_np)
         self.adjacency_start.from_numpy(start)
         self.adjacency.from_numpy(codes)
+        if p.integrator == "implicit_euler":
+            self.stiffness = self.array("stiffness", (t, 4, 4), "mat3")
+            self.rhs, self.dv = self.array("rhs", n, "vec3"), self.array("dv", n, "vec3")
+            neighbour_start, neighbours = vertex_neighbours(n, tets)
+            self.matrix = BlockSparseMatrix.from_neighbours(neighbour_start, neighbours, self.array, dim=3)
+            self.corner_blocks = self.array("corner_blocks", (4 * t, 4), "int")
+            self.corner_blocks.from_numpy(corner_blocks(tets, start, codes, neighbour_start, neighbours))
+            self.solver = ConjugateGradient(n, self.array, dim=3)
         self.tip = self.tip_vertex()
         self._omega_max = None
 
@@ -422,6 +540,9 @@ class Fem3d(sandbox.Scene):
         f = sandbox.runtime.np_float()
         self.x.from_numpy(self.X.astype(f))
         self.v.from_numpy(np.zeros_like(self.X, dtype=f))
+        self.iterations = 0
+        if self.p.integrator == "implicit_euler":
+            self.dv.from_numpy(np.zeros_like(self.X, dtype=f))
 
     def set_param(self, name, value):
         super().set_param(name, value)
@@ -452,15 +573,29 @@ class Fem3d(sandbox.Scene):
         t = self.time
         for _ in range(p.substeps):
             plate_y, plate_vy = self.plate_motion(t + p.dt) if p.plate else (0.0, 0.0)
-            symplectic_substep(self.x, self.v, self.x_next, self.v_next, self.rest, self.tet, self.rest_inverse,
-                               self.rest_volume, self.H, self.adjacency_start, self.adjacency, self.mass, self.pinned,
-                               MATERIALS.index(p.material), p.ground, p.obstacle, p.plate, mu, lam, p.dt,
-                               p.gravity, p.damping, p.friction, p.obstacle_x, p.obstacle_y, p.obstacle_z,
-                               p.obstacle_radius, plate_y, plate_vy, self.twist_angle(t + p.dt), p.twist_rate,
-                               *self.axis, self.drag_index, *(float(c) for c in self.drag_target3()))
-            self.x, self.x_next, self.v, self.v_next = self.x_next, self.x, self.v_next, self.v
+            contact = (p.friction, p.obstacle_x, p.obstacle_y, p.obstacle_z, p.obstacle_radius, plate_y, plate_vy)
+            held = (self.twist_angle(t + p.dt), *self.axis, self.drag_index, *(float(c) for c in self.drag_target3()))
+            if p.integrator == "implicit_euler":
+                self.implicit_step(mu, lam, contact, held)
+            else:
+                symplectic_substep(self.x, self.v, self.x_next, self.v_next, self.rest, self.tet, self.rest_inverse,
+                                   self.rest_volume, self.H, self.adjacency_start, self.adjacency, self.mass,
+                                   self.pinned, MATERIALS.index(p.material), p.ground, p.obstacle, p.plate, mu, lam,
+                                   p.dt, p.gravity, p.damping, *contact, held[0], p.twist_rate, *held[1:])
+                self.x, self.x_next, self.v, self.v_next = self.x_next, self.x, self.v_next, self.v
             t += p.dt
         return p.substeps * p.dt
+
+    def implicit_step(self, mu, lam, contact, held):
+        p = self.p
+        implicit_system(self.x, self.v, self.tet, self.rest_inverse, self.rest_volume, self.H, self.stiffness,
+                        self.adjacency_start, self.adjacency, self.corner_blocks, self.mass, self.pinned,
+                        self.matrix.row_start, self.matrix.blocks, self.rhs, self.dv, MATERIALS.index(p.material),
+                        mu, lam, p.dt, p.gravity, p.damping, self.drag_index)
+        # Warm start from the last step's Δv: in a steady motion it changes little.
+        self.iterations, self.residual = self.solver.solve(self.matrix, self.rhs, self.dv, p.tolerance, p.iterations)
+        implicit_finish(self.x, self.v, self.dv, self.rest, self.pinned, p.ground, p.obstacle, p.plate, p.dt,
+                        *contact, held[0], *held[1:])
 
     def drag_target3(self):
         target = np.zeros(3)
@@ -488,6 +623,8 @@ class Fem3d(sandbox.Scene):
         }
         if self.tip is not None:
             out["tip.deflection"] = float(self.X[self.tip, 1] - self.x.to_numpy()[self.tip, 1])
+        if p.integrator == "implicit_euler":
+            out["solver.iterations"] = float(self.iterations)
         return out
 
     def elastic_forces(self):
@@ -521,6 +658,8 @@ class Fem3d(sandbox.Scene):
         return self._omega_max
 
     def stability_limit(self):
+        if self.p.integrator != "symplectic_euler":
+            return None
         z = self.p.dt * self.omega_max()
         return f"dt·ω_max = {z:.3g} {'>' if z > 2 else '<='} 2 (symplectic Euler needs dt·ω_max < 2)"
 
