@@ -141,7 +141,19 @@ def _sphere_hit(d, oc, r):
 
 
 @ti.func
-def _shade(albedo, n, to_eye, to_light, ambient: float, diffuse: float, specular: float, shininess: float):
+def _power(x, k: int):
+    """x^k for an integer k >= 0 by repeated squaring (a few multiplications, not exp and log)."""
+    result, base, e = x * 0.0 + 1.0, x, k
+    while e > 0:
+        if e & 1:
+            result *= base
+        base *= base
+        e >>= 1
+    return result
+
+
+@ti.func
+def _shade(albedo, n, to_eye, to_light, ambient: float, diffuse: float, specular: float, shininess: int):
     """c = albedo (k_a + k_d max(n·l, 0)) + k_s max(n·h, 0)^s with h = (l + v)/|l + v|: Lambert,
     ambient and a Blinn–Phong highlight; two-sided (n is turned to face the viewer v first)."""
     if n.dot(to_eye) < 0.0:
@@ -150,7 +162,7 @@ def _shade(albedo, n, to_eye, to_light, ambient: float, diffuse: float, specular
     h = (to_light + to_eye).normalized()
     highlight = 0.0
     if lambert > 0.0:
-        highlight = specular * ti.max(n.dot(h), 0.0) ** shininess
+        highlight = specular * _power(ti.max(n.dot(h), 0.0), shininess)
     return ti.math.clamp(albedo * ti.cast(ambient + diffuse * lambert, ti.f32) + ti.cast(highlight, ti.f32),
                          0.0, 1.0)
 
@@ -217,8 +229,8 @@ def _raster_triangles(keys: ti.types.ndarray(), screen: ti.types.ndarray(), tris
         if ti.min(a.z, b.z, c.z) > NEAR and ti.abs(_edge(a, b, c)) > 1e-12:
             x0, x1 = _span(ti.min(a.x, b.x, c.x), ti.max(a.x, b.x, c.x) + 1.0, 0, keys.shape[0])
             y0, y1 = _span(ti.min(a.y, b.y, c.y), ti.max(a.y, b.y, c.y) + 1.0, 0, keys.shape[1])
-            for y in range(y0, y1):
-                for x in range(x0, x1):
+            for x in range(x0, x1):  # y innermost: samples of a column are adjacent in memory
+                for y in range(y0, y1):
                     w = _barycentric(a, b, c, ti.Vector([x + 0.5, y + 0.5, 0.0]))
                     if w.min() >= 0.0:
                         _, z = _perspective_weights(w, a.z, b.z, c.z)
@@ -244,8 +256,8 @@ def _raster_spheres(keys: ti.types.ndarray(), centers: ti.types.ndarray(), radiu
                 lo, hi = ti.min(lo, p), ti.max(hi, p)
             x0, x1 = _span(lo.x, hi.x + 1.0, 0, keys.shape[0])
             y0, y1 = _span(lo.y, hi.y + 1.0, 0, keys.shape[1])
-            for y in range(y0, y1):
-                for x in range(x0, x1):
+            for x in range(x0, x1):  # y innermost: samples of a column are adjacent in memory
+                for y in range(y0, y1):
                     hit = _sphere_hit(_ray(right, up, forward, x + 0.5, y + 0.5, f, cx, cy), oc, r)
                     if hit > NEAR:
                         _keep_nearer(keys, x, y, _depth_key(hit, base + s))
@@ -269,8 +281,8 @@ def _raster_lines(keys: ti.types.ndarray(), screen: ti.types.ndarray(), edges: t
             reach = half_width + 0.5
             x0, x1 = _span(ti.min(a.x, b.x) - reach, ti.max(a.x, b.x) + reach, 0, keys.shape[0])
             y0, y1 = _span(ti.min(a.y, b.y) - reach, ti.max(a.y, b.y) + reach, 0, keys.shape[1])
-            for y in range(y0, y1):
-                for x in range(x0, x1):
+            for x in range(x0, x1):  # y innermost: samples of a column are adjacent in memory
+                for y in range(y0, y1):
                     t, dist = _segment_param(a, b, ti.Vector([x + 0.5, y + 0.5]))
                     if dist <= half_width:
                         z = 1.0 / ((1.0 - t) / a.z + t / b.z)  # 1/z is linear on the screen
@@ -292,8 +304,8 @@ def _shadow_triangles(shadow: ti.types.ndarray(), points: ti.types.ndarray(), tr
         if ti.min(a.z, b.z, c.z) > NEAR and ti.abs(_edge(a, b, c)) > 1e-12:
             x0, x1 = _span(ti.min(a.x, b.x, c.x), ti.max(a.x, b.x, c.x) + 1.0, 0, shadow.shape[0])
             y0, y1 = _span(ti.min(a.y, b.y, c.y), ti.max(a.y, b.y, c.y) + 1.0, 0, shadow.shape[1])
-            for y in range(y0, y1):
-                for x in range(x0, x1):
+            for x in range(x0, x1):  # y innermost: samples of a column are adjacent in memory
+                for y in range(y0, y1):
                     if _barycentric(a, b, c, ti.Vector([x + 0.5, y + 0.5, 0.0])).min() >= 0.0:
                         shadow[x, y] = 1
 
@@ -319,8 +331,8 @@ def _shadow_spheres(shadow: ti.types.ndarray(), centers: ti.types.ndarray(), rad
         if not behind and c.y - r > ground:
             x0, x1 = _span(lo.x, hi.x + 1.0, 0, shadow.shape[0])
             y0, y1 = _span(lo.y, hi.y + 1.0, 0, shadow.shape[1])
-            for y in range(y0, y1):
-                for x in range(x0, x1):
+            for x in range(x0, x1):  # y innermost: samples of a column are adjacent in memory
+                for y in range(y0, y1):
                     d = _ray(right, up, forward, x + 0.5, y + 0.5, f, cx, cy)
                     if d.y < 0.0:
                         g = eye + ((ground - eye.y) / d.y) * d  # the ground under this sample
@@ -363,7 +375,7 @@ def _shade_ground(keys: ti.types.ndarray(), shadow: ti.types.ndarray(), samples:
 def _shade_triangles(keys: ti.types.ndarray(), samples: ti.types.ndarray(), screen: ti.types.ndarray(),
                      tris: ti.types.ndarray(), normals: ti.types.ndarray(), colors: ti.types.ndarray(),
                      cam: ti.types.ndarray(), f: float, cx: float, cy: float, to_light: ti.types.ndarray(),
-                     base: int, ambient: float, diffuse: float, specular: float, shininess: float,
+                     base: int, ambient: float, diffuse: float, specular: float, shininess: int,
                      flat: ti.template()):
     eye, right, up, forward = _basis(cam)
     # flat: ``normals`` holds the points, and each triangle is shaded with its own face normal.
@@ -390,7 +402,7 @@ def _shade_triangles(keys: ti.types.ndarray(), samples: ti.types.ndarray(), scre
 def _shade_spheres(keys: ti.types.ndarray(), samples: ti.types.ndarray(), centers: ti.types.ndarray(),
                    radius: ti.types.ndarray(), colors: ti.types.ndarray(), cam: ti.types.ndarray(),
                    f: float, cx: float, cy: float, to_light: ti.types.ndarray(), base: int,
-                   ambient: float, diffuse: float, specular: float, shininess: float):
+                   ambient: float, diffuse: float, specular: float, shininess: int):
     eye, right, up, forward = _basis(cam)
     l = _vec(to_light, 0)
     for x in range(keys.shape[0]):
@@ -562,7 +574,7 @@ class View3D:
     image as ``Canvas.image``: RGB f32 of shape (width, height), j = 0 the bottom row.
     """
 
-    AMBIENT, DIFFUSE, SPECULAR, SHININESS = 0.35, 0.65, 0.25, 32.0
+    AMBIENT, DIFFUSE, SPECULAR, SHININESS = 0.35, 0.65, 0.25, 32  # the highlight's exponent is an integer
     SHADOW_KEEP = 0.25  # fraction of the direct light that reaches the ground in a shadow
 
     def __init__(self, size, camera, ssaa=2, ground=0.0, light=(-0.45, 1.0, 0.6),

@@ -1,6 +1,6 @@
 """``sandbox bench fem3d``: throughput of symplectic Euler on tetrahedra, per tetrahedron-substep,
 for the jelly cube (neo-Hookean, no SVD) and the cantilever (corotated, one 3×3 SVD per
-tetrahedron), and implicit Euler's steps per second at dt = 1/60 s on a jelly of 10,368 tetrahedra."""
+tetrahedron), and implicit Euler's steps per second at dt = 1/60 s on a jelly of 12³ cells."""
 import sandbox
 from sandbox.bench import figure, median_seconds, substeps_per_second
 
