@@ -11,8 +11,8 @@ of det F moved onto the smallest singular value (Irving, Teran & Fedkiw 2004), s
 rotation even for an inverted element and the corotated energy μ|F − R|² + λ/2 (J − 1)² pushes it
 back. Neo-Hookean's ln J has no value at J <= 0; below J_EXTEND its volume term is continued by its
 second-order Taylor polynomial, an energy defined past J = 0 (the 2D lesson's choice). Linear
-elasticity is not rotation invariant and StVK's energy vanishes for a reflection, so neither
-recovers from an inversion.
+elasticity is not rotation invariant, and StVK's energy vanishes for a reflection and fades as an
+element flattens: neither is built to undo an inversion.
 """
 import taichi as ti
 
