@@ -10,7 +10,7 @@ compile and fields are allocated only then), so importing a lesson does not fix 
 import taichi as ti
 
 _made = {}
-_shapes = {"vec2": (2,), "vec3": (3,), "vec4": (4,), "mat2": (2, 2), "ivec2": (2,)}
+_shapes = {"vec2": (2,), "vec3": (3,), "vec4": (4,), "mat2": (2, 2), "mat3": (3, 3), "ivec2": (2,)}
 
 
 def _make(name, fp):
@@ -20,7 +20,7 @@ def _make(name, fp):
 
 
 def get(name):
-    """The type called ``name`` (vec2, vec3, vec4, mat2 or ivec2) for this process's precision
+    """The type called ``name`` (vec2, vec3, vec4, mat2, mat3 or ivec2) for this process's precision
     (before ``sandbox.init``: provisionally f32, settled by it)."""
     from .runtime import settings
     if name not in _made:
