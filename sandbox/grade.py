@@ -16,7 +16,6 @@ after every check, atomically, so that a run killed from outside still leaves va
 unrun checks say so; the last write comes after every process of the submission is killed.
 """
 import ast
-import csv  # noqa: F401  (grade_folder's CSV goes through recording.write_csv_atomic)
 import ctypes
 import json
 import math

@@ -7,6 +7,8 @@ from helpers import (assert_full_marks, assert_judged_as_theory_predicts, assert
                      feedback, grade_lab, lost_unit_feedback)
 from lessons.ragdoll.stability import cases
 
+pytestmark = pytest.mark.xdist_group("ragdoll_lab")  # one worker grades the submissions, once
+
 BROKEN = {  # submission: (the checks it loses, a symptom its feedback names)
     "missing_dt2": ({"verlet_step", "scene: free fall follows the parabola",
                      "scene: friction stops a slide after v²/(2 μ g)",
