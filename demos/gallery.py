@@ -86,15 +86,15 @@ def write_index(out, sections, size):
 def render_strided(scene, path, frames, size, stride, fps):
     """Run ``scene`` for ``frames`` frames and write every ``stride``-th one into the GIF at
     ``path`` (written whole or not at all, as :func:`sandbox.render`)."""
-    from sandbox.canvas import Canvas
     from sandbox.gif import GifWriter
-    canvas = Canvas(size, scene.view)
+    from sandbox.render import canvas_for
+    canvas, draw = canvas_for(scene, size)
     with GifWriter(path, fps=fps) as gif:
         for i in range(frames):
             scene.step()
             if i % stride == stride - 1:
                 canvas.clear()
-                scene.draw(canvas)
+                draw(canvas)
                 gif.append(canvas.to_numpy())
 
 

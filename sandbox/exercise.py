@@ -104,8 +104,12 @@ def map_function(func, inputs, out_shapes=((),)):
 
 def _map_function(func, inputs, out_shapes):
     n = len(inputs[0])
-    args = [_to_taichi(x) for x in inputs]
-    outs = [_empty_like_shape(n, shape) for shape in out_shapes]
+    # The fields live in an SNode tree of their own, destroyed afterwards: a process has room for
+    # a few hundred trees, and a grader evaluates functions many times over.
+    builder = ti.FieldsBuilder()
+    args = [_to_taichi(x, builder) for x in inputs]
+    outs = [_empty_like_shape(n, shape, builder) for shape in out_shapes]
+    tree = builder.finalize()
     single = len(out_shapes) == 1
 
     @ti.kernel
@@ -118,21 +122,27 @@ def _map_function(func, inputs, out_shapes):
                 for k in ti.static(range(len(outs))):
                     outs[k][i] = values[k]
 
-    evaluate()
-    return [out.to_numpy().astype(np.float64) for out in outs]
+    try:
+        for arg, x in zip(args, inputs):
+            arg.from_numpy(np.asarray(x).astype(np.float64 if ti.lang.impl.current_cfg().default_fp == ti.f64
+                                                else np.float32))
+        evaluate()
+        return [out.to_numpy().astype(np.float64) for out in outs]
+    finally:
+        tree.destroy()
 
 
-def _to_taichi(x):
+def _to_taichi(x, builder):
+    """A field of ``x``'s shape (one value, vector or matrix per row), placed by ``builder``."""
     x = np.asarray(x)
-    field = ti.field(float, len(x)) if x.ndim == 1 else (
-        ti.Vector.field(x.shape[1], float, len(x)) if x.ndim == 2 else ti.Matrix.field(x.shape[1], x.shape[2], float, len(x)))
-    field.from_numpy(x.astype(np.float64 if ti.lang.impl.current_cfg().default_fp == ti.f64 else np.float32))
+    return _empty_like_shape(len(x), x.shape[1:], builder)
+
+
+def _empty_like_shape(n, shape, builder):
+    field = ti.field(float) if len(shape) == 0 else (
+        ti.Vector.field(shape[0], float) if len(shape) == 1 else ti.Matrix.field(shape[0], shape[1], float))
+    builder.dense(ti.i, n).place(field)
     return field
-
-
-def _empty_like_shape(n, shape):
-    return ti.field(float, n) if len(shape) == 0 else (
-        ti.Vector.field(shape[0], float, n) if len(shape) == 1 else ti.Matrix.field(shape[0], shape[1], float, n))
 
 
 def compare(name, got, want, rtol=1e-9, atol=1e-12, *, mistakes=()):

@@ -27,6 +27,16 @@ def check_metrics_path(path):
     return check_output_file(path, "metrics CSV", (".csv",))
 
 
+def canvas_for(scene, size):
+    """The off-screen image ``scene`` is drawn into, ``size`` pixels wide, and the method that draws
+    it: a 2D canvas of the lesson's ``view``, or a 3D view through a copy of its camera."""
+    if scene.camera is not None:  # a 3D lesson
+        from .view3d import View3D
+        return View3D(size, scene.camera.copy(), ground=scene.ground_y), scene.draw3d
+    from .canvas import Canvas
+    return Canvas(size, scene.view), scene.draw
+
+
 def render(scene, path, frames=120, size=512, fps=30, metrics=None, progress=None):
     """Run ``scene`` for ``frames`` frames, drawing each into the GIF at ``path``.
 
@@ -38,7 +48,6 @@ def render(scene, path, frames=120, size=512, fps=30, metrics=None, progress=Non
     path (Jupyter shows the GIF inline).
     """
     from .atomic import Staged
-    from .canvas import Canvas
     from .gif import GifWriter, check_writable
     from .recording import Recording
 
@@ -46,11 +55,7 @@ def render(scene, path, frames=120, size=512, fps=30, metrics=None, progress=Non
     path = check_writable(path)
     if metrics is not None:
         metrics = check_metrics_path(metrics)
-    if scene.camera is not None:  # a 3D lesson
-        from .view3d import View3D
-        canvas, draw = View3D(size, scene.camera.copy(), ground=scene.ground_y), scene.draw3d
-    else:
-        canvas, draw = Canvas(size, scene.view), scene.draw
+    canvas, draw = canvas_for(scene, size)
     rec = Recording(scene.lesson, scene.preset)
     rec.append(scene.frame, scene.metrics())
     with GifWriter(path, fps=fps) as gif, Staged() as out:

@@ -64,11 +64,13 @@ def test_linked_functions_are_defined_where_the_link_points(readme):
 
 @pytest.mark.parametrize("lesson", LESSONS)
 def test_each_lesson_shows_its_gifs_and_study(lesson):
+    """Its preset GIFs, and its study plot where it has a study."""
     shown = {os.path.relpath(resolve(f"lessons/{lesson}/README.md", t), ROOT)
              for t in images(f"lessons/{lesson}/README.md")}
     gifs = [p for p in shown if p.startswith(f"docs/{lesson}/") and p.endswith(".gif")]
     assert gifs, f"lessons/{lesson}/README.md shows none of its preset GIFs under docs/{lesson}/"
-    assert f"docs/{lesson}/study.png" in shown, f"lessons/{lesson}/README.md does not show its study plot"
+    if os.path.exists(os.path.join(ROOT, "lessons", lesson, "study.py")):
+        assert f"docs/{lesson}/study.png" in shown, f"lessons/{lesson}/README.md does not show its study plot"
 
 
 def test_the_pictures_stay_under_budget():

@@ -60,11 +60,18 @@ def _clusters(seed=3):
     return dict(x=x, x0=x0, m=m, shares=shares, members=members, first=first, count=count, groups=groups)
 
 
-def _field(values, dtype=float):
+def _field(builder, values, dtype=float):
+    """A field holding ``values`` (one value or vector per row), placed by ``builder``; filled by
+    :func:`_fill` once the builder's tree is finalized."""
     values = np.asarray(values)
-    f = ti.field(dtype, len(values)) if values.ndim == 1 else ti.Vector.field(values.shape[1], dtype, len(values))
-    f.from_numpy(values.astype(np.int32 if dtype is ti.i32 else np.float64 if _f64() else np.float32))
-    return f
+    f = ti.field(dtype) if values.ndim == 1 else ti.Vector.field(values.shape[1], dtype)
+    builder.dense(ti.i, len(values)).place(f)
+    return f, values
+
+
+def _fill(field, values):
+    field.from_numpy(values.astype(np.int32 if field.dtype == ti.i32 else np.float64 if _f64() else np.float32))
+    return field
 
 
 def _f64():
@@ -73,25 +80,36 @@ def _f64():
 
 def _per_cluster(func, d, out_shape, centres=None):
     """Evaluate a cluster function (centre_of_mass or moment_matrix) on every cluster of ``d``;
-    ``centres`` = (x_cm, rest_cm) per cluster for moment_matrix."""
+    ``centres`` = (x_cm, rest_cm) per cluster for moment_matrix. The fields live in an SNode tree
+    of their own, destroyed afterwards (a process has room for a few hundred trees)."""
     nc = len(d["first"])
-    first, count = _field(d["first"], ti.i32), _field(d["count"], ti.i32)
-    members, shares = _field(d["members"], ti.i32), _field(d["shares"], ti.i32)
-    m, x, x0 = _field(d["m"]), _field(d["x"]), _field(d["x0"])
-    out = ti.Vector.field(2, float, nc) if out_shape == (2,) else ti.Matrix.field(2, 2, float, nc)
     with_centres = centres is not None
-    x_cm, rest_cm = (_field(centres[0]), _field(centres[1])) if with_centres else (x, x0)
+    builder = ti.FieldsBuilder()
+    made = [_field(builder, d["first"], ti.i32), _field(builder, d["count"], ti.i32),
+            _field(builder, d["members"], ti.i32), _field(builder, d["shares"], ti.i32),
+            _field(builder, d["m"]), _field(builder, d["x"]), _field(builder, d["x0"])]
+    if with_centres:
+        made += [_field(builder, centres[0]), _field(builder, centres[1])]
+    out = ti.Vector.field(2, float) if out_shape == (2,) else ti.Matrix.field(2, 2, float)
+    builder.dense(ti.i, nc).place(out)
+    tree = builder.finalize()
+    try:
+        fields = [_fill(f, values) for f, values in made]
+        first, count, members, shares, m, x, x0 = fields[:7]
+        x_cm, rest_cm = (fields[7], fields[8]) if with_centres else (x, x0)
 
-    @ti.kernel
-    def evaluate():
-        for c in range(nc):
-            if ti.static(with_centres):
-                out[c] = func(first[c], count[c], members, m, shares, x, x_cm[c], x0, rest_cm[c])
-            else:
-                out[c] = func(first[c], count[c], members, m, shares, x)
+        @ti.kernel
+        def evaluate():
+            for c in range(nc):
+                if ti.static(with_centres):
+                    out[c] = func(first[c], count[c], members, m, shares, x, x_cm[c], x0, rest_cm[c])
+                else:
+                    out[c] = func(first[c], count[c], members, m, shares, x)
 
-    evaluate()
-    return out.to_numpy().astype(np.float64)
+        evaluate()
+        return out.to_numpy().astype(np.float64)
+    finally:
+        tree.destroy()
 
 
 def _weighted(d, values, weights):
