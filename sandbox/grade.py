@@ -29,6 +29,7 @@ import tempfile
 import threading
 import time
 
+from .atomic import write_text
 from .errors import ParamError
 
 MAX_OUTPUT = 4000  # characters of feedback kept per check: students' prints can be huge
@@ -544,7 +545,7 @@ def grade_folder(lesson, folder, out_dir, timeout=DEFAULT_TIMEOUT, stream=sys.st
 
 
 def _write_json(path, data):
-    """Atomically: a temporary file beside it, then a rename; whatever stands at ``path`` (a
+    """Atomically (sandbox.atomic: a temporary file beside it, then a rename); whatever stands at ``path`` (a
     folder, a link the submission put there) is replaced."""
     path = os.path.abspath(path)
     folder = os.path.dirname(path)
@@ -555,10 +556,7 @@ def _write_json(path, data):
         pass  # os.replace overwrites a file or a link itself
     elif os.path.isdir(path):
         shutil.rmtree(path)
-    fd, tmp = tempfile.mkstemp(prefix=".tmp-", suffix=".json", dir=folder)
-    with os.fdopen(fd, "w") as f:
-        json.dump(data, f, indent=2)
-    os.replace(tmp, path)
+    write_text(path, json.dumps(data, indent=2))  # a temporary file and a rename, the user's umask
 
 
 if __name__ == "__main__" and len(sys.argv) >= 6 and sys.argv[1] == "worker":
