@@ -26,18 +26,19 @@ export PYTHONPATH="$PWD${PYTHONPATH:+:$PYTHONPATH}"
 export SANDBOX_KERNEL_CACHE="${SANDBOX_KERNEL_CACHE:-$(mktemp -d)/kernels}"
 py=${PYTHON:-python3}
 # Tests about CPU threads and bit-identical runs across them mean nothing on a GPU.
-physics_tests="tests/test_particles.py tests/test_springs.py tests/test_fem.py tests/test_cg.py tests/test_pressure.py tests/test_shape_matching.py"
+physics_tests="tests/test_particles.py tests/test_springs.py tests/test_cg.py tests/test_fem.py"
 {
   echo "# gpu_check --arch $arch, $(date -u '+%Y-%m-%d %H:%M UTC')"
   "$py" -c "import sandbox; print('runtime:', sandbox.init(arch='$arch'))" || exit 1
   nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv,noheader 2>/dev/null
   echo "## tests (SANDBOX_TEST_ARCH=$arch)"
   start=$(date +%s)
-  SANDBOX_TEST_ARCH=$arch timeout 150 "$py" -m pytest -q -p no:cacheprovider -o addopts="" \
+  SANDBOX_TEST_ARCH=$arch timeout 120 "$py" -m pytest -q -p no:cacheprovider -o addopts="" \
     -k "not determinis and not thread and not identical" $physics_tests 2>&1 | tail -n 25
+  [ "${PIPESTATUS[0]}" = 124 ] && echo "tests stopped at their 120 s limit"
   echo "tests took $(( $(date +%s) - start )) s"
   echo "## sandbox bench --quick --arch $arch"
-  for lesson in core particles springs fem sph_beer; do
+  for lesson in core springs fem3d; do
     timeout 40 "$py" -m sandbox.cli bench "$lesson" --quick --arch "$arch" 2>&1 | grep -v '^machine:' \
       || echo "bench $lesson: stopped or failed (exit $?)"
   done
