@@ -10,6 +10,7 @@ compile and fields are allocated only then), so importing a lesson does not fix 
 import taichi as ti
 
 _made = {}
+_packs = []  # (pack, members) of every argpack made, to settle with the vectors
 _shapes = {"vec2": (2,), "vec3": (3,), "vec4": (4,), "mat2": (2, 2), "mat3": (3, 3), "ivec2": (2,)}
 
 
@@ -29,8 +30,27 @@ def get(name):
     return _made[name]
 
 
+def _resolved(members, fp):
+    """The members with ``float`` as the scalar fp (ti.types.ndarray() members left as they are)."""
+    return {name: fp if kind is float else kind for name, kind in members.items()}
+
+
+def argpack(**members):
+    """A ``ti.types.argpack`` of ndarrays (``ti.types.ndarray()``) and scalars, ``float`` members
+    following the runtime's precision as vec2 & co. do: a lesson groups a kernel's arrays and
+    coefficients into such packs when it is imported, which may be before ``sandbox.init``. Each
+    member still counts towards Taichi's cap on a kernel's arguments."""
+    from .runtime import settings
+    held = settings()
+    pack = ti.types.argpack(**_resolved(members, ti.f64 if held and held["precision"] == "f64" else ti.f32))
+    _packs.append((pack, members))
+    return pack
+
+
 def settle(fp):
     """Remake every type made so far for the scalar ``fp`` (ti.f32 or ti.f64), in place, so that
     the modules holding them see the runtime's precision. Called once, when the runtime starts."""
     for name, made in _made.items():
         made.__dict__.update(_make(name, fp).__dict__)
+    for pack, members in _packs:
+        pack.__dict__.update(ti.types.argpack(**_resolved(members, fp)).__dict__)

@@ -1,6 +1,6 @@
 """Lab exercises for the shape_matching lesson: write these five functions.
 
-Each has the signature of the lesson's own function in ``lessons/shape_matching/scene.py``; keep
+Each has the signature of the lesson's own function in ``lessons/shape_matching/formulas.py``; keep
 the ``@ti.func`` decorators and return what the docstrings say. Together they are one step of
 Müller et al.'s meshless deformations: per cluster the centre of mass and A_pq, the rotation R
 that best maps the rest shape onto the points, the goals g = R q + x_cm, and the pull of every

@@ -14,13 +14,13 @@ from sandbox.exercise import Check, Exercise, advance, compare, map_function
 from sandbox.submission import load_with
 from sandbox.tape import observe
 
-from . import scene as lesson
+from . import matching as lesson
 
 # The lesson's own functions, kept before any submission is installed in their place.
 REFERENCE = {name: getattr(lesson, name) for name in
              ("centre_of_mass", "moment_matrix", "optimal_rotation", "goal_position", "goal_pull_velocity")}
 
-EXERCISES = [Exercise(name, "lessons.shape_matching.scene") for name in REFERENCE]
+EXERCISES = [Exercise(name, "lessons.shape_matching.matching") for name in REFERENCE]
 
 #: No gravity, boundaries, contacts or damping: the shape-matching update alone.
 FREE = dict(gravity=0.0, ground=False, walls=False, collisions=False, damping=0.0, body_size=0.3,
