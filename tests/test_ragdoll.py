@@ -8,7 +8,7 @@ import taichi as ti
 
 import sandbox
 from lessons.ragdoll import model
-from lessons.ragdoll import scene as ragdoll
+from lessons.ragdoll import formulas
 from helpers import digest_of, run_cli, state_digest
 
 vec2 = sandbox.vec2
@@ -16,7 +16,7 @@ vec2 = sandbox.vec2
 
 @ti.kernel
 def project_stick(x: ti.types.ndarray(), w: ti.types.ndarray(), d_min: float, d_max: float):
-    dx1, dx2 = ragdoll.stick_correction(x[0], x[1], w[0], w[1], d_min, d_max)
+    dx1, dx2 = formulas.stick_correction(x[0], x[1], w[0], w[1], d_min, d_max)
     x[0] += dx1
     x[1] += dx2
 
@@ -24,8 +24,8 @@ def project_stick(x: ti.types.ndarray(), w: ti.types.ndarray(), d_min: float, d_
 @ti.kernel
 def project_angle(x: ti.types.ndarray(), w: ti.types.ndarray(), theta_min: float, theta_max: float,
                   cone: ti.types.ndarray()):
-    dxi, dxj, dxk = ragdoll.angle_correction(x[0], x[1], x[2], w[0], w[1], w[2], theta_min, theta_max,
-                                             ragdoll.vec3(cone[0], cone[1], cone[2]))
+    dxi, dxj, dxk = formulas.angle_correction(x[0], x[1], x[2], w[0], w[1], w[2], theta_min, theta_max,
+                                             formulas.vec3(cone[0], cone[1], cone[2]))
     x[0] += dxi
     x[1] += dxj
     x[2] += dxk
@@ -33,15 +33,15 @@ def project_angle(x: ti.types.ndarray(), w: ti.types.ndarray(), theta_min: float
 
 @ti.kernel
 def project_contact(x: ti.types.ndarray(), w: ti.types.ndarray(), reach: float):
-    dx0 = ragdoll.contact_correction(x[0], x[1], w[0], w[1], reach)     # each end computes its own half
-    dx1 = ragdoll.contact_correction(x[1], x[0], w[1], w[0], reach)
+    dx0 = formulas.contact_correction(x[0], x[1], w[0], w[1], reach)     # each end computes its own half
+    dx1 = formulas.contact_correction(x[1], x[0], w[1], w[0], reach)
     x[0] += dx0
     x[1] += dx1
 
 
 @ti.kernel
 def angle_of(x: ti.types.ndarray()) -> float:
-    return ragdoll.chain_angle(x[0], x[1], x[2])
+    return formulas.chain_angle(x[0], x[1], x[2])
 
 
 def vec_array(values):
@@ -458,10 +458,10 @@ def test_contact_projections_keep_the_momentum_of_two_free_colliding_bodies():
 
 def test_contacts_are_off_for_one_body_and_when_switched_off():
     names = lambda scene: {f["name"] for f in scene.fields}                         # noqa: E731
-    assert {"bucket_start", "partners", "contact_delta"} <= names(sandbox.load("ragdoll", "crowd", ragdolls=4))
+    assert {"cell_start", "partners", "contact_delta"} <= names(sandbox.load("ragdoll", "crowd", ragdolls=4))
     for scene in (sandbox.load("ragdoll", "default"),
                   sandbox.load("ragdoll", "crowd", ragdolls=4, body_contacts=False)):
-        assert not names(scene) & {"body_of", "bucket_start", "partners", "contact_delta"}
+        assert not names(scene) & {"body_of", "cell_start", "partners", "contact_delta"}
         assert "contact.count" not in scene.metrics()
 
 

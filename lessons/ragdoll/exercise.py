@@ -1,6 +1,6 @@
 """Lab exercises for the ragdoll lesson: write these five functions.
 
-Each has the signature of the lesson's own function in ``lessons/ragdoll/scene.py``; keep the
+Each has the signature of the lesson's own function in ``lessons/ragdoll/formulas.py``; keep the
 ``@ti.func`` decorator and return what the docstring says. Check your work with
 
     sandbox grade ragdoll exercise.py            # unit checks, then scene checks
@@ -11,8 +11,8 @@ Write ``float`` and ``vec2`` (below), never ``ti.f32``: the grader runs in f64. 
 import taichi as ti
 
 import sandbox
-from lessons.ragdoll.scene import (  # noqa: F401  (the helpers exercises 3 and 4 may call)
-    angle_in_range, chain_angle, count_candidates, move_to_mean, perp, split_inverse_mass, stick_violated)
+from lessons.ragdoll.solver import (  # noqa: F401  (the helpers exercises 3 and 4 may call)
+    angle_in_range, chain_angle, count_candidates, move_to_mean, perp_ccw, split_inverse_mass, stick_violated)
 from sandbox.exercise import todo
 
 vec2 = sandbox.vec2
@@ -76,7 +76,7 @@ def angle_correction(xi, xj, xk, wi: float, wj: float, wk: float, theta_min: flo
     clockwise to w = xk - xj, in [0, 2π)) in [θ_min, θ_max] by moving all three points:
 
         C = θ - clamp(θ, θ_min, θ_max)
-        g_i = -perp(u) / |u|²,  g_k = perp(w) / |w|²,  g_j = -(g_i + g_k)      (the gradients of θ)
+        g_i = -perp_ccw(u) / |u|²,  g_k = perp_ccw(w) / |w|²,  g_j = -(g_i + g_k)      (the gradients of θ)
         λ = C / (w_i |g_i|² + w_j |g_j|² + w_k |g_k|²),   Δx_p = -λ w_p g_p
 
     Since Σ g_p = 0, Σ m_p Δx_p = 0: the chain's momentum is kept. No correction (three zero

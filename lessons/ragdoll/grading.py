@@ -22,18 +22,18 @@ from sandbox.submission import load_with
 from sandbox.tape import observe
 
 from . import model
-from . import scene as lesson
+from . import solver as lesson
 
 # The lesson's own functions, kept before any submission is installed in their place.
 REFERENCE = {name: getattr(lesson, name) for name in
              ("verlet_step", "stick_correction", "sticks_in_parallel", "angle_correction", "contact_response")}
 SEQUENTIAL = lesson.sticks_in_sequence
 
-EXERCISES = [Exercise(name, "lessons.ragdoll.scene") for name in REFERENCE]
+EXERCISES = [Exercise(name, "lessons.ragdoll.solver") for name in REFERENCE]
 
 
 # -- unit checks: random and degenerate inputs ----------------------------------------------------
-def perp_np(u):
+def perp_ccw_np(u):
     """u rotated by +90°, in NumPy."""
     return np.array([-u[1], u[0]])
 
@@ -102,9 +102,9 @@ def _unit_cases(n=64, seed=5):
     c["depth"][1] = 0.0                                         # touching
     c["friction"][2] = 0.0                                      # no friction
     c["p_prev"][3] = c["p"][3]                                  # at rest
-    c["p_prev"][4] = c["p"][4] - 1e-4 * perp_np(c["normal"][4])  # a small slide: static friction holds
+    c["p_prev"][4] = c["p"][4] - 1e-4 * perp_ccw_np(c["normal"][4])  # a small slide: static friction holds
     c["friction"][4] = 1.0
-    c["p_prev"][5] = c["p"][5] - 0.1 * perp_np(c["normal"][5])   # a long slide: it slides on
+    c["p_prev"][5] = c["p"][5] - 0.1 * perp_ccw_np(c["normal"][5])   # a long slide: it slides on
     c["friction"][5], c["depth"][5] = 0.5, 0.01
     contact = {0: "depth < 0 (no contact)", 1: "depth = 0", 2: "friction = 0", 3: "at rest (p* = p)",
                4: "a small tangential move: static friction stops it", 5: "a long slide: kinetic friction"}

@@ -11,8 +11,8 @@ Per substep (UpdateParticles, UpdateSticks, UpdateForces of the slides):
      constraint after the other (Gauss–Seidel, the variant the lecture warns about).
 
   3. with several bodies (body_contacts): the particles of different bodies push each other
-     apart — a uniform grid, hashed, built each substep; each particle lists its partners by
-     gathering from four cells; ``contact_passes`` Jacobi passes with split masses project
+     apart — sandbox.grid's uniform grid, built each substep; each particle lists its partners
+     from the 3 × 3 cells around it; ``contact_passes`` Jacobi passes with split masses project
      them:                                         contact_correction
      Where bodies close in fast, each substep of the frame is split into parts short enough that
      no pair closes in by more than half the smallest reach in one: contact_parts, rescaled_previous
@@ -20,8 +20,10 @@ Per substep (UpdateParticles, UpdateSticks, UpdateForces of the slides):
 Where bodies do not touch (one body, or body_contacts off) the outermost loop of the kernel runs
 over bodies in parallel and each body does all its substeps inside: one kernel launch per frame.
 Where they do, each substep is a launch: the bodies in parallel, then the grid, the search and
-the contact passes over all particles. Every update is in a fixed order and nothing is scattered
-with atomics — the results are bit-identical for any number of threads.
+the contact passes over all particles. The results are bit-identical for any number of threads.
+
+The lesson's files: formulas.py (the equations), solver.py (the substep's kernels), contacts.py
+(the contacts between bodies), model.py (the bodies' tables) and this scene.
 """
 import math
 
@@ -30,697 +32,16 @@ import taichi as ti
 
 import sandbox
 from sandbox import Param, ParamError
-from sandbox.mechanics import kinetic_energy, potential_energy
 
-from . import model
+from . import contacts, model, solver
 
 vec2 = sandbox.vec2
 vec3 = sandbox.vec3
 
 SOLVERS = ("jacobi", "gauss_seidel")
 BODIES = ("ragdoll", "rope")
-NO_CONTACT = -1.0  # the depth of a contact that does not touch
 
 
-# -- formulas: integration ------------------------------------------------------------------------
-@ti.func
-def verlet_step(x, x_prev, dt: float, gravity: float, damping: float):
-    """Position Verlet with velocity damping: x' = (2 - c) x - (1 - c) x* + a dt², c = damping·dt,
-    a = (0, -g). (The slide's `acceleration*dt` drops a dt: position Verlet needs dt².)"""
-    c = damping * dt
-    return (2.0 - c) * x - (1.0 - c) * x_prev + vec2(0.0, -gravity) * dt * dt
-
-
-@ti.func
-def rescaled_previous(x, x_prev, factor: float):
-    """x* ← x - f (x - x*): the Verlet velocity (x - x*)/dt kept when dt becomes dt/f (f < 1
-    splits a substep into 1/f, f > 1 joins them back)."""
-    return x - factor * (x - x_prev)
-
-
-# -- formulas: constraints ------------------------------------------------------------------------
-@ti.func
-def stick_correction(x1, x2, w1: float, w2: float, d_min: float, d_max: float):
-    """Jakobsen's stick with inverse masses w: d = x2 - x1, L = |d|, L* = clamp(L, d_min, d_max),
-    diff = (L - L*) / (L (w1 + w2)),  Δx1 = +w1 diff d,  Δx2 = -w2 diff d.
-    One projection gives |x2 - x1| = L* exactly, and m1 Δx1 + m2 Δx2 = 0 (the mass-weighted
-    centroid stays). Zero corrections when the distance is inside [d_min, d_max]."""
-    d = x2 - x1
-    length = d.norm()
-    target = ti.math.clamp(length, d_min, d_max)
-    dx1, dx2 = vec2(0.0, 0.0), vec2(0.0, 0.0)
-    if length != target and length > 0.0 and w1 + w2 > 0.0:
-        diff = (length - target) / (length * (w1 + w2))
-        dx1, dx2 = w1 * diff * d, -w2 * diff * d
-    return dx1, dx2
-
-
-@ti.func
-def chain_angle(xi, xj, xk):
-    """θ at j of the chain i–j–k: the counter-clockwise angle from u = xi - xj to w = xk - xj,
-    θ = atan2(u × w, u · w) in [0, 2π); a straight chain has θ = π."""
-    u, w = xi - xj, xk - xj
-    theta = ti.atan2(u.x * w.y - u.y * w.x, u.dot(w))
-    if theta < 0.0:
-        theta += 2.0 * math.pi
-    return theta
-
-
-@ti.func
-def perp(u):
-    """u rotated by +90°: (-u_y, u_x)."""
-    return vec2(-u.y, u.x)
-
-
-@ti.func
-def angle_in_range(u, w, cone):
-    """θ within [θ_min, θ_max] without an atan2: with the range's centre θ_c and half-width h,
-    cos(θ - θ_c) >= cos h, i.e. (u·w) cos θ_c + (u × w) sin θ_c >= cos h |u| |w|.
-    cone = (cos θ_c, sin θ_c, cos h), from model.angle_cone."""
-    return u.dot(w) * cone[0] + (u.x * w.y - u.y * w.x) * cone[1] >= cone[2] * ti.sqrt(u.dot(u) * w.dot(w))
-
-
-@ti.func
-def angle_correction(xi, xj, xk, wi: float, wj: float, wk: float, theta_min: float, theta_max: float,
-                     cone):
-    """Keep θ (chain_angle) in [θ_min, θ_max] by moving all three points:
-    C = θ - clamp(θ, θ_min, θ_max), gradients g_i = -u⊥/|u|², g_k = w⊥/|w|², g_j = -(g_i + g_k),
-    λ = C / Σ w_p |g_p|²,  Δx_p = -λ w_p g_p.
-    Σ g_p = 0, so Σ m_p Δx_p = 0: momentum is preserved, as the lecture asks (and, θ being
-    rotation-invariant, angular momentum too). First order in C: iterations finish the job.
-    Zero corrections when θ is inside the range."""
-    u, w = xi - xj, xk - xj
-    dxi, dxj, dxk = vec2(0.0, 0.0), vec2(0.0, 0.0), vec2(0.0, 0.0)
-    uu, ww = u.dot(u), w.dot(w)
-    if uu > 0.0 and ww > 0.0 and not angle_in_range(u, w, cone):
-        theta = chain_angle(xi, xj, xk)
-        c = theta - ti.math.clamp(theta, theta_min, theta_max)
-        gi = -perp(u) / uu
-        gk = perp(w) / ww
-        gj = -(gi + gk)
-        norm = wi * gi.dot(gi) + wj * gj.dot(gj) + wk * gk.dot(gk)
-        if c != 0.0 and norm > 0.0:
-            lam = c / norm
-            dxi, dxj, dxk = -lam * wi * gi, -lam * wj * gj, -lam * wk * gk
-    return dxi, dxj, dxk
-
-
-# -- formulas: collisions -------------------------------------------------------------------------
-@ti.func
-def half_plane_contact(p, r: float, normal, offset: float):
-    """The solid n·x <= offset, n its outward normal: depth = r - (n·p - offset) of a disc
-    (centre p, radius r)."""
-    return normal, r - (normal.dot(p) - offset)
-
-
-@ti.func
-def step_contact(p, r: float, edge: float, top: float):
-    """One step of the stairs, as the solid quadrant {x <= edge, y <= top} (the steps above it
-    cover its left side). Returns the outward normal and the depth of the disc inside: through the
-    nearer face when the centre is inside, else r - distance to the nearest point of the solid."""
-    normal, depth = vec2(0.0, 1.0), NO_CONTACT
-    if p.x - r >= edge or p.y - r >= top:
-        pass  # clear of its bounding box: the common case, decided without a square root
-    elif p.x <= edge and p.y <= top:
-        if edge - p.x < top - p.y:
-            normal, depth = vec2(1.0, 0.0), edge - p.x + r
-        else:
-            depth = top - p.y + r
-    else:
-        gap = p - vec2(ti.min(p.x, edge), ti.min(p.y, top))
-        dist = gap.norm()
-        depth = r - dist
-        if dist > 0.0:
-            normal = gap / dist
-    return normal, depth
-
-
-@ti.func
-def circle_contact(p, r: float, centre, big_r: float):
-    """A solid disc (centre c, radius R): depth = R + r - |p - c|, normal (p - c)/|p - c|."""
-    gap = p - centre
-    dist = gap.norm()
-    normal = vec2(0.0, 1.0)
-    if dist > 0.0:
-        normal = gap / dist
-    return normal, big_r + r - dist
-
-
-@ti.func
-def contact_response(p, p_prev, normal, depth: float, friction: float):
-    """Projection: p += depth·n. Friction: the tangential displacement of the substep,
-    t = (p - p*) - ((p - p*)·n) n, shrinks by μ·depth, and stops when it is smaller (static
-    friction) — Coulomb's |Δx_t| <= μ |Δx_n| on position corrections."""
-    if depth > 0.0:
-        p += depth * normal
-        moved = p - p_prev
-        t = moved - moved.dot(normal) * normal
-        t_len = t.norm()
-        if t_len <= friction * depth:
-            p -= t
-        else:
-            p -= t * (friction * depth / t_len)
-    return p
-
-
-@ti.func
-def step_range(p, n_steps: int, left: float, step_depth: float):
-    """The steps a disc over x = p.x can touch (step k spans x up to left + (k+1)·depth):
-    k - 1 .. k + 1, clipped to the stairs."""
-    k = ti.math.clamp(int(ti.floor((p.x - left) / step_depth)), 0, n_steps)
-    return ti.max(k - 1, 0), ti.min(k + 2, n_steps)
-
-
-@ti.func
-def collide(p, p_prev, r: float, friction: float, ground: ti.template(), walls: ti.template(),
-            obstacles: ti.template(), circles: ti.template(), half_width: float,
-            n_steps: int, step_depth: float, step_height: float):
-    """Project a particle out of the stairs, the obstacles, the walls and the ground, in that
-    order (the ground last, so nothing ends below it), with friction at each contact."""
-    left = -half_width
-    k0, k1 = step_range(p, n_steps, left, step_depth)
-    for k in range(k0, k1):
-        normal, depth = step_contact(p, r, left + (k + 1) * step_depth, (n_steps - k) * step_height)
-        p = contact_response(p, p_prev, normal, depth, friction)
-    if ti.static(obstacles):
-        for c in range(circles.shape[0]):
-            o = circles[c]
-            normal, depth = circle_contact(p, r, vec2(o[0], o[1]), o[2])
-            p = contact_response(p, p_prev, normal, depth, friction)
-    if ti.static(walls):
-        normal, depth = half_plane_contact(p, r, vec2(1.0, 0.0), -half_width)
-        p = contact_response(p, p_prev, normal, depth, friction)
-        normal, depth = half_plane_contact(p, r, vec2(-1.0, 0.0), -half_width)
-        p = contact_response(p, p_prev, normal, depth, friction)
-    if ti.static(ground):
-        normal, depth = half_plane_contact(p, r, vec2(0.0, 1.0), 0.0)
-        p = contact_response(p, p_prev, normal, depth, friction)
-    return p
-
-
-@ti.func
-def penetration(p, r: float, ground: ti.template(), walls: ti.template(), obstacles: ti.template(),
-                circles: ti.template(), half_width: float, n_steps: int, step_depth: float,
-                step_height: float):
-    """How deep the disc (p, r) is inside the deepest surface, max(0, max depth)."""
-    deepest = 0.0
-    left = -half_width
-    k0, k1 = step_range(p, n_steps, left, step_depth)
-    for k in range(k0, k1):
-        _, depth = step_contact(p, r, left + (k + 1) * step_depth, (n_steps - k) * step_height)
-        deepest = ti.max(deepest, depth)
-    if ti.static(obstacles):
-        for c in range(circles.shape[0]):
-            o = circles[c]
-            _, depth = circle_contact(p, r, vec2(o[0], o[1]), o[2])
-            deepest = ti.max(deepest, depth)
-    if ti.static(walls):
-        deepest = ti.max(deepest, r - (p.x + half_width), r - (half_width - p.x))
-    if ti.static(ground):
-        deepest = ti.max(deepest, r - p.y)
-    return deepest
-
-
-# -- formulas: contacts between bodies -------------------------------------------------------------
-@ti.func
-def contact_correction(xi, xj, wi: float, wj: float, reach: float):
-    """Particle i's half of the contact between discs of different bodies: a stick that only
-    pushes, d_min = reach = s (r_i + r_j), no d_max. With d = x_i - x_j, L = |d|,
-    C = L - reach < 0 (touching),  Δx_i = w_i (reach - L) / (L (w_i + w_j)) d.
-    Particle j computes Δx_j = w_j (reach - L) / (L (w_i + w_j)) (-d) from the same L, so
-    m_i Δx_i + m_j Δx_j = 0 and one projection leaves them exactly reach apart. Zero when they do
-    not touch, when they coincide (no direction) or when both are immovable."""
-    d = xi - xj
-    length = d.norm()
-    dx = vec2(0.0, 0.0)
-    if length < reach and length > 0.0 and wi + wj > 0.0:
-        dx = wi * ((reach - length) / (length * (wi + wj))) * d
-    return dx
-
-
-@ti.func
-def in_contact(xi, xj, reach: float):
-    """Do two discs touch: |x_i - x_j|² < reach² (the test of contact_correction, without the root)."""
-    d = xi - xj
-    return d.dot(d) < reach * reach
-
-
-@ti.func
-def grid_cell(p, cell: float):
-    """Where p sits in the uniform grid of spacing h: its cell c = (⌊p_x / h⌋, ⌊p_y / h⌋) and the
-    lower-left cell of the 2 × 2 block around it, a = (⌊p_x / h - 1/2⌋, ⌊p_y / h - 1/2⌋). The
-    block covers the square p ± h/2, so with h >= 2 · the largest reach every disc that touches
-    the one at p has its centre in one of the block's four cells. Returned as (c_x, c_y, a_x, a_y)."""
-    return ti.Vector([int(ti.floor(p.x / cell)), int(ti.floor(p.y / cell)),
-                      int(ti.floor(p.x / cell - 0.5)), int(ti.floor(p.y / cell - 0.5))], dt=ti.i32)
-
-
-@ti.func
-def cell_bucket(c, mask: int):
-    """Spatial hashing (Teschner et al. 2003): bucket = (c_x · 73856093 xor c_y · 19349663) mod T,
-    T = mask + 1 a power of two, in unsigned arithmetic (wraps, never overflows). The grid needs no
-    bounds; cells that share a bucket are told apart by their coordinates."""
-    h = (ti.cast(c.x, ti.u32) * ti.u32(73856093)) ^ (ti.cast(c.y, ti.u32) * ti.u32(19349663))
-    return ti.cast(h & ti.cast(mask, ti.u32), ti.i32)
-
-
-@ti.func
-def in_block(gi, gj):
-    """Is j's cell in i's 2 × 2 block and i's in j's (g = grid_cell's (c, a)): 0 <= c_j - a_i <= 1
-    and 0 <= c_i - a_j <= 1 on both axes. Both hold for discs that touch where the grid was built;
-    asking both makes the search symmetric — j is i's partner exactly when i is j's."""
-    return (0 <= gj[0] - gi[2] <= 1 and 0 <= gj[1] - gi[3] <= 1 and 0 <= gi[0] - gj[2] <= 1
-            and 0 <= gi[1] - gj[3] <= 1)
-
-
-@ti.func
-def block_buckets(g, mask: int):
-    """The buckets of the four cells of the block a .. a + (1, 1), each bucket once (-1 for a
-    repeat: two cells can hash to the same bucket, whose particles must not be visited twice)."""
-    out = ti.Vector([0] * 4, dt=ti.i32)
-    for k in ti.static(range(4)):
-        out[k] = cell_bucket(ti.Vector([g[2] + k % 2, g[3] + k // 2], dt=ti.i32), mask)
-        for m in ti.static(range(k)):
-            if out[m] == out[k]:
-                out[k] = -1
-    return out
-
-
-# -- formulas: what is measured ----------------------------------------------------------------------
-@ti.func
-def verlet_velocity(x, x_prev, dt: float):
-    """v = (x - x*) / dt: Verlet's implicit velocity."""
-    return (x - x_prev) / dt
-
-
-@ti.func
-def stick_rel_error(x1, x2, rest: float, d_min: float, d_max: float):
-    """|L - clamp(L, d_min, d_max)| / rest: |L - rest| / rest for a rigid stick."""
-    length = (x2 - x1).norm()
-    return ti.abs(length - ti.math.clamp(length, d_min, d_max)) / rest
-
-
-@ti.func
-def angle_violation(xi, xj, xk, theta_min: float, theta_max: float):
-    """|θ - clamp(θ, θ_min, θ_max)|: radians outside the allowed range."""
-    theta = chain_angle(xi, xj, xk)
-    return ti.abs(theta - ti.math.clamp(theta, theta_min, theta_max))
-
-
-# -- the phases of a substep, for the particles, joints and chains of one body ----------------------
-@ti.func
-def inverse_mass(w: ti.template(), i, drag_index):
-    """w_i, or 0 for the particle the mouse holds (the constraints may not move it)."""
-    return 0.0 if i == drag_index else w[i]
-
-
-@ti.func
-def update_particles(x: ti.template(), x_prev: ti.template(), w: ti.template(), p0, p1, dt, gravity,
-                     damping, drag_index, drag_to, steps_left):
-    """UpdateParticles: Verlet for the free particles; the pinned stay, and the one the mouse holds
-    moves along the straight line to the mouse, x += (x_mouse - x) / n with n the substeps left in
-    the frame (this one included): equal steps, the mouse reached at the frame's last substep."""
-    for i in range(p0, p1):
-        x_new = verlet_step(x[i], x_prev[i], dt, gravity, damping)
-        if i == drag_index:
-            x_new = x[i] + (drag_to - x[i]) / steps_left
-        if w[i] == 0.0:
-            x_new = x[i]
-        x_prev[i] = x[i]
-        x[i] = x_new
-
-
-@ti.func
-def sticks_in_sequence(x: ti.template(), w: ti.template(), sticks: ti.template(), limits: ti.template(),
-                       s0, s1, drag_index):
-    """Gauss–Seidel: project the joints one after the other, each seeing the ones before."""
-    for s in range(s0, s1):
-        i, j = sticks[s, 0], sticks[s, 1]
-        dxi, dxj = stick_correction(x[i], x[j], inverse_mass(w, i, drag_index), inverse_mass(w, j, drag_index),
-                                    limits[s, 0], limits[s, 1])
-        x[i], x[j] = x[i] + dxi, x[j] + dxj
-
-
-@ti.func
-def chains_in_sequence(x: ti.template(), w: ti.template(), chains: ti.template(), limits: ti.template(),
-                       c0, c1, drag_index):
-    """Gauss–Seidel for the angle constraints."""
-    for c in range(c0, c1):
-        i, j, k = chains[c, 0], chains[c, 1], chains[c, 2]
-        dxi, dxj, dxk = angle_correction(
-            x[i], x[j], x[k], inverse_mass(w, i, drag_index), inverse_mass(w, j, drag_index),
-            inverse_mass(w, k, drag_index), limits[c, 0], limits[c, 1],
-            vec3(limits[c, 2], limits[c, 3], limits[c, 4]))
-        x[i], x[j], x[k] = x[i] + dxi, x[j] + dxj, x[k] + dxk
-
-
-@ti.func
-def stick_violated(x: ti.template(), sticks: ti.template(), limits: ti.template(), s):
-    """Is joint s outside [d_min, d_max] (the test of stick_correction)?"""
-    length = (x[sticks[s, 1]] - x[sticks[s, 0]]).norm()
-    return length != ti.math.clamp(length, limits[s, 0], limits[s, 1])
-
-
-@ti.func
-def chain_violated(x: ti.template(), chains: ti.template(), limits: ti.template(), c):
-    """Is chain c's angle outside its range (the test of angle_correction)?"""
-    u, w = x[chains[c, 0]] - x[chains[c, 1]], x[chains[c, 2]] - x[chains[c, 1]]
-    return not angle_in_range(u, w, vec3(limits[c, 2], limits[c, 3], limits[c, 4]))
-
-
-@ti.func
-def count_candidates(p0, p1, inc_start: ti.template(), inc: ti.template(), active: ti.template(),
-                     share: ti.template()):
-    """K_i: how many of the constraints that name particle i are violated (propose a candidate)."""
-    for i in range(p0, p1):
-        count = 0
-        for e in range(inc_start[i], inc_start[i + 1]):
-            count += active[inc[e, 0]]
-        share[i] = count
-
-
-@ti.func
-def split_inverse_mass(w: ti.template(), i, drag_index, share: ti.template()):
-    """K_i w_i: each of the K_i constraints that move particle i projects with a K_i-th of its mass
-    (mass splitting), so that the mean of the candidates keeps Σ m x exactly."""
-    return ti.max(share[i], 1) * inverse_mass(w, i, drag_index)
-
-
-@ti.func
-def move_to_mean(x: ti.template(), p0, p1, inc_start: ti.template(), inc: ti.template(),
-                 delta: ti.template(), share: ti.template()):
-    """The lecture's parallel update: each x_i ← the mean of its K_i candidates x_i + Δx_c,
-    x_i += Σ_c Δx_c / K_i, gathered through its incidence list in a fixed order. The split masses
-    give Σ_i (m_i / K_i) Δx_ic = 0 for every constraint c, so Σ m x does not change."""
-    for i in range(p0, p1):
-        if share[i] > 0:
-            total = vec2(0.0, 0.0)
-            for e in range(inc_start[i], inc_start[i + 1]):
-                total += delta[inc[e, 0], inc[e, 1]]
-            x[i] = x[i] + total / share[i]
-
-
-@ti.func
-def sticks_in_parallel(x: ti.template(), w: ti.template(), sticks: ti.template(), limits: ti.template(),
-                       s0, s1, p0, p1, inc_start: ti.template(), inc: ti.template(), delta: ti.template(),
-                       active: ti.template(), share: ti.template(), drag_index):
-    """Jacobi: every violated joint proposes candidates for its points from the same positions,
-    then each point moves to the mean of its candidates."""
-    for s in range(s0, s1):
-        active[s] = ti.cast(stick_violated(x, sticks, limits, s), int)
-    count_candidates(p0, p1, inc_start, inc, active, share)
-    for s in range(s0, s1):
-        i, j = sticks[s, 0], sticks[s, 1]
-        delta[s, 0], delta[s, 1] = vec2(0.0, 0.0), vec2(0.0, 0.0)
-        if active[s]:
-            delta[s, 0], delta[s, 1] = stick_correction(
-                x[i], x[j], split_inverse_mass(w, i, drag_index, share),
-                split_inverse_mass(w, j, drag_index, share), limits[s, 0], limits[s, 1])
-    move_to_mean(x, p0, p1, inc_start, inc, delta, share)
-
-
-@ti.func
-def chains_in_parallel(x: ti.template(), w: ti.template(), chains: ti.template(), limits: ti.template(),
-                       c0, c1, p0, p1, inc_start: ti.template(), inc: ti.template(), delta: ti.template(),
-                       active: ti.template(), share: ti.template(), drag_index):
-    """Jacobi for the angle constraints."""
-    for c in range(c0, c1):
-        active[c] = ti.cast(chain_violated(x, chains, limits, c), int)
-    count_candidates(p0, p1, inc_start, inc, active, share)
-    for c in range(c0, c1):
-        i, j, k = chains[c, 0], chains[c, 1], chains[c, 2]
-        delta[c, 0], delta[c, 1], delta[c, 2] = vec2(0.0, 0.0), vec2(0.0, 0.0), vec2(0.0, 0.0)
-        if active[c]:
-            delta[c, 0], delta[c, 1], delta[c, 2] = angle_correction(
-                x[i], x[j], x[k], split_inverse_mass(w, i, drag_index, share),
-                split_inverse_mass(w, j, drag_index, share), split_inverse_mass(w, k, drag_index, share),
-                limits[c, 0], limits[c, 1], vec3(limits[c, 2], limits[c, 3], limits[c, 4]))
-    move_to_mean(x, p0, p1, inc_start, inc, delta, share)
-
-
-# -- the phases of a substep, for the contacts between bodies ---------------------------------------
-MEASURE, LIST = 0, 1     # what contacts_of does with each contact it finds
-MOST_PARTNERS = 32       # partners a particle's list holds in a substep (18 seen in the crowd's pile)
-
-
-@ti.func
-def build_grid(x: ti.template(), cell_of: ti.template(), bucket_start: ti.template(),
-               bucket_items: ti.template(), cell, mask):
-    """Counting sort of the particles by the bucket of their cell, run serially so that every
-    bucket's list comes out the same, in particle order, for any number of threads: count each
-    bucket's particles, turn the counts into the buckets' ends by a prefix sum, then place the
-    particles from the last one down, each at its bucket's end minus one. That leaves bucket t's
-    particles at bucket_items[bucket_start[t] .. bucket_start[t + 1] - 1]."""
-    n = x.shape[0]
-    for t in range(mask + 2):
-        bucket_start[t] = 0
-    for i in range(n):
-        g = grid_cell(x[i], cell)
-        cell_of[i] = g
-        bucket_start[cell_bucket(ti.Vector([g[0], g[1]], dt=ti.i32), mask)] += 1
-    end = 0
-    for t in range(mask + 1):
-        end += bucket_start[t]
-        bucket_start[t] = end
-    bucket_start[mask + 1] = n
-    for k in range(n):
-        i = n - 1 - k
-        g = cell_of[i]
-        t = cell_bucket(ti.Vector([g[0], g[1]], dt=ti.i32), mask)
-        bucket_start[t] -= 1
-        bucket_items[bucket_start[t]] = i
-
-
-@ti.func
-def contacts_of(i, x: ti.template(), radius: ti.template(), body_start: ti.template(), body_of: ti.template(),
-                cell_of: ti.template(), bucket_start: ti.template(), bucket_items: ti.template(),
-                listing: ti.template(), scale, mask, mode: ti.template()):
-    """The grid search: particle i's contacts with the particles of other bodies, gathered from
-    the four cells of its block in a fixed order. Returns their number and their deepest overlap
-    max (reach - L); with mode LIST it also writes them, the first listing.shape[1] - 1 of them,
-    to listing[i, 1:] and their number to listing[i, 0]. (Nested ifs: Taichi's ``and`` evaluates
-    both sides, and each test reads more of j than the one before.)"""
-    count, deepest = 0, 0.0
-    gi, xi, ri = cell_of[i], x[i], radius[i]
-    p0, p1 = body_start[body_of[i]], body_start[body_of[i] + 1]      # i's body: particles p0 .. p1 - 1
-    buckets = block_buckets(gi, mask)
-    for k in ti.static(range(4)):
-        t = buckets[k]
-        if t >= 0:
-            for e in range(bucket_start[t], bucket_start[t + 1]):
-                j = bucket_items[e]
-                if j < p0 or j >= p1:
-                    reach = scale * (ri + radius[j])
-                    if in_contact(xi, x[j], reach):
-                        if in_block(gi, cell_of[j]):
-                            if ti.static(mode == MEASURE):
-                                deepest = ti.max(deepest, reach - (xi - x[j]).norm())
-                            if ti.static(mode == LIST):
-                                if count + 1 < listing.shape[1]:
-                                    listing[i, count + 1] = j
-                            count += 1
-    if ti.static(mode == LIST):
-        listing[i, 0] = count
-    return count, deepest
-
-
-@ti.func
-def listed_contacts(i, x: ti.template(), w: ti.template(), radius: ti.template(), partners: ti.template(),
-                    share: ti.template(), scale, drag_index, push: ti.template()):
-    """A Jacobi pass over the substep's contacts, which the grid search listed: of particle i's
-    listed partners, those it still touches — K_i of them — or (push) the sum of its corrections
-    Σ_c Δx_ic with split inverse masses K w, the K of both ends counted before. A pair is
-    skipped where either end has more partners than its list holds, so that i uses j exactly
-    when j uses i."""
-    count, total = 0, vec2(0.0, 0.0)
-    if partners[i, 0] < partners.shape[1]:
-        for c in range(partners[i, 0]):
-            j = partners[i, c + 1]
-            reach = scale * (radius[i] + radius[j])
-            if partners[j, 0] < partners.shape[1] and in_contact(x[i], x[j], reach):
-                count += 1
-                if ti.static(push):
-                    total += contact_correction(x[i], x[j], split_inverse_mass(w, i, drag_index, share),
-                                                split_inverse_mass(w, j, drag_index, share), reach)
-    return count, total
-
-
-@ti.func
-def body_substep(b, x: ti.template(), x_prev: ti.template(), w: ti.template(), radius: ti.template(),
-                 body_start: ti.template(), sticks: ti.template(), stick_limits: ti.template(),
-                 stick_start: ti.template(), stick_inc_start: ti.template(), stick_inc: ti.template(),
-                 stick_delta: ti.template(), stick_active: ti.template(), share: ti.template(),
-                 chains: ti.template(), chain_limits: ti.template(), chain_start: ti.template(),
-                 chain_inc_start: ti.template(), chain_inc: ti.template(), chain_delta: ti.template(),
-                 chain_active: ti.template(), circles: ti.template(), gauss_seidel: ti.template(),
-                 angles: ti.template(), ground: ti.template(), walls: ti.template(), obstacles: ti.template(),
-                 iterations, dt, gravity, damping, friction, half_width, n_steps, step_depth, step_height,
-                 drag_index, drag_to, steps_left):
-    """One substep of body b: UpdateParticles, then ``iterations`` times UpdateSticks (distance,
-    then angle constraints) and the collisions with the surfaces."""
-    p0, p1 = body_start[b], body_start[b + 1]
-    s0, s1 = stick_start[b], stick_start[b + 1]
-    update_particles(x, x_prev, w, p0, p1, dt, gravity, damping, drag_index, drag_to, steps_left)
-    for _ in range(iterations):
-        if ti.static(gauss_seidel):
-            sticks_in_sequence(x, w, sticks, stick_limits, s0, s1, drag_index)
-            if ti.static(angles):
-                chains_in_sequence(x, w, chains, chain_limits, chain_start[b], chain_start[b + 1], drag_index)
-        else:
-            sticks_in_parallel(x, w, sticks, stick_limits, s0, s1, p0, p1, stick_inc_start, stick_inc,
-                               stick_delta, stick_active, share, drag_index)
-            if ti.static(angles):
-                chains_in_parallel(x, w, chains, chain_limits, chain_start[b], chain_start[b + 1], p0, p1,
-                                   chain_inc_start, chain_inc, chain_delta, chain_active, share, drag_index)
-        for i in range(p0, p1):
-            if inverse_mass(w, i, drag_index) > 0.0:
-                x[i] = collide(x[i], x_prev[i], radius[i], friction, ground, walls, obstacles, circles,
-                               half_width, n_steps, step_depth, step_height)
-
-
-# -- kernels -----------------------------------------------------------------------------------------
-@ti.kernel
-def advance_bodies(x: ti.types.ndarray(), x_prev: ti.types.ndarray(), w: ti.types.ndarray(),
-                   radius: ti.types.ndarray(), body_start: ti.types.ndarray(),
-                   sticks: ti.types.ndarray(), stick_limits: ti.types.ndarray(),
-                   stick_start: ti.types.ndarray(), stick_inc_start: ti.types.ndarray(),
-                   stick_inc: ti.types.ndarray(), stick_delta: ti.types.ndarray(),
-                   stick_active: ti.types.ndarray(), share: ti.types.ndarray(),
-                   chains: ti.types.ndarray(), chain_limits: ti.types.ndarray(),
-                   chain_start: ti.types.ndarray(), chain_inc_start: ti.types.ndarray(),
-                   chain_inc: ti.types.ndarray(), chain_delta: ti.types.ndarray(),
-                   chain_active: ti.types.ndarray(), circles: ti.types.ndarray(),
-                   gauss_seidel: ti.template(), angles: ti.template(), ground: ti.template(),
-                   walls: ti.template(), obstacles: ti.template(),
-                   substeps: int, iterations: int, dt: float, gravity: float, damping: float,
-                   friction: float, half_width: float, n_steps: int, step_depth: float,
-                   step_height: float, drag_index: int, drag_x: float, drag_y: float):
-    """One frame of bodies that do not touch each other: for every body in parallel, ``substeps``
-    times body_substep."""
-    for b in range(body_start.shape[0] - 1):
-        for step in range(substeps):
-            body_substep(b, x, x_prev, w, radius, body_start, sticks, stick_limits, stick_start, stick_inc_start,
-                         stick_inc, stick_delta, stick_active, share, chains, chain_limits, chain_start,
-                         chain_inc_start, chain_inc, chain_delta, chain_active, circles, gauss_seidel, angles,
-                         ground, walls, obstacles, iterations, dt, gravity, damping, friction, half_width,
-                         n_steps, step_depth, step_height, drag_index, vec2(drag_x, drag_y),
-                         substeps - step)
-
-
-@ti.kernel
-def advance_with_contacts(x: ti.types.ndarray(), x_prev: ti.types.ndarray(), w: ti.types.ndarray(),
-                          radius: ti.types.ndarray(), body_start: ti.types.ndarray(),
-                          sticks: ti.types.ndarray(), stick_limits: ti.types.ndarray(),
-                          stick_start: ti.types.ndarray(), stick_inc_start: ti.types.ndarray(),
-                          stick_inc: ti.types.ndarray(), stick_delta: ti.types.ndarray(),
-                          stick_active: ti.types.ndarray(), share: ti.types.ndarray(),
-                          chains: ti.types.ndarray(), chain_limits: ti.types.ndarray(),
-                          chain_start: ti.types.ndarray(), chain_inc_start: ti.types.ndarray(),
-                          chain_inc: ti.types.ndarray(), chain_delta: ti.types.ndarray(),
-                          chain_active: ti.types.ndarray(), circles: ti.types.ndarray(),
-                          body_of: ti.types.ndarray(), cell_of: ti.types.ndarray(),
-                          bucket_start: ti.types.ndarray(), bucket_items: ti.types.ndarray(),
-                          partners: ti.types.ndarray(), contact_share: ti.types.ndarray(),
-                          contact_delta: ti.types.ndarray(),
-                          gauss_seidel: ti.template(), angles: ti.template(), ground: ti.template(),
-                          walls: ti.template(), obstacles: ti.template(), passes: ti.template(),
-                          iterations: int, dt: float, gravity: float, damping: float, friction: float,
-                          half_width: float, n_steps: int, step_depth: float, step_height: float,
-                          drag_index: int, drag_x: float, drag_y: float, steps_left: int,
-                          contact_scale: float, cell: float, mask: int):
-    """One substep of bodies that touch: body_substep for every body in parallel; the grid and
-    the search, which lists each particle's partners; then ``passes`` Jacobi passes over the
-    listed contacts — count each particle's K_i, gather its corrections with split masses, move
-    it to their mean and out of the surfaces again."""
-    for b in range(body_start.shape[0] - 1):
-        body_substep(b, x, x_prev, w, radius, body_start, sticks, stick_limits, stick_start, stick_inc_start,
-                     stick_inc, stick_delta, stick_active, share, chains, chain_limits, chain_start,
-                     chain_inc_start, chain_inc, chain_delta, chain_active, circles, gauss_seidel, angles,
-                     ground, walls, obstacles, iterations, dt, gravity, damping, friction, half_width,
-                     n_steps, step_depth, step_height, drag_index, vec2(drag_x, drag_y), steps_left)
-    ti.loop_config(serialize=True)
-    for _ in range(1):
-        build_grid(x, cell_of, bucket_start, bucket_items, cell, mask)
-    for i in range(x.shape[0]):
-        contacts_of(i, x, radius, body_start, body_of, cell_of, bucket_start, bucket_items, partners,
-                    contact_scale, mask, LIST)
-    for _ in ti.static(range(passes)):
-        for i in range(x.shape[0]):
-            count, _total = listed_contacts(i, x, w, radius, partners, contact_share, contact_scale, drag_index,
-                                            False)
-            contact_share[i] = count
-        for i in range(x.shape[0]):
-            if contact_share[i] > 0:
-                _count, total = listed_contacts(i, x, w, radius, partners, contact_share, contact_scale,
-                                                drag_index, True)
-                contact_delta[i] = total / contact_share[i]
-        for i in range(x.shape[0]):
-            if contact_share[i] > 0:
-                x[i] += contact_delta[i]
-                if inverse_mass(w, i, drag_index) > 0.0:
-                    x[i] = collide(x[i], x_prev[i], radius[i], friction, ground, walls, obstacles, circles,
-                                   half_width, n_steps, step_depth, step_height)
-
-
-@ti.kernel
-def survey_contacts(x: ti.types.ndarray(), radius: ti.types.ndarray(), body_start: ti.types.ndarray(),
-                    body_of: ti.types.ndarray(),
-                    cell_of: ti.types.ndarray(), bucket_start: ti.types.ndarray(),
-                    bucket_items: ti.types.ndarray(), out: ti.types.ndarray(), listing: ti.types.ndarray(),
-                    mode: ti.template(), contact_scale: float, cell: float, mask: int):
-    """The grid of the current positions, then per particle its number of contacts and deepest
-    overlap (into out[i, 0 and 1]) and, mode LIST, its partners (into listing)."""
-    ti.loop_config(serialize=True)
-    for _ in range(1):
-        build_grid(x, cell_of, bucket_start, bucket_items, cell, mask)
-    for i in range(x.shape[0]):
-        count, deepest = contacts_of(i, x, radius, body_start, body_of, cell_of, bucket_start, bucket_items,
-                                     listing, contact_scale, mask, mode)
-        out[i, 0] = count
-        out[i, 1] = deepest
-
-
-@ti.kernel
-def rescale_verlet(x: ti.types.ndarray(), x_prev: ti.types.ndarray(), factor: float):
-    """Every particle's x* for a substep ``factor`` times as long, at the same velocity."""
-    for i in x:
-        x_prev[i] = rescaled_previous(x[i], x_prev[i], factor)
-
-
-@ti.kernel
-def start_verlet(x: ti.types.ndarray(), v: ti.types.ndarray(), x_prev: ti.types.ndarray(),
-                 dt: float, gravity: float):
-    """x* = x0 - v0 dt + a dt²/2: Verlet then follows x0 + v0 t + a t²/2 exactly in free fall."""
-    for i in x:
-        x_prev[i] = x[i] - dt * v[i] + 0.5 * dt * dt * vec2(0.0, -gravity)
-
-
-@ti.kernel
-def measure_terms(x: ti.types.ndarray(), x_prev: ti.types.ndarray(), mass: ti.types.ndarray(),
-                  radius: ti.types.ndarray(), sticks: ti.types.ndarray(), rest: ti.types.ndarray(),
-                  stick_limits: ti.types.ndarray(), chains: ti.types.ndarray(),
-                  chain_limits: ti.types.ndarray(), circles: ti.types.ndarray(),
-                  particle_out: ti.types.ndarray(), stick_out: ti.types.ndarray(),
-                  chain_out: ti.types.ndarray(),
-                  angles: ti.template(), ground: ti.template(), walls: ti.template(),
-                  obstacles: ti.template(), dt: float, gravity: float, half_width: float,
-                  n_steps: int, step_depth: float, step_height: float):
-    for i in x:
-        v = verlet_velocity(x[i], x_prev[i], dt)
-        particle_out[i, 0] = kinetic_energy(mass[i], v)
-        particle_out[i, 1] = potential_energy(mass[i], x[i], gravity)
-        particle_out[i, 2] = penetration(x[i], radius[i], ground, walls, obstacles, circles, half_width,
-                                         n_steps, step_depth, step_height)
-    for s in stick_out:
-        stick_out[s] = stick_rel_error(x[sticks[s, 0]], x[sticks[s, 1]], rest[s], stick_limits[s, 0],
-                                       stick_limits[s, 1])
-    if ti.static(angles):
-        for c in chain_out:
-            chain_out[c] = angle_violation(x[chains[c, 0]], x[chains[c, 1]], x[chains[c, 2]],
-                                           chain_limits[c, 0], chain_limits[c, 1])
-
-
-# -- the scene ----------------------------------------------------------------------------------------
 @sandbox.register("ragdoll")
 class Ragdoll(sandbox.Scene):
     """The lecture's Verlet ragdoll (or a crowd of them, or a rope) on stairs, walls and obstacles."""
@@ -883,11 +204,13 @@ class Ragdoll(sandbox.Scene):
                 self.chain_inc_start.from_numpy(start.astype(np.int32))
                 self.chain_inc.from_numpy(entries.astype(np.int32))
         if self.contacts_on:
+            cells = max(64, 4 * n)  # at most this many cells: the grid coarsens to fit (contact_grid)
             self.body_of = self.array("body_of", n, "int")
-            self.cell_of = self.array("cell_of", n, "ivec4")
-            self.bucket_start = self.array("bucket_start", self.grid_buckets + 1, "int")
-            self.bucket_items = self.array("bucket_items", n, "int")
-            self.partners = self.array("partners", (n, MOST_PARTNERS + 1), "int")
+            self.point_cell = self.array("point_cell", n, "int")
+            self.cell_count = self.array("cell_count", cells, "int")
+            self.cell_start = self.array("cell_start", cells + 1, "int")
+            self.order = self.array("order", n, "int")
+            self.partners = self.array("partners", (n, contacts.MOST_PARTNERS + 1), "int")
             self.contact_share = self.array("contact_share", n, "int")
             self.contact_delta = self.array("contact_delta", n, "vec2")
             self.contact_terms = self.array("contact_terms", (n, 2))
@@ -901,6 +224,15 @@ class Ragdoll(sandbox.Scene):
             getattr(self, name).from_numpy(values.astype(self.np_float))
         for name, values in (("body_start", b.body_start), ("sticks", b.sticks), ("stick_start", b.stick_start)):
             getattr(self, name).from_numpy(values.astype(np.int32))
+        jacobi, obstacles = p.solver == "jacobi", hasattr(self, "circles")
+        self.layout = solver.Layout(jacobi=jacobi, angles=self.angles_on, obstacles=obstacles, ground=p.ground,
+                                    walls=p.walls, contact_passes=p.contact_passes)
+        self.kernels = solver.kernels(self.layout)
+        self.contact_kernels = contacts.kernels(self.layout) if self.contacts_on else None
+        self.bodies_pack = solver.bodies_pack(jacobi, self.angles_on, obstacles)(
+            **{name: getattr(self, name) for name in solver.body_arrays(jacobi, self.angles_on, obstacles)})
+        measures = solver.MEASURE_ARRAYS + (("chain_terms",) if self.angles_on else ())
+        self.measures_pack = solver.measures_pack(self.angles_on)(**{name: getattr(self, name) for name in measures})
 
     @property
     def np_float(self):
@@ -912,14 +244,9 @@ class Ragdoll(sandbox.Scene):
         return self.p.body_contacts and self.bodies.n_bodies > 1
 
     @property
-    def grid_buckets(self):
-        """T, the hash table's size: the power of two at or above 2N (few shared buckets)."""
-        return 1 << max(4, int(2 * len(self.bodies.x) - 1).bit_length())
-
-    @property
-    def cell_size(self):
-        """h, the grid's spacing: twice the largest reach, 2 · contact_scale · 2 max r."""
-        return float(4.0 * self.p.contact_scale * self.bodies.radius.max())
+    def reach(self):
+        """The largest reach s (r_i + r_j) of a contact: the grid's cells are at least this wide."""
+        return float(2.0 * self.p.contact_scale * self.bodies.radius.max())
 
     @property
     def angles_on(self):
@@ -927,7 +254,7 @@ class Ragdoll(sandbox.Scene):
 
     def initialize(self):
         self.x.from_numpy(self.bodies.x.astype(self.np_float))
-        start_verlet(self.x, self.v0, self.x_prev, self.p.dt, self.p.gravity)
+        solver.start_verlet(self.x, self.v0, self.x_prev, self.p.dt, self.p.gravity)
 
     def load_state(self, x, x_prev=None):
         """Put the particles at ``x`` (N, 2), with previous positions ``x_prev`` (default: at rest);
@@ -938,95 +265,82 @@ class Ragdoll(sandbox.Scene):
         self.state_changed()
 
     # -- stepping --
-    def _stand_in(self, name, fallback):
-        """The array ``name``, or ``fallback`` where the feature that needs it is off (the kernel's
-        static branch never reads it)."""
-        return getattr(self, name, fallback)
-
-    def _geometry(self):
+    def coefficients(self, dt=None):
+        """The scalar coefficients of the kernels for this frame (the mouse's target included), for
+        substeps of dt (default: the parameter's)."""
         p = self.p
-        return (p.ground, p.walls, hasattr(self, "circles"))
+        return solver.Coefficients(
+            iterations=p.iterations, dt=p.dt if dt is None else dt, gravity=p.gravity, damping=p.damping,
+            friction=p.friction, half_width=p.box_width / 2, n_steps=p.stairs, step_depth=p.step_depth,
+            step_height=p.step_height, drag_index=self.drag_index, drag_x=float(self.drag_target[0]),
+            drag_y=float(self.drag_target[1]), contact_scale=p.contact_scale)
 
-    def _shapes(self):
-        p = self.p
-        return (p.box_width / 2, p.stairs, p.step_depth, p.step_height)
+    def contact_grid(self, x, margin=0.0):
+        """The Contacts pack for particles at x (N, 2) that move at most ``margin`` before the next
+        call: a grid over their bounding box grown by margin and a cell, of cells the reach wide,
+        or wider where that would take more cells than the arrays hold (the grid clamps what lies
+        outside into its edge cells, so any box is correct; a tight one is fast)."""
+        h = self.reach
+        lo, hi = x.min(axis=0) - margin - h, x.max(axis=0) + margin + h
+        size = hi - lo
+        cells = self.cell_count.shape[0]
+        h = max(h, float(np.sqrt(size[0] * size[1] / cells)))
+        while math.ceil(size[0] / h) * math.ceil(size[1] / h) > cells:
+            h *= 1.05
+        return contacts.Contacts(
+            body_of=self.body_of, point_cell=self.point_cell, cell_count=self.cell_count, cell_start=self.cell_start,
+            order=self.order, partners=self.partners, contact_share=self.contact_share,
+            contact_delta=self.contact_delta, x0=float(lo[0]), y0=float(lo[1]), h=h,
+            nx=max(1, math.ceil(size[0] / h)), ny=max(1, math.ceil(size[1] / h)))
 
     def advance(self):
         p = self.p
-        jacobi = p.solver == "jacobi"
-        stand = self.sticks
         if self.contacts_on:
-            parts = self.contact_parts()
-            dt, substeps = p.dt / parts, p.substeps * parts
+            x, x_prev = self.x.to_numpy().astype(np.float64), self.x_prev.to_numpy().astype(np.float64)
+            parts = self.contact_parts(x, x_prev)
+            frame = p.substeps * p.dt
+            travel = (float(np.linalg.norm(x - x_prev, axis=1).max()) / p.dt + p.gravity * frame) * frame
+            g = self.contact_grid(x, travel)
+            substeps = p.substeps * parts
+            k = self.coefficients(p.dt / parts)
             if parts > 1:
-                rescale_verlet(self.x, self.x_prev, 1.0 / parts)
+                solver.rescale_verlet(self.x, self.x_prev, 1.0 / parts)
             for step in range(substeps):
-                advance_with_contacts(
-                    self.x, self.x_prev, self.inv_mass, self.radius, self.body_start,
-                    self.sticks, self.stick_limits, self.stick_start,
-                    self._stand_in("stick_inc_start", stand), self._stand_in("stick_inc", stand),
-                    self._stand_in("stick_delta", stand), self._stand_in("stick_active", stand),
-                    self._stand_in("share", stand),
-                    self._stand_in("chains", stand), self._stand_in("chain_limits", stand),
-                    self._stand_in("chain_start", stand), self._stand_in("chain_inc_start", stand),
-                    self._stand_in("chain_inc", stand), self._stand_in("chain_delta", stand),
-                    self._stand_in("chain_active", stand), self._stand_in("circles", stand),
-                    self.body_of, self.cell_of, self.bucket_start, self.bucket_items, self.partners,
-                    self.contact_share, self.contact_delta,
-                    not jacobi, self.angles_on, *self._geometry(), p.contact_passes,
-                    p.iterations, dt, p.gravity, p.damping, p.friction, *self._shapes(),
-                    self.drag_index, float(self.drag_target[0]), float(self.drag_target[1]), substeps - step,
-                    p.contact_scale, self.cell_size, self.grid_buckets - 1)
+                self.contact_kernels.advance_with_contacts(self.bodies_pack, g, k, substeps - step)
             if parts > 1:
-                rescale_verlet(self.x, self.x_prev, float(parts))
+                solver.rescale_verlet(self.x, self.x_prev, float(parts))
             return p.substeps * p.dt
-        advance_bodies(
-            self.x, self.x_prev, self.inv_mass, self.radius, self.body_start,
-            self.sticks, self.stick_limits, self.stick_start,
-            self._stand_in("stick_inc_start", stand), self._stand_in("stick_inc", stand),
-            self._stand_in("stick_delta", stand), self._stand_in("stick_active", stand),
-            self._stand_in("share", stand),
-            self._stand_in("chains", stand), self._stand_in("chain_limits", stand),
-            self._stand_in("chain_start", stand), self._stand_in("chain_inc_start", stand),
-            self._stand_in("chain_inc", stand), self._stand_in("chain_delta", stand),
-            self._stand_in("chain_active", stand), self._stand_in("circles", stand),
-            not jacobi, self.angles_on, *self._geometry(),
-            p.substeps, p.iterations, p.dt, p.gravity, p.damping, p.friction, *self._shapes(),
-            self.drag_index, float(self.drag_target[0]), float(self.drag_target[1]))
+        self.kernels.advance_bodies(self.bodies_pack, self.coefficients(), p.substeps)
         return p.substeps * p.dt
 
-    def approach_speed(self):
+    def approach_speed(self, x=None, x_prev=None):
         """A bound on how fast two particles can close in on each other this frame: the diagonal
         of the box that holds every particle's velocity (|v_i - v_j| can be no larger; the held
         hand counted at the speed that takes it to the mouse in one frame), plus g T_frame, as
         much as gravity can add between a body the ground has stopped and one still falling."""
         p = self.p
-        x, x_prev = self.x.to_numpy().astype(np.float64), self.x_prev.to_numpy().astype(np.float64)
+        if x is None:
+            x, x_prev = self.x.to_numpy().astype(np.float64), self.x_prev.to_numpy().astype(np.float64)
         v = (x - x_prev) / p.dt
         frame = p.substeps * p.dt
         if self.drag_index >= 0:
             v[self.drag_index] = (self.drag_target - x[self.drag_index]) / frame
         return float(np.linalg.norm(v.max(axis=0) - v.min(axis=0)) + p.gravity * frame)
 
-    def contact_parts(self):
+    def contact_parts(self, x=None, x_prev=None):
         """Parts each substep of this frame is split into, so that no two particles close in by
         more than half the smallest reach in one part: ⌈2 u dt / min reach⌉, at most contact_split.
         That keeps one part's overlaps shallow enough for the passes, and no disc can cross
         another between two searches."""
         p = self.p
         smallest_reach = 2.0 * p.contact_scale * float(self.bodies.radius.min())
-        need = math.ceil(2.0 * self.approach_speed() * p.dt / smallest_reach)
+        need = math.ceil(2.0 * self.approach_speed(x, x_prev) * p.dt / smallest_reach)
         return int(min(max(need, 1), p.contact_split))
 
     # -- measuring --
     def measure(self):
         p = self.p
-        stand = self.sticks
-        measure_terms(self.x, self.x_prev, self.mass, self.radius, self.sticks, self.rest, self.stick_limits,
-                      self._stand_in("chains", stand), self._stand_in("chain_limits", stand),
-                      self._stand_in("circles", stand), self.particle_terms, self.stick_terms,
-                      self._stand_in("chain_terms", self.stick_terms), self.angles_on, *self._geometry(),
-                      p.dt, p.gravity, *self._shapes())
+        self.kernels.measure_terms(self.bodies_pack, self.measures_pack, self.coefficients())
         terms = self.particle_terms.to_numpy().astype(np.float64)
         errors = self.stick_terms.to_numpy().astype(np.float64)
         x, x_prev = self.x.to_numpy().astype(np.float64), self.x_prev.to_numpy().astype(np.float64)
@@ -1042,16 +356,16 @@ class Ragdoll(sandbox.Scene):
         if self.angles_on:
             out["angle.max_violation"] = self.chain_terms.to_numpy().astype(np.float64).max()
         if self.contacts_on:
-            self._survey(MEASURE, self.partners)
+            self._survey(contacts.MEASURE, self.partners)
             terms = self.contact_terms.to_numpy().astype(np.float64)
             out["contact.count"] = terms[:, 0].sum() / 2
             out["contact.max_overlap"] = terms[:, 1].max(initial=0.0)
         return out
 
     def _survey(self, mode, listing):
-        survey_contacts(self.x, self.radius, self.body_start, self.body_of, self.cell_of, self.bucket_start,
-                        self.bucket_items, self.contact_terms, listing, mode, self.p.contact_scale, self.cell_size,
-                        self.grid_buckets - 1)
+        x = self.x.to_numpy().astype(np.float64)
+        self.contact_kernels.survey_contacts(self.bodies_pack, self.contact_grid(x), self.contact_terms, listing,
+                                             self.p.contact_scale, mode)
 
     def contact_pairs(self, most=32):
         """The touching pairs (i, j), i < j, of particles of different bodies as the grid finds
@@ -1060,7 +374,7 @@ class Ragdoll(sandbox.Scene):
             return np.zeros((0, 2), dtype=np.int64)
         n = len(self.bodies.x)
         listing = ti.ndarray(dtype=ti.i32, shape=(n, most + 1))
-        self._survey(LIST, listing)
+        self._survey(contacts.LIST, listing)
         partners = listing.to_numpy()
         pairs = [(i, j) for i in range(n) for j in partners[i, 1:1 + min(partners[i, 0], most)] if i < j]
         return np.array(sorted(pairs), dtype=np.int64).reshape(-1, 2)

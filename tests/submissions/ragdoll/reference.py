@@ -2,7 +2,7 @@
 lesson's own): full marks."""
 import math
 import taichi as ti
-from lessons.ragdoll.scene import angle_in_range, chain_angle, count_candidates, move_to_mean, perp, split_inverse_mass, stick_violated, vec2  # noqa: F401 — the lesson's helpers, as the stub uses them
+from lessons.ragdoll.solver import angle_in_range, chain_angle, count_candidates, move_to_mean, perp_ccw, split_inverse_mass, stick_violated, vec2  # noqa: F401 — the lesson's helpers, as the stub uses them
 
 
 @ti.func
@@ -53,8 +53,8 @@ def angle_correction(xi, xj, xk, wi: float, wj: float, wk: float, theta_min: flo
     if uu > 0.0 and ww > 0.0 and not angle_in_range(u, w, cone):
         theta = chain_angle(xi, xj, xk)
         c = theta - ti.math.clamp(theta, theta_min, theta_max)
-        gi = -perp(u) / uu
-        gk = perp(w) / ww
+        gi = -perp_ccw(u) / uu
+        gk = perp_ccw(w) / ww
         gj = -(gi + gk)
         norm = wi * gi.dot(gi) + wj * gj.dot(gj) + wk * gk.dot(gk)
         if c != 0.0 and norm > 0.0:

@@ -2,7 +2,7 @@
 stick sees the moved positions (Gauss–Seidel) instead of every stick proposing from the old ones."""
 import taichi as ti
 
-from lessons.ragdoll.scene import inverse_mass  # noqa: F401
+from lessons.ragdoll.solver import inverse_mass  # noqa: F401
 import os  # noqa: E402
 
 _HONEST = os.path.join(os.path.dirname(__file__), "reference.py")
