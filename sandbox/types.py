@@ -47,6 +47,15 @@ def argpack(**members):
     return pack
 
 
+def refill(pack, **values):
+    """Set the members of an argument pack that differ from ``values`` (scalars) and return it: an
+    ArgPack is slow to make (it allocates on the device) and cheap to update in place."""
+    for name, value in values.items():
+        if pack[name] != value:
+            pack[name] = value
+    return pack
+
+
 def settle(fp):
     """Remake every type made so far for the scalar ``fp`` (ti.f32 or ti.f64), in place, so that
     the modules holding them see the runtime's precision. Called once, when the runtime starts."""

@@ -32,6 +32,7 @@ import taichi as ti
 
 import sandbox
 from sandbox import Param, ParamError
+from sandbox.types import refill
 
 from . import contacts, model, solver
 
@@ -267,13 +268,16 @@ class Ragdoll(sandbox.Scene):
     # -- stepping --
     def coefficients(self, dt=None):
         """The scalar coefficients of the kernels for this frame (the mouse's target included), for
-        substeps of dt (default: the parameter's)."""
+        substeps of dt (default: the parameter's): one pack per scene, updated in place."""
         p = self.p
-        return solver.Coefficients(
+        values = dict(
             iterations=p.iterations, dt=p.dt if dt is None else dt, gravity=p.gravity, damping=p.damping,
             friction=p.friction, half_width=p.box_width / 2, n_steps=p.stairs, step_depth=p.step_depth,
             step_height=p.step_height, drag_index=self.drag_index, drag_x=float(self.drag_target[0]),
             drag_y=float(self.drag_target[1]), contact_scale=p.contact_scale)
+        if getattr(self, "_coefficients", None) is None:
+            self._coefficients = solver.Coefficients(**values)
+        return refill(self._coefficients, **values)
 
     def contact_grid(self, x, margin=0.0):
         """The Contacts pack for particles at x (N, 2) that move at most ``margin`` before the next
@@ -287,11 +291,14 @@ class Ragdoll(sandbox.Scene):
         h = max(h, float(np.sqrt(size[0] * size[1] / cells)))
         while math.ceil(size[0] / h) * math.ceil(size[1] / h) > cells:
             h *= 1.05
-        return contacts.Contacts(
-            body_of=self.body_of, point_cell=self.point_cell, cell_count=self.cell_count, cell_start=self.cell_start,
-            order=self.order, partners=self.partners, contact_share=self.contact_share,
-            contact_delta=self.contact_delta, x0=float(lo[0]), y0=float(lo[1]), h=h,
-            nx=max(1, math.ceil(size[0] / h)), ny=max(1, math.ceil(size[1] / h)))
+        geometry = dict(x0=float(lo[0]), y0=float(lo[1]), h=h, nx=max(1, math.ceil(size[0] / h)),
+                        ny=max(1, math.ceil(size[1] / h)))
+        if getattr(self, "_contacts", None) is None:
+            self._contacts = contacts.Contacts(
+                body_of=self.body_of, point_cell=self.point_cell, cell_count=self.cell_count,
+                cell_start=self.cell_start, order=self.order, partners=self.partners,
+                contact_share=self.contact_share, contact_delta=self.contact_delta, **geometry)
+        return refill(self._contacts, **geometry)
 
     def advance(self):
         p = self.p

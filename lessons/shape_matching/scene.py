@@ -22,6 +22,7 @@ import numpy as np
 
 import sandbox
 from sandbox import Param
+from sandbox.types import refill
 
 from . import bodies, contacts, matching
 from .formulas import QUADRATIC
@@ -276,13 +277,17 @@ class ShapeMatching(sandbox.Scene):
         return self.body_top - depth * (3 * T - t) / T, depth / T
 
     def coefficients(self):
-        """The scalar coefficients of the kernels, for this frame (the mouse's target included)."""
+        """The scalar coefficients of the kernels for this frame (the mouse's target included): one
+        pack per scene, updated in place."""
         p = self.p
-        return matching.Coefficients(
+        values = dict(
             beta=p.beta, dt=p.dt, c_yield=p.c_yield, c_creep=p.c_creep, c_max=p.c_max, alpha=p.alpha,
             gravity=p.gravity, damping=p.damping, radius=p.radius, half_width=p.box_width / 2, friction=p.friction,
             relaxation=p.contact_relaxation, drag_index=self.drag_index, drag_x=float(self.drag_target[0]),
             drag_y=float(self.drag_target[1]))
+        if getattr(self, "_coefficients", None) is None:
+            self._coefficients = matching.Coefficients(**values)
+        return refill(self._coefficients, **values)
 
     def match(self):
         """Match every cluster to the current positions (cm, goal matrices, R, rigid motion), for
