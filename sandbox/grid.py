@@ -11,7 +11,8 @@ window are one contiguous run of the sorted order, so a window is three loops ov
 
 The sort is deterministic: atomics count the points per cell (a count is the same in any order),
 a serial prefix sum gives each cell its slice, an atomic scatter fills the slices, and each slice
-is then sorted by point index. Every cell lists its points in index order, whatever the thread
+is then sorted by point index (``sort_by_cell``); ``sort_by_cell_serially`` gives the same order
+in one serial task, for grids too small to share out over threads. Every cell lists its points in index order, whatever the thread
 count, so the sums a lesson gathers over neighbours come out bit-identical on any number of
 threads.
 
@@ -89,6 +90,28 @@ def sort_by_cell(point_cell: ti.template(), cell_count: ti.template(), cell_star
                 m -= 1
             order[m + 1] = item
         cell_count[c] = 0
+
+
+@ti.func
+def sort_by_cell_serially(point_cell: ti.template(), cell_count: ti.template(), cell_start: ti.template(),
+                          order: ti.template()):
+    """sort_by_cell in one serial pass (the same result: a stable counting sort is in index order
+    within each cell): one task instead of four, for grids whose sort is too small to share out
+    over threads. Call it at the top level of a kernel."""
+    ti.loop_config(serialize=True)
+    for _ in range(1):
+        for i in range(point_cell.shape[0]):
+            cell_count[point_cell[i]] += 1
+        cell_start[0] = 0
+        for c in range(cell_count.shape[0]):
+            cell_start[c + 1] = cell_start[c] + cell_count[c]
+            cell_count[c] = 0
+        for i in range(point_cell.shape[0]):
+            c = point_cell[i]
+            order[cell_start[c] + cell_count[c]] = i
+            cell_count[c] += 1
+        for c in range(cell_count.shape[0]):
+            cell_count[c] = 0
 
 
 @ti.kernel

@@ -29,6 +29,18 @@ def neighbour_pairs(x: ti.types.ndarray(), cell_start: ti.types.ndarray(), order
         count[i] = n
 
 
+@ti.kernel
+def sort_serially(point_cell: ti.types.ndarray(), cell_count: ti.types.ndarray(), cell_start: ti.types.ndarray(),
+                  order: ti.types.ndarray()):
+    grid.sort_by_cell_serially(point_cell, cell_count, cell_start, order)
+
+
+def point_cell_of(cells):
+    out = ti.ndarray(ti.i32, len(cells))
+    out.from_numpy(cells.astype(np.int32))
+    return out
+
+
 def sorted_grid(x, x0, y0, h, nx, ny):
     n = len(x)
     xs = ti.ndarray(vec2, n)
@@ -64,6 +76,9 @@ def test_window_finds_exactly_the_brute_force_pairs_and_the_sort_is_the_stable_o
     out = ti.ndarray(ti.i32, (n, 256))
     count = ti.ndarray(ti.i32, n)
     neighbour_pairs(xs, cell_start, order, x0, y0, h, nx, ny, out, count)
+    serial_cells, serial_order = ti.ndarray(ti.i32, nx * ny), ti.ndarray(ti.i32, n)
+    sort_serially(point_cell_of(point_cell), serial_cells, ti.ndarray(ti.i32, nx * ny + 1), serial_order)
+    np.testing.assert_array_equal(serial_order.to_numpy(), order_np)  # the one-task sort: the same order
     counts, listed = count.to_numpy(), out.to_numpy()
     assert counts.max() <= 256
     d2 = ((x[:, None, :] - x[None, :, :]) ** 2).sum(axis=2)

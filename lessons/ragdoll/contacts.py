@@ -32,11 +32,11 @@ Contacts = argpack(body_of=ti.types.ndarray(), point_cell=ti.types.ndarray(), ce
 
 @ti.func
 def sort_particles(b: ti.template(), g: ti.template()):
-    """The grid of the current positions: each particle's cell, then the counting sort (five
-    top-level loops: call at the top level of a kernel)."""
+    """The grid of the current positions: each particle's cell, then the counting sort in one
+    serial pass (call at the top level of a kernel)."""
     for i in b.x:
         g.point_cell[i] = grid.cell_at(b.x[i], g.x0, g.y0, g.h, g.nx, g.ny)
-    grid.sort_by_cell(g.point_cell, g.cell_count, g.cell_start, g.order)
+    grid.sort_by_cell_serially(g.point_cell, g.cell_count, g.cell_start, g.order)
 
 
 @ti.func

@@ -24,10 +24,11 @@ Contacts = argpack(body=ti.types.ndarray(), m=ti.types.ndarray(), point_cell=ti.
 
 @ti.kernel
 def sort_points(x: ti.types.ndarray(), g: Contacts):
-    """The grid of the points x: each point's cell, then sandbox.grid's counting sort."""
+    """The grid of the points x: each point's cell, then sandbox.grid's counting sort in one serial
+    pass (a pile's few thousand points sort faster on one thread than shared out)."""
     for i in x:
         g.point_cell[i] = grid.cell_at(x[i], g.x0, g.y0, g.h, g.nx, g.ny)
-    grid.sort_by_cell(g.point_cell, g.cell_count, g.cell_start, g.order)
+    grid.sort_by_cell_serially(g.point_cell, g.cell_count, g.cell_start, g.order)
 
 
 @ti.kernel
