@@ -54,10 +54,12 @@ exit 0
 """
 
 
-def build(lesson, out, deadline=540.0, timeout=60.0):
-    """Write the autograder zip for ``lesson`` to ``out``; returns its path."""
+def build(lesson, out, deadline=540.0, timeout=60.0, lang="en"):
+    """Write the autograder zip for ``lesson`` to ``out``, its feedback in ``lang``; returns its path."""
+    from .feedback import check_language
     from .grade import check_limit, check_names
     check_names(lesson)
+    check_language(lang)
     deadline, timeout = check_limit("--deadline", deadline), check_limit("--timeout", timeout)
     if not out.endswith(".zip"):
         raise ParamError(f"--out {out!r}: give a .zip path")
@@ -67,7 +69,7 @@ def build(lesson, out, deadline=540.0, timeout=60.0):
     with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
         _add(z, "setup.sh", SETUP.format(dependencies=dependencies), executable=True)
         _add(z, "run_autograder", RUN.format(lesson=lesson, deadline=f"{deadline:g}", timeout=f"{timeout:g}",
-                                             lang=""), executable=True)
+                                             lang="" if lang == "en" else f" --lang {lang}"), executable=True)
         for package in ("sandbox", "lessons"):
             for folder, dirs, files in os.walk(os.path.join(root, package)):
                 dirs[:] = [d for d in dirs if d != "__pycache__"]

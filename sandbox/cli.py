@@ -103,11 +103,18 @@ def build_parser():
     p.add_argument("--timeout", type=float, default=60.0, help="seconds allowed per check")
     p.add_argument("--deadline", type=float, default=540.0,
                    help="seconds allowed for the whole submission (the checks not run by then score 0)")
+    p.add_argument("--lang", default="en", help="the feedback's language: en or sv")
+    p.add_argument("--seed", type=int, default=None,
+                   help="the student's seed for the checks' random inputs, 0 to 2147483647 (default: the lesson's)")
+    p.add_argument("--seed-from", default=None, metavar="NAME",
+                   help="the seed from a student id or name (hashed); for a folder, any value seeds each "
+                        "student from their file's name")
     p = sub.add_parser("autograder", help="a Gradescope autograder zip (setup.sh, run_autograder) for a lesson")
     p.add_argument("lesson")
     p.add_argument("--out", default="autograder.zip")
     p.add_argument("--deadline", type=float, default=540.0, help="seconds for a whole submission")
     p.add_argument("--timeout", type=float, default=60.0, help="seconds per check")
+    p.add_argument("--lang", default="en", help="the feedback's language: en or sv")
     return parser
 
 
@@ -122,7 +129,7 @@ def _check(args):
 
 def cmd_autograder(args):
     from .autograder import build
-    print(f"wrote {build(args.lesson, args.out, deadline=args.deadline, timeout=args.timeout)}")
+    print(f"wrote {build(args.lesson, args.out, deadline=args.deadline, timeout=args.timeout, lang=args.lang)}")
 
 
 def _init(args, default_precision):
@@ -264,7 +271,15 @@ def cmd_grade(args):
     from .grade import check_limit, check_names, grade, grade_folder, write_missing
     from .registry import scene_class
     from .runtime import init
+    from .exercise import seed_from
+    from .feedback import check_language
     timeout, deadline = check_limit("--timeout", args.timeout), check_limit("--deadline", args.deadline)
+    check_language(args.lang)
+    if args.seed is not None and args.seed_from is not None:
+        raise UsageError("give --seed or --seed-from, not both")
+    if args.seed is not None and not 0 <= args.seed < 2 ** 31:
+        raise UsageError(f"--seed {args.seed} is not allowed; give an integer from 0 to 2147483647")
+    seed = args.seed if args.seed_from is None else seed_from(args.seed_from)
     if args.json and os.path.isdir(args.json):
         raise UsageError(f"--json {args.json!r} is a folder; give the path of the results file")
     threads = os.environ.get("SANDBOX_GRADE_THREADS")
@@ -275,7 +290,7 @@ def cmd_grade(args):
         if args.json:
             raise UsageError("--json is for one submission; a folder gets one JSON per student and grades.csv "
                              f"under --out ({args.out})")
-        print(f"wrote {grade_folder(args.lesson, args.submission, args.out, timeout=timeout, deadline=deadline)}")
+        print(f"wrote {grade_folder(args.lesson, args.submission, args.out, timeout=timeout, deadline=deadline, lang=args.lang, seeded=args.seed_from is not None)}")
         return
     if args.json:
         folder = os.path.dirname(os.path.abspath(args.json))
@@ -291,7 +306,7 @@ def cmd_grade(args):
         if args.json:
             write_missing(args.lesson, args.submission, args.json, why)
         raise UsageError(why)
-    grade(args.lesson, args.submission, args.json, timeout=timeout, deadline=deadline)
+    grade(args.lesson, args.submission, args.json, timeout=timeout, deadline=deadline, lang=args.lang, seed=seed)
     if args.json:
         print(f"wrote {args.json}")
 

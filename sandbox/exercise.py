@@ -27,6 +27,8 @@ from typing import Callable
 import numpy as np
 import taichi as ti
 
+from .feedback import say
+
 
 class NotImplementedYet(NotImplementedError):
     """An exercise that is still a stub."""
@@ -165,16 +167,15 @@ def _compare(name, got, want, rtol, atol):
     got, want = np.asarray(got, dtype=np.float64), np.asarray(want, dtype=np.float64)
     if not np.all(np.isfinite(got)):
         bad = int(np.count_nonzero(~np.isfinite(got.reshape(len(got), -1)).all(axis=1)))
-        return 0.0, f"{name}: {bad} of {len(got)} results are NaN or infinite"
+        return 0.0, say("nan_results", name=name, bad=bad, n=len(got))
     err = np.abs(got - want).reshape(len(got), -1).max(axis=1)
     tol = atol + rtol * np.abs(want).reshape(len(want), -1).max(axis=1)
     ok = err <= tol
     if ok.all():
-        return 1.0, f"{name}: all {len(got)} cases match (largest error {err.max():.2e})"
+        return 1.0, say("all_match", name=name, n=len(got), error=f"{err.max():.2e}")
     worst = int(np.argmax(err - tol))
-    return 0.0, (f"{name}: {int((~ok).sum())} of {len(got)} cases are wrong; worst case "
-                              f"#{worst}: got {np.round(got[worst], 6).tolist()}, expected "
-                              f"{np.round(want[worst], 6).tolist()}")
+    return 0.0, say("worst_case", name=name, bad=int((~ok).sum()), n=len(got), k=worst,
+                    got=np.round(got[worst], 6).tolist(), want=np.round(want[worst], 6).tolist())
 
 
 def compare_function(name, func, reference, args, out_shapes=((),)):
@@ -207,7 +208,7 @@ def compare_rows(name, got, want, labels=None, patterns=(), args=None, nan_hints
     """(1 or 0, feedback) of a unit check whose first cases are labelled degenerate ones: 1 when
     every row of ``got`` is finite and matches ``want`` (:func:`close_rows`); else the feedback
     counts the wrong rows and shows one — the first wrong labelled row, as a degenerate case says
-    most, else the worst — and names the mistake where it can.
+    most where the others are right, else the worst — and names the mistake where it can.
 
     labels: {row: what is degenerate about it}. patterns: (mistake, result) pairs, where
     ``result(args, want)`` is what a typical wrong formula gives; the first that ``got`` matches
@@ -218,14 +219,17 @@ def compare_rows(name, got, want, labels=None, patterns=(), args=None, nan_hints
     bad = ~np.isfinite(got.reshape(len(got), -1)).all(axis=1)
     wrong = bad | ~close_rows(np.where(np.isfinite(got), got, 0.0), want)
     if not wrong.any():
-        return 1.0, f"{name}: all {len(got)} cases match, the degenerate ones too"
-    named = [k for k in labels if wrong[k]]
+        return 1.0, say("all_match_degenerate", name=name, n=len(got))
+    # a wrong degenerate case says most when the general ones are right; where every case is
+    # wrong, the worst general one shows the mistake better
+    named = [k for k in labels if wrong[k]] if not wrong.all() else []
     err = np.abs(np.nan_to_num(got - want, nan=np.inf)).reshape(len(got), -1).max(axis=1)
-    k = named[0] if named else int(np.argmax(err))
+    general = np.array([i not in labels for i in range(len(got))])
+    k = named[0] if named else int(np.argmax(np.where(general, err, -np.inf))) if general.any() else int(np.argmax(err))
     where = f" ({labels[k]})" if k in labels else ""
-    text = (f"{name}: {int(wrong.sum())} of {len(got)} cases are wrong"
-            + (f", {int(bad.sum())} of them NaN or infinite" if bad.any() else "")
-            + f"; case #{k}{where}: got {np.round(got[k], 6).tolist()}, expected {np.round(want[k], 6).tolist()}")
+    text = say("rows_wrong", name=name, bad=int(wrong.sum()), n=len(got),
+               nan=say("rows_nan", bad=int(bad.sum())) if bad.any() else "", k=k, where=where,
+               got=np.round(got[k], 6).tolist(), want=np.round(want[k], 6).tolist())
     for mistake, result in patterns:
         with np.errstate(all="ignore"):
             if close_rows(got, result(args, want), rtol=1e-6, atol=1e-9).all():
@@ -269,3 +273,116 @@ def code_fingerprint(code):
 
 def finite(values):
     return all(math.isfinite(v) for v in values)
+
+
+# -- per-student inputs --------------------------------------------------------------------------------
+_student_seed = None  # set by the grader (--seed): every check's random cases are drawn from it
+
+
+def set_student_seed(seed):
+    """Draw the checks' random cases for student ``seed`` (an int; None: the lesson's fixed cases)."""
+    global _student_seed
+    _student_seed = None if seed is None else int(seed)
+
+
+def case_seed(base):
+    """The seed of a check's random cases: ``base`` (the lesson's own) for everyone, or a mix of
+    ``base`` and the student's seed, so that each student gets other inputs and the same student
+    the same ones every time."""
+    if _student_seed is None:
+        return base
+    return int(np.random.SeedSequence([_student_seed, base]).generate_state(1)[0])
+
+
+def seed_from(name):
+    """A student's seed from a name (a student id, a file or folder name): the same name gives the
+    same seed on every machine (a hash of its UTF-8 bytes, not Python's salted hash())."""
+    import hashlib
+    return int.from_bytes(hashlib.sha256(str(name).encode("utf-8")).digest()[:4], "big") & 0x7FFFFFFF
+
+
+# -- the lab's numeric questions ------------------------------------------------------------------------
+@dataclass
+class Question:
+    """A numeric question of the lab, answered in the exercise file as ``ANSWERS[key]``.
+
+    text: the question in a few words (the check's name, and its feedback) and text_sv the same
+    in Swedish; reference: () → the lesson's value, computed by the grader from the lesson's own
+    formulas or a tiny run; the answer passes within ``rtol`` of it. mistakes: (value(), meaning)
+    pairs, the results of typical wrong derivations, named when the answer matches one."""
+    key: str
+    text: str
+    text_sv: str
+    reference: Callable
+    rtol: float = 0.02
+    unit: str = ""
+    mistakes: tuple = ()
+    points: float = 1
+
+
+def answer_checks(questions):
+    """One check per question: the student's ANSWERS[key] against the lesson's value."""
+    return [Check(f"answer: {q.text} (ANSWERS['{q.key}'])", q.points, _answer_run(q), kind="answer")
+            for q in questions]
+
+
+def read_answers(sub):
+    """The submission's ANSWERS as plain data (what the worker sends): {key: float, None or
+    "not a number"}, or a string saying why there is none."""
+    answers = getattr(sub, "ANSWERS", None)
+    if answers is None:
+        return "missing"
+    if not isinstance(answers, dict):
+        return "not a dict"
+    data = {}
+    for key, value in list(answers.items())[:200]:
+        if not isinstance(key, str):
+            continue
+        if value is None:
+            data[key] = None
+        elif isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, (bool, np.bool_)):
+            data[key] = float(value)
+        else:
+            data[key] = "not a number"
+    return data
+
+
+def _answer_run(q):
+    def run(sub):
+        from . import tape
+        given = tape.observe("answers", lambda: read_answers(sub))
+        active = tape.active()
+        if active is not None and active.mode == "record":
+            return 0.0, ""  # the worker only sends the numbers: the grader judges them
+        return judge_answer(q, given)
+    return run
+
+
+def judge_answer(q, given):
+    """(1 or 0, feedback) of the answer to question ``q`` in ``given`` (:func:`read_answers`'s data)."""
+    if given == "missing" or not isinstance(given, dict):
+        return 0.0, say("answer.no_dict", key=q.key, question=q.text)
+    if q.key not in given or given[q.key] is None:
+        return 0.0, say("answer.unanswered", key=q.key, question=q.text)
+    value = given[q.key]
+    if not isinstance(value, float) or not math.isfinite(value):
+        return 0.0, say("answer.not_a_number", key=q.key)
+    want = float(q.reference())
+    shown = f"{value:.4g}{' ' + q.unit if q.unit else ''}"
+    if abs(value - want) <= q.rtol * abs(want):
+        return 1.0, say("answer.right", key=q.key, value=shown, rtol=f"{100 * q.rtol:g}")
+    text = say("answer.too_large" if value > want else "answer.too_small", key=q.key, value=shown,
+               rtol=f"{100 * q.rtol:g}")
+    for wrong, meaning in q.mistakes:
+        if abs(value - float(wrong())) <= q.rtol * abs(float(wrong())):
+            return 0.0, f"{text} — {meaning}"
+    return 0.0, text
+
+
+def preset_values(lesson, scene="default", **overrides):
+    """The parameters of a lesson's preset, as a scene of it would have them (no scene is built):
+    what a question's reference value is computed from."""
+    from .params import resolve
+    from .registry import scene_class
+    cls = scene_class(lesson)
+    return resolve(cls.PARAMS, cls.PRESETS, scene, overrides, lesson)

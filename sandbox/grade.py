@@ -31,6 +31,7 @@ import time
 
 from .atomic import write_text
 from .errors import ParamError
+from .feedback import say
 
 MAX_OUTPUT = 4000  # characters of feedback kept per check: students' prints can be huge
 DEFAULT_TIMEOUT = 60.0
@@ -68,20 +69,48 @@ def check_names(lesson):
 
 
 def _needs(check, exercises):
-    """The exercises a check relies on: its own list, or all of them for a scene check without one."""
+    """The exercises a check relies on: its own list, or all of them for a scene check without one
+    (a numeric answer relies on none)."""
+    if check.kind == "answer":
+        return []
     return list(check.exercises) if check.exercises else list(exercises)
 
 
+def _relies_on(check, checks, outcomes, exercises):
+    """Where a scene check failed: which functions it relies on and how each did in its unit check."""
+    needed = _needs(check, exercises)
+    verdicts = []
+    for name in needed:
+        units = [k for k, c in enumerate(checks) if c.kind == "unit" and list(c.exercises) == [name]]
+        done = [outcomes[k] for k in units if outcomes[k] is not None and not outcomes[k][1].startswith("not run")]
+        if not done:
+            verdicts.append(say("unit.not_run", function=name))
+        else:
+            verdicts.append(say("unit.passed" if all(o[0] >= 1.0 for o in done) else "unit.failed", function=name))
+    if verdicts and all(v == say("unit.passed", function=n) for v, n in zip(verdicts, needed)):
+        verdicts = [say("unit.all_passed")]
+    return "; ".join([say("relies_on", functions=", ".join(needed))] + verdicts)
+
+
 def grade(lesson, submission, json_path=None, timeout=DEFAULT_TIMEOUT, stream=sys.stdout, deadline=DEFAULT_DEADLINE,
-          only=None):
+          only=None, lang="en", seed=None):
     """Grade one submission file; returns the Gradescope-style results dict (and writes it).
-    only: the names of the checks to run (the others score 0, "not selected"); None for all."""
+    only: the names of the checks to run (the others score 0, "not selected"); None for all.
+    lang: the feedback's language ("en", "sv"). seed: the student's seed for the checks' random
+    inputs (sandbox.exercise.case_seed), None for the lesson's fixed ones."""
+    from .feedback import catalogue, check_language
+    from .exercise import set_student_seed
     timeout, deadline = check_limit("timeout", timeout), check_limit("deadline", deadline)
+    lang = check_language(lang)
+    if seed is not None and not (isinstance(seed, int) and 0 <= seed < 2 ** 31):
+        raise ParamError(f"seed={seed!r} is not allowed; give an integer from 0 to 2147483647")
     if threading.current_thread() is not threading.main_thread():
         raise RuntimeError("grade() judges in this process's Taichi runtime, which only the main thread may use")
     grading = _grading(lesson)
+    set_student_seed(seed)
     checks = grading.checks()
     exercises = [ex.name for ex in grading.EXERCISES]
+    words = catalogue(grading) if lang != "en" else None
     submission = os.path.abspath(submission)
     start = time.monotonic()
     end = start + deadline
@@ -90,11 +119,11 @@ def grade(lesson, submission, json_path=None, timeout=DEFAULT_TIMEOUT, stream=sy
         unknown = set(only) - {c.name for c in checks}
         if unknown:
             raise ParamError(f"no check named {sorted(unknown)[0]!r} in lesson {lesson}")
-        outcomes = [None if c.name in only else (0.0, "not run: not selected") for c in checks]
+        outcomes = [None if c.name in only else (0.0, say("not_selected")) for c in checks]
     selected = [k for k, outcome in enumerate(outcomes) if outcome is None]
 
     def report():
-        return _report(lesson, submission, checks, outcomes, time.monotonic() - start)
+        return _report(lesson, submission, checks, outcomes, time.monotonic() - start, words)
 
     def save():
         if json_path:
@@ -116,22 +145,23 @@ def grade(lesson, submission, json_path=None, timeout=DEFAULT_TIMEOUT, stream=sy
                 check, left = checks[i], end - time.monotonic()
                 if left <= 0:
                     for k in selected[position:]:
-                        outcomes[k] = (0.0, f"not run: the submission's deadline of {deadline:g} s passed")
+                        outcomes[k] = (0.0, say("deadline_passed", deadline=f"{deadline:g}"))
                     break
                 dead = [f for f in _needs(check, exercises) if f in broken]
                 if dead and (check.exercises or check.kind != "scene"):
-                    outcomes[i] = (0.0, f"not run: {dead[0]} {broken[dead[0]]} in an earlier check")
+                    outcomes[i] = (0.0, say("earlier_check", function=dead[0], why=broken[dead[0]]))
                     position += 1
                     save()
                     continue
                 if worker is None:
-                    worker = _Worker(lesson, submission, selected[position:], scratch, keep)
+                    worker = _Worker(lesson, submission, selected[position:], scratch, keep, seed)
                     hello = worker.wait("hello", min(timeout, left))
                     if hello in ("timeout", "eof") or not isinstance(hello, dict):
-                        why = ("loading the submission timed out" if hello == "timeout" else
-                               "the submission ended its process while loading")
+                        why = say("load_timed_out" if hello == "timeout" else "load_ended")
+                        if end - time.monotonic() <= 0:
+                            why = say("at_deadline", why=why)
                         for k in selected[position:]:
-                            outcomes[k] = (0.0, f"{why}{' (the deadline)' if end - time.monotonic() <= 0 else ''}")
+                            outcomes[k] = (0.0, why)
                         break
                     if hello.get("error"):
                         for k in selected[position:]:
@@ -142,8 +172,7 @@ def grade(lesson, submission, json_path=None, timeout=DEFAULT_TIMEOUT, stream=sy
                         referenced |= {f for f in reported if f in exercises}
                 copied = [f for f in _needs(check, exercises) if f in referenced]
                 if copied:
-                    outcomes[i] = (0.0, f"{REFERENCE_USED}: {', '.join(copied)} is the lesson's own function, "
-                                        "not the submission's work")
+                    outcomes[i] = (0.0, say("reference_used", functions=", ".join(copied)))
                     position += 1
                     save()
                     continue
@@ -151,13 +180,12 @@ def grade(lesson, submission, json_path=None, timeout=DEFAULT_TIMEOUT, stream=sy
                 if message in ("timeout", "eof"):
                     if message == "timeout":
                         over = end - time.monotonic() <= 0
-                        why = (f"not finished at the submission's deadline of {deadline:g} s" if over else
-                               f"timed out after {timeout:g} s (an infinite loop, or far too slow)")
-                        outcomes[i] = (0.0, f"the check {why}")
-                        mark = "timed out"
+                        outcomes[i] = (0.0, say("check_deadline", deadline=f"{deadline:g}") if over else
+                                       say("check_timeout", timeout=f"{timeout:g}"))
+                        mark = say("why.timed_out")
                     else:
-                        outcomes[i] = (0.0, "the check crashed the grader's worker (its process ended)")
-                        mark = "crashed its worker"
+                        outcomes[i] = (0.0, say("check_crashed"))
+                        mark = say("why.crashed")
                     if check.kind != "scene":
                         for f in check.exercises:
                             broken.setdefault(f, mark)
@@ -165,12 +193,15 @@ def grade(lesson, submission, json_path=None, timeout=DEFAULT_TIMEOUT, stream=sy
                     worker = None
                 else:
                     outcomes[i] = _judge(check, exercises, message)
+                if check.kind == "scene" and outcomes[i][0] < 1.0:
+                    outcomes[i] = (outcomes[i][0], f"{outcomes[i][1]}\n{_relies_on(check, checks, outcomes, exercises)}")
                 position += 1
                 save()
         finally:
             if worker is not None:
                 worker.stop()
             _kill_descendants(keep)
+            set_student_seed(None)
     result = report()
     if json_path:
         _write_json(json_path, result)
@@ -185,10 +216,13 @@ def write_missing(lesson, submission, json_path, why):
     _write_json(json_path, _report(lesson, submission, checks, [(0.0, why)] * len(checks), 0.0))
 
 
-def _report(lesson, submission, checks, outcomes, elapsed):
+def _report(lesson, submission, checks, outcomes, elapsed, words=None):
+    """The results dict; ``words``: a sandbox.feedback.Catalogue to translate the feedback with."""
     tests = []
     for check, outcome in zip(checks, outcomes):
-        score, output = outcome if outcome is not None else (0.0, "not run yet (the grader was stopped before it)")
+        score, output = outcome if outcome is not None else (0.0, say("not_run_yet"))
+        if words is not None:
+            output = words.translate(str(output))
         tests.append({"name": check.name, "score": round(score * check.max_score, 4), "max_score": check.max_score,
                       "status": "passed" if score >= 1.0 else "failed", "output": _clip(output),
                       "visibility": "visible"})
@@ -206,7 +240,7 @@ def _judge(check, exercises, message):
     try:
         entries = loads(message)
     except (TapeMismatch, ValueError, TypeError) as e:
-        return 0.0, f"the worker's data cannot be read: {e}"
+        return 0.0, say("unreadable", why=e)
     tape = Tape("replay", entries)
     try:
         with tape:
@@ -216,7 +250,7 @@ def _judge(check, exercises, message):
     except StudentError as e:
         return 0.0, str(e)
     except TapeMismatch as e:
-        return 0.0, f"the worker's data does not fit the check: {e}"
+        return 0.0, say("misfit", why=e)
     except Exception as e:  # noqa: BLE001 — the data made the judging fail: the check is lost
         return 0.0, _explain(e)
     if not score == score:  # NaN
@@ -257,7 +291,7 @@ class _Worker:
     """A worker process in its own session, started at check ``first``; its messages arrive on
     a pipe of its own (stdout and stderr go nowhere)."""
 
-    def __init__(self, lesson, submission, indices, scratch, keep):
+    def __init__(self, lesson, submission, indices, scratch, keep, seed=None):
         self.keep = keep
         cwd = tempfile.mkdtemp(prefix="work-", dir=scratch)
         cache = os.path.join(scratch, "kernel-cache")
@@ -275,7 +309,7 @@ class _Worker:
             env["SANDBOX_GRADE_THREADS"] = threads
         self.proc = subprocess.Popen(
             [sys.executable, "-m", "sandbox.grade", "worker", lesson, submission,
-             ",".join(map(str, indices)), str(write)],
+             ",".join(map(str, indices)), str(write), "" if seed is None else str(seed)],
             cwd=cwd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, stdin=subprocess.DEVNULL,
             pass_fds=(write,), start_new_session=True, preexec_fn=_die_with_the_grader,
             **({} if user is None else dict(user=user.pw_uid, group=user.pw_gid, extra_groups=[])))
@@ -451,9 +485,9 @@ def _kill_descendants(keep, rounds=50):
         time.sleep(0.01)
 
 
-def worker(lesson, submission, indices, fd):
+def worker(lesson, submission, indices, fd, seed=None):
     """Run checks ``indices`` (in order) of ``lesson`` on ``submission`` with the tape recording; one JSON
-    line per check on file descriptor ``fd``: the data, never a score."""
+    line per check on file descriptor ``fd``: the data, never a score. seed: the student's."""
     out = os.fdopen(fd, "w", buffering=1)
 
     def say(message):
@@ -465,8 +499,10 @@ def worker(lesson, submission, indices, fd):
     init(precision="f64", threads=int(threads) if threads else None)
     from . import tape as tapes
     from .exercise import fingerprint
+    from .exercise import set_student_seed
     from .submission import SubmissionError, load_submission
     grading = _grading(lesson)
+    set_student_seed(seed)
     checks = grading.checks()
     names = [ex.name for ex in grading.EXERCISES]
     import importlib
@@ -507,10 +543,10 @@ def _explain(error):
     text = str(error)
     from .errors import InstabilityError
     if isinstance(error, InstabilityError):
-        return f"the scene became unstable (the guard stopped it): {text}"
+        return say("unstable", why=text)
     marker = "not implemented yet — "
     if marker in text:
-        return "not implemented yet — " + text.rsplit(marker, 1)[1].strip().splitlines()[0]
+        return say("not_implemented", hint=text.rsplit(marker, 1)[1].strip().splitlines()[0])
     lines = [ln for ln in text.strip().splitlines() if ln.strip()]
     return f"{type(error).__name__}: {lines[-1] if lines else ''}"
 
@@ -524,8 +560,11 @@ def print_report(report, stream=sys.stdout):
     stream.flush()
 
 
-def grade_folder(lesson, folder, out_dir, timeout=DEFAULT_TIMEOUT, stream=sys.stdout, deadline=DEFAULT_DEADLINE):
-    """Grade every ``*.py`` in ``folder``: ``out_dir/STUDENT.json`` each and ``out_dir/grades.csv``."""
+def grade_folder(lesson, folder, out_dir, timeout=DEFAULT_TIMEOUT, stream=sys.stdout, deadline=DEFAULT_DEADLINE,
+                 lang="en", seeded=False):
+    """Grade every ``*.py`` in ``folder``: ``out_dir/STUDENT.json`` each and ``out_dir/grades.csv``.
+    seeded: each student's inputs drawn from their file's name (sandbox.exercise.seed_from)."""
+    from .exercise import seed_from
     files = sorted(f for f in os.listdir(folder) if f.endswith(".py"))
     if not files:
         raise ParamError(f"no submissions (*.py) in {folder}")
@@ -535,7 +574,8 @@ def grade_folder(lesson, folder, out_dir, timeout=DEFAULT_TIMEOUT, stream=sys.st
     for f in files:
         student = f[:-3]
         report = grade(lesson, os.path.join(folder, f), os.path.join(out_dir, f"{student}.json"),
-                       timeout=timeout, stream=stream, deadline=deadline)
+                       timeout=timeout, stream=stream, deadline=deadline, lang=lang,
+                       seed=seed_from(student) if seeded else None)
         scores = {t["name"]: t["score"] for t in report["tests"]}
         rows.append([student] + [scores[n] for n in names] + [report["score"]])
     from .recording import write_csv_atomic
@@ -560,4 +600,5 @@ def _write_json(path, data):
 
 
 if __name__ == "__main__" and len(sys.argv) >= 6 and sys.argv[1] == "worker":
-    worker(sys.argv[2], sys.argv[3], [int(k) for k in sys.argv[4].split(",")], int(sys.argv[5]))
+    worker(sys.argv[2], sys.argv[3], [int(k) for k in sys.argv[4].split(",")], int(sys.argv[5]),
+           int(sys.argv[6]) if len(sys.argv) > 6 and sys.argv[6] else None)

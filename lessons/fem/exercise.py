@@ -88,3 +88,10 @@ def corner_force(P, Dm_inv, W: float, corner):
     column 1)."""
     todo("the corner forces are the columns of H = -W P D_m⁻ᵀ (the TRANSPOSE), the third their negative sum")
     return vec2(0.0)
+
+# The lab's numeric questions (LAB.md): replace each None by your number. The grader compares
+# each with the value the lesson computes (within ±2% unless the line says otherwise).
+ANSWERS = {
+    "lambda_over_mu":  None,  # λ/μ of the incompressible preset's material, task 1
+    "omega_growth":    None,  # the factor by which ω_max grew from the default beam to the stiff one, task 5
+}

@@ -6,10 +6,13 @@ near-singular F; a zero stress, a zero area). Scene checks run the lesson with t
 functions installed: the forces against −∂E/∂x of the lesson's own energy, the cantilever against
 Euler–Bernoulli theory, the swinging beam's energy, and the crushed block's recovery.
 """
+import math
+
 import numpy as np
 import taichi as ti
 
-from sandbox.exercise import Check, Exercise, advance, compare, map_function
+from sandbox.exercise import (Check, Exercise, Question, advance, answer_checks, compare, map_function,
+                              preset_values)
 from sandbox.submission import load_with
 from sandbox.tape import observe
 
@@ -289,6 +292,29 @@ def check_crush(sub):
     return 1.0, f"up to {int(max(inverted))} triangles inverted, all recovered, area {100 * m['area.rel_error']:+.1f} %"
 
 
+
+def _omega_growth():
+    return math.sqrt(preset_values("fem", "stiff").youngs / preset_values("fem").youngs)
+
+
+def _lambda_over_mu():
+    nu = preset_values("fem", "incompressible").poisson
+    youngs = 1.0  # λ/μ does not depend on E
+    mu, lam = youngs / (2 * (1 + nu)), youngs * nu / ((1 + nu) * (1 - 2 * nu))
+    return lam / mu
+
+
+#: The lab's numeric questions (LAB.md), answered in the exercise file's ANSWERS.
+QUESTIONS = [
+    Question("lambda_over_mu", "λ/μ of the incompressible preset's material, task 1",
+             "λ/μ för materialet i förinställningen incompressible, uppgift 1", _lambda_over_mu),
+    Question("omega_growth", "the factor by which ω_max grew from the default beam to the stiff one, task 5",
+             "faktorn som ω_max växte med från standardbalken till den styva, uppgift 5", _omega_growth,
+             mistakes=((lambda: _omega_growth() ** 2, "that is E's factor: ω_max grows as √E",
+                        "det är faktorn för E: ω_max växer som √E"),)),
+]
+
+
 def checks():
     return [
         Check("lame: μ = E/(2(1+ν)), λ = Eν/((1+ν)(1−2ν))", 1, check_lame, exercises=["lame"]),
@@ -303,4 +329,4 @@ def checks():
         Check("scene: the cantilever sags as Euler–Bernoulli says", 2, check_cantilever, "scene"),
         Check("scene: the swinging beam keeps its energy", 1, check_swinging_beam, "scene"),
         Check("scene: crush: triangles invert and recover", 2, check_crush, "scene"),
-    ]
+    ] + answer_checks(QUESTIONS)

@@ -69,3 +69,11 @@ def verlet_step(x, x_prev, dt: float, gravity: float, damping: float):
     todo("Taylor-expand x(t + dt) + x(t - dt): the acceleration enters with dt squared; drag on the central "
          "velocity (x' - x*)/(2 dt)")
     return x
+
+# The lab's numeric questions (LAB.md): replace each None by your number. The grader compares
+# each with the value the lesson computes (within ±2% unless the line says otherwise).
+ANSWERS = {
+    "euler_lag":            None,  # explicit Euler's lag behind the parabola after the 30 frames of task 2 (m)
+    "euler_drag_dt_limit":  None,  # the largest stable dt of Euler with drag k = 1000 1/s (s)
+    "verlet_drag_order":    None,  # the order of Verlet with drag that the study's slope shows (±10%)
+}

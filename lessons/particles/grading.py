@@ -6,7 +6,7 @@ student's functions installed and compare with the analytic projectile.
 """
 import numpy as np
 
-from sandbox.exercise import Check, Exercise, compare_function
+from sandbox.exercise import Check, Exercise, Question, answer_checks, compare_function, preset_values
 from sandbox.submission import load_with
 
 from . import scene as lesson
@@ -134,6 +134,28 @@ def check_fountain(sub):
     return 1.0, f"60 frames, no escapes, energy {rec['energy.total'][-1] / rec['energy.total'][0]:.2f}× its start"
 
 
+
+def _lag():
+    p = preset_values("particles", "projectile")
+    t = 30 * p.substeps * p.dt  # the 30 frames of the lab's render
+    return 0.5 * p.gravity * t * p.dt
+
+
+#: The lab's numeric questions (LAB.md), answered in the exercise file's ANSWERS.
+QUESTIONS = [
+    Question("euler_lag", "explicit Euler's lag behind the parabola after the 30 frames of task 2 (m)",
+             "explicit Eulers eftersläpning efter parabeln efter de 30 bildrutorna i uppgift 2 (m)", _lag, unit="m",
+             mistakes=((lambda: 2 * _lag(), "did you drop the ½ of g t dt/2?", "tappade du ½ i g t dt/2?"),)),
+    Question("euler_drag_dt_limit", "the largest stable dt of Euler with drag k = 1000 1/s (s)",
+             "det största stabila dt för Euler med luftmotstånd k = 1000 1/s (s)",
+             lambda: 2.0 / preset_values("particles", "projectile", damping=1000.0).damping, unit="s",
+             mistakes=((lambda: 1.0 / 1000.0, "|1 − k dt| < 1 allows k dt up to 2, not 1",
+                        "|1 − k dt| < 1 tillåter k dt upp till 2, inte 1"),)),
+    Question("verlet_drag_order", "the order of Verlet with drag that the study's slope shows",
+             "konvergensordningen för Verlet med luftmotstånd som studiens lutning visar", lambda: 2.0, rtol=0.1),
+]
+
+
 def checks():
     return [
         Check("acceleration: a = g - k v", 1, _unit("acceleration", ["v", "gravity", "damping"], [(2,)]),
@@ -152,4 +174,4 @@ def checks():
               exercises=["verlet_step", "acceleration"]),
         Check("scene: the fountain stays stable and in its box", 1, check_fountain, "scene",
               exercises=["symplectic_euler_step", "acceleration"]),
-    ]
+    ] + answer_checks(QUESTIONS)

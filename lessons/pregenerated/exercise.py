@@ -69,3 +69,9 @@ def wobble_keyframes(t: float, period: float, frames: int):
     todo("a periodic loop: the phase of t in the period, scaled to the keyframes; the pair that brackets it and "
          "the fraction between")
     return 0, 0, t
+
+# The lab's numeric questions (LAB.md): replace each None by your number. The grader compares
+# each with the value the lesson computes (within ±2% unless the line says otherwise).
+ANSWERS = {
+    "dent_depth":  None,  # the front dent's depth at its centre, task 1 (m)
+}

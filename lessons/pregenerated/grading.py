@@ -8,7 +8,7 @@ different crashes, a loop that repeats.
 """
 import numpy as np
 
-from sandbox.exercise import Check, Exercise, compare_function
+from sandbox.exercise import Check, Exercise, Question, answer_checks, compare_function, preset_values
 from sandbox.submission import load_with
 
 from . import scene as lesson
@@ -134,6 +134,15 @@ def check_wobble_loop(sub):
     return 1.0, "keyframes on time, linear in between, and a loop that repeats"
 
 
+
+#: The lab's numeric questions (LAB.md), answered in the exercise file's ANSWERS.
+QUESTIONS = [
+    Question("dent_depth", "the front dent's depth at its centre, task 1 (m)",
+             "den främre bucklans djup i dess mitt, uppgift 1 (m)", lambda: preset_values("pregenerated").dent_depth,
+             unit="m"),
+]
+
+
 def checks():
     return [
         Check("mask_falloff: m = (1 - (r/R)²)²", 1, _unit("mask_falloff", ["r", "radius"], [()]),
@@ -148,4 +157,4 @@ def checks():
         Check("scene: a dent stays local", 1, check_local_dent, "scene"),
         Check("scene: hits dent the side they hit; same_dent", 2, check_hits, "scene"),
         Check("scene: the wobble is a keyframed loop", 1, check_wobble_loop, "scene"),
-    ]
+    ] + answer_checks(QUESTIONS)

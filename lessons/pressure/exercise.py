@@ -69,3 +69,9 @@ def pressure_force(pressure: float, x_prev, x_next):
     todo("the gas pushes on each edge with P times its length along its outward normal; a point gets half of each "
          "of its two edges")
     return x_prev
+
+# The lab's numeric questions (LAB.md): replace each None by your number. The grader compares
+# each with the value the lesson computes (within ±2% unless the line says otherwise).
+ANSWERS = {
+    "breathing_gamma":  None,  # the breathing's damping rate γ of the default shell, task 1 (1/s)
+}

@@ -14,7 +14,8 @@ import weakref
 import numpy as np
 
 from sandbox.errors import InstabilityError
-from sandbox.exercise import Check, Exercise, compare_rows, map_function
+from sandbox.exercise import (Check, Exercise, Question, answer_checks, compare_rows, map_function,
+                              preset_values)
 from sandbox.submission import load_with
 
 from . import scene as lesson
@@ -315,6 +316,21 @@ def check_default_drop(sub):
                  f"at {area:.2f} A_eq with no fold")
 
 
+
+def _breathing_gamma():
+    p = preset_values("pressure")
+    return 4 * p.k_d * math.sin(math.pi / p.n_points) ** 2 / p.mass
+
+
+#: The lab's numeric questions (LAB.md), answered in the exercise file's ANSWERS.
+QUESTIONS = [
+    Question("breathing_gamma", "the breathing's damping rate γ of the default shell, task 1 (1/s)",
+             "andningens dämpningstakt γ för standardskalet, uppgift 1 (1/s)", _breathing_gamma, unit="1/s",
+             mistakes=((lambda: _breathing_gamma() / 2, "that is γ/2, the amplitude's rate: γ is the energy's",
+                        "det är γ/2, amplitudens takt: γ är energins"),)),
+]
+
+
 def checks():
     return [
         Check("spring_force: f = -(k_s (|d| - r) + k_d (v_i - v_j)·d̂) d̂", 1,
@@ -332,4 +348,4 @@ def checks():
         Check("scene: the damping's decay rate", 1, check_damping, "scene"),
         Check("scene: free flight keeps Σ m v", 1, check_momentum, "scene"),
         Check("scene: the default balloon lands and bounces", 1, check_default_drop, "scene"),
-    ]
+    ] + answer_checks(QUESTIONS)

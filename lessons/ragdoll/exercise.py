@@ -103,3 +103,10 @@ def contact_response(p, p_prev, normal, depth: float, friction: float):
     todo("project out along the normal by the depth, then Coulomb friction: the tangential move shrinks by at "
          "most μ·depth")
     return p
+
+# The lab's numeric questions (LAB.md): replace each None by your number. The grader compares
+# each with the value the lesson computes (within ±2% unless the line says otherwise).
+ANSWERS = {
+    "slide_gravity_factor":        None,  # how many times too strong the slide's gravity is at the default dt, task 1
+    "velocity_factor_per_second":  None,  # the factor on the velocity per second with damping = 0.5, task 1
+}

@@ -17,7 +17,8 @@ import taichi as ti
 
 import sandbox
 from sandbox.errors import InstabilityError
-from sandbox.exercise import Check, Exercise, compare_rows, map_function, rows
+from sandbox.exercise import (Check, Exercise, Question, answer_checks, compare_rows, map_function,
+                              preset_values, rows)
 from sandbox.submission import load_with
 from sandbox.tape import observe
 
@@ -435,6 +436,27 @@ def check_default_drop(sub):
 STEPPED = ["verlet_step", "stick_correction", "sticks_in_parallel"]
 
 
+
+def _slide_factor():
+    return 1.0 / preset_values("ragdoll").dt
+
+
+def _velocity_factor():
+    dt = preset_values("ragdoll").dt
+    return (1.0 - 0.5 * dt) ** (1.0 / dt)
+
+
+#: The lab's numeric questions (LAB.md), answered in the exercise file's ANSWERS.
+QUESTIONS = [
+    Question("slide_gravity_factor", "how many times too strong the slide's gravity is at the default dt, task 1",
+             "hur många gånger för stark bildens tyngdkraft är vid standard-dt, uppgift 1", _slide_factor),
+    Question("velocity_factor_per_second", "the factor on the velocity per second with damping = 0.5, task 1",
+             "faktorn på hastigheten per sekund med damping = 0,5, uppgift 1", _velocity_factor,
+             mistakes=((lambda: _velocity_factor() ** 2, "that is the energy's factor, not the velocity's",
+                        "det är energins faktor, inte hastighetens"),)),
+]
+
+
 def checks():
     return [
         Check("verlet_step: x' = (2 - c)x - (1 - c)x* + a dt²", 1,
@@ -458,4 +480,4 @@ def checks():
         Check("scene: friction stops a slide after v²/(2 μ g)", 1, check_friction, "scene", exercises=STEPPED),
         Check("scene: the default drop keeps its joints and stays out of the surfaces", 2, check_default_drop,
               "scene", exercises=STEPPED + ["angle_correction", "contact_response"]),
-    ]
+    ] + answer_checks(QUESTIONS)

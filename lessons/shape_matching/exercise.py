@@ -93,3 +93,10 @@ def goal_pull_velocity(v, x, g, alpha: float, dt: float, gravity: float):
     step, whatever dt. Returns a vec2."""
     todo("the pull towards the goal is a velocity change over one step (divided by dt), plus gravity's dt·g")
     return v
+
+# The lab's numeric questions (LAB.md): replace each None by your number. The grader compares
+# each with the value the lesson computes (within ±2% unless the line says otherwise).
+ANSWERS = {
+    "largest_alpha":    None,  # the largest α with the pull's eigenvalues on the unit circle, task 5
+    "point_stiffness":  None,  # a point's stiffness α m / dt² in the default scene, task 5 (N/m)
+}

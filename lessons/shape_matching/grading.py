@@ -10,7 +10,8 @@ momentum; a mirrored body turns back with R a rotation throughout; the squashed 
 import numpy as np
 import taichi as ti
 
-from sandbox.exercise import Check, Exercise, advance, compare, map_function
+from sandbox.exercise import (Check, Exercise, Question, advance, answer_checks, compare, map_function,
+                              preset_values)
 from sandbox.submission import load_with
 from sandbox.tape import observe
 
@@ -378,6 +379,33 @@ def check_squash(sub):
     return 0.0, f"the box does not recover: {100 * settled:.3g} % (RMS) off its rest shape 2.5 s after release"
 
 
+
+def _point_stiffness():
+    p = preset_values("shape_matching")
+    return p.alpha * p.mass / p.dt ** 2
+
+
+def _largest_stable_alpha():
+    """The largest α for which the pull's map e' = (1 − α) e + u, u' = u − α e keeps its
+    eigenvalues on the unit circle: bisected on the map itself."""
+    def on_circle(alpha):
+        return np.abs(np.linalg.eigvals(np.array([[1 - alpha, 1.0], [-alpha, 1.0]]))).max() <= 1 + 1e-12
+    low, high = 0.0, 10.0
+    for _ in range(60):
+        mid = 0.5 * (low + high)
+        low, high = (mid, high) if on_circle(mid) else (low, mid)
+    return low
+
+
+#: The lab's numeric questions (LAB.md), answered in the exercise file's ANSWERS.
+QUESTIONS = [
+    Question("largest_alpha", "the largest α with the pull's eigenvalues on the unit circle, task 5",
+             "det största α med dragningens egenvärden på enhetscirkeln, uppgift 5", _largest_stable_alpha),
+    Question("point_stiffness", "a point's stiffness α m / dt² in the default scene, task 5 (N/m)",
+             "en punkts styvhet α m / dt² i standardscenen, uppgift 5 (N/m)", _point_stiffness, unit="N/m"),
+]
+
+
 def checks():
     return [
         Check("centre_of_mass: x_cm = Σ w x / Σ w, w = m / shares", 1, check_centre_of_mass,
@@ -392,4 +420,4 @@ def checks():
         Check("scene: free bodies keep their momentum", 1, check_momentum, "scene"),
         Check("scene: a mirrored body turns back, R a rotation", 2, check_mirrored, "scene"),
         Check("scene: squash: the box recovers within 1 %", 2, check_squash, "scene"),
-    ]
+    ] + answer_checks(QUESTIONS)

@@ -91,3 +91,10 @@ def pressure_acceleration(m: float, q_i: float, q_j: float, r, h: float):
     todo("the symmetric pressure acceleration with q = p/ρ² of both particles and the Wendland C2 gradient (equal "
          "and opposite pairs)")
     return r
+
+# The lab's numeric questions (LAB.md): replace each None by your number. The grader compares
+# each with the value the lesson computes (within ±2% unless the line says otherwise).
+ANSWERS = {
+    "still_density_error":  None,  # the density error δ at the bottom of the still column, task 3
+    "cfl_dt_limit":         None,  # the CFL limit 0.4 h/c_s of the 400-particle dam break, task 5 (s)
+}

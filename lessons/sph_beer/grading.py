@@ -13,7 +13,8 @@ import math
 import numpy as np
 
 import sandbox
-from sandbox.exercise import Check, Exercise, compare_function, map_function
+from sandbox.exercise import (Check, Exercise, Question, answer_checks, compare_function, map_function,
+                              preset_values)
 from sandbox.submission import load_with
 
 from . import solvers
@@ -292,6 +293,27 @@ def check_position_based(sub):
     return score, "; ".join(notes)
 
 
+
+def _still_density_error():
+    p = preset_values("sph_beer", "still")
+    return p.gravity * 0.2 / p.sound_speed ** 2
+
+
+def _cfl_dt_limit():
+    from sandbox.registry import scene_class
+    p = preset_values("sph_beer", "dam_break", n_particles=400, adaptive=False)
+    return p.cfl * p.h * scene_class("sph_beer").spacing_for(p) / p.sound_speed
+
+
+#: The lab's numeric questions (LAB.md), answered in the exercise file's ANSWERS.
+QUESTIONS = [
+    Question("still_density_error", "the density error δ at the bottom of the still column, task 3",
+             "densitetsfelet δ vid botten av den stilla pelaren, uppgift 3", _still_density_error),
+    Question("cfl_dt_limit", "the CFL limit 0.4 h/c_s of the 400-particle dam break, task 5 (s)",
+             "CFL-gränsen 0,4 h/c_s för dammbrottet med 400 partiklar, uppgift 5 (s)", _cfl_dt_limit, unit="s"),
+]
+
+
 def checks():
     return [
         Check("poly6: W = 4/(π h⁸) (h² - r²)³", 1, _unit("poly6", ["r2", "h"], (), _kernel_hint),
@@ -310,4 +332,4 @@ def checks():
         Check("scene: the still column is hydrostatic (WCSPH)", 2, check_hydrostatic, "scene"),
         Check("scene: the pressure forces conserve momentum", 1, check_momentum, "scene"),
         Check("scene: pbf and pbf_gs hold the column at ρ0", 2, check_position_based, "scene"),
-    ]
+    ] + answer_checks(QUESTIONS)

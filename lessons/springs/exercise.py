@@ -69,3 +69,11 @@ def spring_stiffness(d, rest: float, k_s: float):
     todo("differentiate the Hooke force with respect to p: a part along d̂d̂ᵀ and a transverse part (I - d̂d̂ᵀ) "
          "that must not go negative under compression")
     return mat2([[0.0, 0.0], [0.0, 0.0]])
+
+# The lab's numeric questions (LAB.md): replace each None by your number. The grader compares
+# each with the value the lesson computes (within ±2% unless the line says otherwise).
+ANSWERS = {
+    "one_spring_period":     None,  # the period of one free spring, task 1 question 1 (s)
+    "damped_energy_ratio":   None,  # the damped spring's energy after 0.6 s over its start, task 2
+    "stiff_dt_omega_bound":  None,  # the bound's dt·ω for the stiff cloth, task 4 question 6
+}

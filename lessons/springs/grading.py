@@ -16,7 +16,8 @@ import weakref
 
 import numpy as np
 
-from sandbox.exercise import Check, Exercise, compare_rows, map_function, rows
+from sandbox.exercise import (Check, Exercise, Question, answer_checks, compare_rows, map_function,
+                              preset_values, rows)
 from sandbox.submission import load_with
 
 from . import scene as lesson
@@ -410,6 +411,38 @@ def check_implicit_crush(sub):
                  f"residual ≤ {worst:.1e}, largest strain {100 * _max_strain(scene):.0f}%")
 
 
+
+def _one_spring_omega(**overrides):
+    p = preset_values("springs", "chain", nx=2, pin="none", **overrides)
+    return math.sqrt(2 * p.k_s / p.mass)
+
+
+def _damped_energy(rate=2.0):
+    p = preset_values("springs", "chain", nx=2, pin="none", k_d=0.02)
+    return math.exp(-rate * p.k_d * 0.6 / p.mass)
+
+
+def _stiff_bound():
+    p = preset_values("springs", "stiff")
+    return p.dt * math.sqrt(24 * p.k_s / p.mass)
+
+
+#: The lab's numeric questions (LAB.md), answered in the exercise file's ANSWERS.
+QUESTIONS = [
+    Question("one_spring_period", "the period of one free spring, task 1 question 1 (s)",
+             "perioden för en fri fjäder, uppgift 1 fråga 1 (s)", lambda: 2 * math.pi / _one_spring_omega(), unit="s",
+             mistakes=((lambda: 2 * math.pi / _one_spring_omega() * math.sqrt(2),
+                        "that is √(k_s/m): both ends move, so ω = √(2 k_s/m)",
+                        "det är √(k_s/m): båda ändarna rör sig, så ω = √(2 k_s/m)"),)),
+    Question("damped_energy_ratio", "the damped spring's energy after 0.6 s over its start, task 2",
+             "den dämpade fjäderns energi efter 0,6 s delad med den vid start, uppgift 2", _damped_energy,
+             mistakes=((lambda: _damped_energy(1.0), "that is the amplitude's factor: the energy goes as its square",
+                        "det är amplitudens faktor: energin går som dess kvadrat"),)),
+    Question("stiff_dt_omega_bound", "the bound's dt·ω for the stiff cloth, task 4 question 6",
+             "gränsens dt·ω för den styva duken, uppgift 4 fråga 6", _stiff_bound),
+]
+
+
 def checks():
     return [
         Check("spring_force: f = -(k_s (|d| - r) + k_d (v_p - v_q)·d̂) d̂", 1,
@@ -430,4 +463,4 @@ def checks():
         Check("scene: the default cloth hangs", 2, check_default_cloth, "scene"),
         Check("scene: implicit Euler carries the stiff cloth", 1, check_implicit_stiff, "scene"),
         Check("scene: implicit Euler crushes the jelly", 1, check_implicit_crush, "scene"),
-    ]
+    ] + answer_checks(QUESTIONS)

@@ -42,3 +42,8 @@ def corner_force(P, Dm_inv, W: float, corner):
     """corner_force, written out for the tests: see the lab."""
     return -W * (P @ shape_gradient(Dm_inv, corner))
 
+# The lab's numeric questions, answered by hand to four digits.
+ANSWERS = {
+    "lambda_over_mu": 49.0,
+    "omega_growth": 31.62,
+}

@@ -39,3 +39,7 @@ def wobble_keyframes(t: float, period: float, frames: int):
     a = ti.min(int(ti.floor(phase)), frames - 1)
     return a, (a + 1) % frames, phase - a
 
+# The lab's numeric questions, answered by hand to four digits.
+ANSWERS = {
+    "dent_depth": 0.35,
+}

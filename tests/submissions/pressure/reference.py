@@ -30,3 +30,7 @@ def pressure_force(pressure: float, x_prev, x_next):
     """pressure_force, written out for the tests: see the lab."""
     return 0.5 * pressure * perp(x_next - x_prev)
 
+# The lab's numeric questions, answered by hand to four digits.
+ANSWERS = {
+    "breathing_gamma": 0.9631,
+}

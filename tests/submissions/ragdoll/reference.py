@@ -77,3 +77,8 @@ def contact_response(p, p_prev, normal, depth: float, friction: float):
             p -= t * (friction * depth / t_len)
     return p
 
+# The lab's numeric questions, answered by hand to four digits.
+ANSWERS = {
+    "slide_gravity_factor": 600.0,
+    "velocity_factor_per_second": 0.6064,
+}

@@ -54,3 +54,8 @@ def goal_pull_velocity(v, x, g, alpha: float, dt: float, gravity: float):
     """goal_pull_velocity, written out for the tests: see the lab."""
     return v + alpha * (g - x) / dt + dt * vec2(0.0, -gravity)
 
+# The lab's numeric questions, answered by hand to four digits.
+ANSWERS = {
+    "largest_alpha": 4.0,
+    "point_stiffness": 270.0,
+}

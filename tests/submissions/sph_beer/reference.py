@@ -47,3 +47,8 @@ def pressure_acceleration(m: float, q_i: float, q_j: float, r, h: float):
     """pressure_acceleration, written out for the tests: see the lab."""
     return -m * (q_i + q_j) * wendland_c2_gradient(r, h)
 
+# The lab's numeric questions, answered by hand to four digits.
+ANSWERS = {
+    "still_density_error": 0.003139,
+    "cfl_dt_limit": 0.0004082,
+}

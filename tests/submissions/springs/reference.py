@@ -40,3 +40,9 @@ def spring_stiffness(d, rest: float, k_s: float):
         s = k_s * (nn + ti.max(0.0, 1.0 - rest / length) * (mat2([[1.0, 0.0], [0.0, 1.0]]) - nn))
     return s
 
+# The lab's numeric questions, answered by hand to four digits.
+ANSWERS = {
+    "one_spring_period": 0.04443,
+    "damped_energy_ratio": 0.09072,
+    "stiff_dt_omega_bound": 10.21,
+}
