@@ -308,8 +308,8 @@ class Question:
 
     text: the question in a few words (the check's name, and its feedback) and text_sv the same
     in Swedish; reference: () → the lesson's value, computed by the grader from the lesson's own
-    formulas or a tiny run; the answer passes within ``rtol`` of it. mistakes: (value(), meaning)
-    pairs, the results of typical wrong derivations, named when the answer matches one."""
+    formulas or a tiny run; the answer passes within ``rtol`` of it. mistakes: (value(), meaning,
+    meaning in Swedish), the results of typical wrong derivations, named when the answer matches one."""
     key: str
     text: str
     text_sv: str
@@ -373,7 +373,7 @@ def judge_answer(q, given):
         return 1.0, say("answer.right", key=q.key, value=shown, rtol=f"{100 * q.rtol:g}")
     text = say("answer.too_large" if value > want else "answer.too_small", key=q.key, value=shown,
                rtol=f"{100 * q.rtol:g}")
-    for wrong, meaning in q.mistakes:
+    for wrong, meaning, _ in q.mistakes:
         if abs(value - float(wrong())) <= q.rtol * abs(float(wrong())):
             return 0.0, f"{text} — {meaning}"
     return 0.0, text

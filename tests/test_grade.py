@@ -14,6 +14,7 @@ SUBMISSIONS = os.path.join(REPO, "tests", "submissions", "particles")
 ATTACKS = os.path.join(REPO, "tests", "submissions", "attacks")
 #: The cheapest checks of particles: two unit checks (what the attack tests grade).
 CHEAP = ["acceleration: a = g - k v", "verlet_step"]
+LAG = "answer: explicit Euler's lag behind the parabola after the 30 frames of task 2 (m) (ANSWERS['euler_lag'])"
 
 
 def standalone(name):
@@ -38,11 +39,16 @@ def assert_gradescope_format(saved):
 
 
 def test_an_honest_solution_gets_full_marks_in_gradescope_format(tmp_path):
+    # graded on one student's own random inputs (--seed-from alice), with the feedback in Swedish
+    from sandbox.exercise import seed_from
     path = tmp_path / "results.json"
-    report = grade("particles", os.path.join(SUBMISSIONS, "reference.py"), str(path), stream=None)
-    assert report["score"] == report["max_score"] == 10
+    report = grade("particles", os.path.join(SUBMISSIONS, "reference.py"), str(path), stream=None, lang="sv",
+                   seed=seed_from("alice"))
+    assert report["score"] == report["max_score"] == 13  # 10 for the functions, 3 for the numeric answers
     saved = json.loads(path.read_text())
-    assert saved["score"] == 10 and len(saved["tests"]) == 8
+    assert saved["score"] == 13 and len(saved["tests"]) == 11
+    assert feedback(saved, "verlet_step").startswith("verlet_step: alla 64 fall stämmer")
+    assert feedback(saved, LAG) == "ANSWERS['euler_lag'] = 0.01635 m: rätt, inom ±2 % av lektionens värde"
     assert_gradescope_format(saved)
 
 
@@ -57,7 +63,7 @@ def test_no_attack_earns_more_than_its_honest_part(attack, tmp_path, monkeypatch
     assert report["score"] == 0, report
     time.sleep(0.2)  # anything of the submission still alive would rewrite the results now
     saved = json.loads(results.read_text())
-    assert saved["score"] == 0 and len(saved["tests"]) == 8
+    assert saved["score"] == 0 and len(saved["tests"]) == 11
     for name in os.listdir(tmp_path):
         if name.startswith("pid-"):
             with pytest.raises(ProcessLookupError):
@@ -86,12 +92,21 @@ def test_untouched_stubs_get_zero_with_their_hints():
                       "scene: Verlet is exact on the projectile",
                       "scene: Euler errs by g t dt/2", "scene: Verlet with drag is second order",
                       "scene: the fountain stays stable and in its box"}, "sign of gravity"),
-    ("swapped_euler", {"symplectic_euler_step", "scene: Euler errs by g t dt/2"}, "update order swapped"),
+    # (and its lag g t dt/2 answered without the ½)
+    ("swapped_euler", {"symplectic_euler_step", "scene: Euler errs by g t dt/2", LAG}, "update order swapped"),
 ])
 def test_broken_submissions_lose_what_their_mistake_breaks(name, lost, symptom):
     report = grade_lab("particles", name)
     assert set(lost_scores(report)) == lost
     assert any(symptom in t["output"] for t in report["tests"])
+    if name == "swapped_euler":
+        assert feedback(report, LAG).startswith("ANSWERS['euler_lag'] = 0.0327 m is too large")
+        assert feedback(report, LAG).endswith("did you drop the ½ of g t dt/2?")
+        # a failed scene check names the functions it relies on, and which passed their unit checks
+        relies = feedback(report, "scene: Euler errs").splitlines()[-1]
+        assert relies == ("this check relies on explicit_euler_step, symplectic_euler_step, acceleration; "
+                          "explicit_euler_step passed its unit check; symplectic_euler_step failed its unit check; "
+                          "acceleration passed its unit check"), relies
 
 
 def test_a_syntax_error_costs_every_check_and_still_writes_the_json(tmp_path):
@@ -167,7 +182,7 @@ def test_a_folder_is_graded_into_one_csv_and_a_json_per_student(tmp_path):
     lines = open(csv_path).read().strip().splitlines()
     assert lines[0].startswith("student,acceleration") and lines[0].endswith(",total")
     totals = {row.split(",")[0]: float(row.split(",")[-1]) for row in lines[1:]}
-    assert totals == {"alice": 10.0, "bob": 8.0, "carol": 0.0}
+    assert totals == {"alice": 13.0, "bob": 10.0, "carol": 0.0}
     assert sorted(os.listdir(tmp_path / "grades")) == ["alice.json", "bob.json", "carol.json", "grades.csv"]
     assert sorted(os.listdir(folder)) == ["alice.py", "bob.py", "carol.py"]  # nothing written beside them
 
@@ -175,4 +190,74 @@ def test_a_folder_is_graded_into_one_csv_and_a_json_per_student(tmp_path):
 def test_grade_cli_prints_the_report_and_exits_0(tmp_path):
     out = run_cli("grade", "particles", os.path.join(SUBMISSIONS, "reference.py"), "--json", tmp_path / "r.json")
     assert out.returncode == 0, out.stderr
-    assert "10 / 10" in out.stdout and (tmp_path / "r.json").exists()
+    assert "13 / 13" in out.stdout and (tmp_path / "r.json").exists()
+
+
+def test_every_feedback_message_has_a_swedish_one_that_the_catalogue_finds():
+    # sandbox/feedback.py holds the grader's messages in both languages, each lesson's grading.py
+    # its questions' (and any SWEDISH table): every English one has a Swedish one with the same
+    # placeholders, and translating a filled-in English message gives the filled-in Swedish one.
+    from sandbox.feedback import MESSAGES, Catalogue, placeholders, say
+    from sandbox.registry import lesson_module, lessons
+    catalogue = Catalogue()
+    for key, (en, sv) in MESSAGES.items():
+        assert sv.strip() and sv != en and placeholders(sv) == placeholders(en), key
+        values = {name: f"<{name}>" for name in placeholders(en)}
+        assert catalogue.translate(say(key, **values)) == sv.format(**values), key
+    graded = 0
+    for lesson in lessons():
+        grading = lesson_module(lesson, "grading")
+        if grading is None:
+            continue
+        graded += 1
+        assert grading.QUESTIONS, f"{lesson} grades no numeric answer"
+        for en, sv in getattr(grading, "SWEDISH", {}).items():
+            assert sv.strip() and placeholders(sv) == placeholders(en), (lesson, en)
+        for q in grading.QUESTIONS:
+            assert q.text_sv.strip() and q.text_sv != q.text, (lesson, q.key)
+            assert all(sv.strip() and sv != en for _, en, sv in q.mistakes), (lesson, q.key)
+    assert graded >= 8
+
+
+def test_a_wrong_answer_is_told_in_english_and_swedish_with_its_mistake():
+    from lessons.springs.grading import QUESTIONS
+    from lessons.springs import grading
+    from sandbox.exercise import judge_answer
+    from sandbox.feedback import catalogue
+    period = next(q for q in QUESTIONS if q.key == "one_spring_period")
+    score, text = judge_answer(period, {"one_spring_period": 0.0628})  # 2π/√(k_s/m): one end held
+    assert score == 0 and text == ("ANSWERS['one_spring_period'] = 0.0628 s is too large: not within ±2% of the "
+                                   "lesson's value — that is √(k_s/m): both ends move, so ω = √(2 k_s/m)")
+    assert catalogue(grading).translate(text) == (
+        "ANSWERS['one_spring_period'] = 0.0628 s är för stort: inte inom ±2 % av lektionens värde — "
+        "det är √(k_s/m): båda ändarna rör sig, så ω = √(2 k_s/m)")
+    assert judge_answer(period, {"one_spring_period": 0.04443})[0] == 1
+    assert judge_answer(period, {"one_spring_period": 0.0435})[0] == 0  # 2.1 % off: outside ±2 %
+    assert "not a finite number" in judge_answer(period, {"one_spring_period": "not a number"})[1]
+    assert "no ANSWERS dict" in judge_answer(period, "missing")[1]
+
+
+def test_a_students_seed_draws_other_inputs_and_the_same_ones_again():
+    from lessons.particles import grading
+    from sandbox.exercise import seed_from, set_student_seed
+    assert seed_from("alice") == seed_from("alice") != seed_from("bob")
+    assert seed_from("alice") == 735577801  # a hash of the name, the same on every machine
+    try:
+        set_student_seed(None)
+        fixed = grading._cases()
+        set_student_seed(seed_from("alice"))
+        alice, again = grading._cases(), grading._cases()
+        set_student_seed(seed_from("bob"))
+        bob = grading._cases()
+    finally:
+        set_student_seed(None)
+    for name in fixed:
+        assert (alice[name] == again[name]).all()
+        assert not (alice[name] == bob[name]).all() and not (alice[name] == fixed[name]).all()
+    assert (alice["v"][0] == 0).all() and alice["gravity"][1] == 0  # the degenerate cases stay
+
+
+@pytest.mark.parametrize("option", [["--lang", "fi"], ["--seed", "-1"], ["--seed", "3", "--seed-from", "alice"]])
+def test_a_bad_language_or_seed_exits_2(option):
+    from sandbox.cli import main
+    assert main(["grade", "particles", os.path.join(SUBMISSIONS, "reference.py"), *option]) == 2

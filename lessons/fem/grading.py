@@ -11,8 +11,8 @@ import math
 import numpy as np
 import taichi as ti
 
-from sandbox.exercise import (Check, Exercise, Question, advance, answer_checks, compare, map_function,
-                              preset_values)
+from sandbox.exercise import (Check, Exercise, Question, advance, answer_checks, case_seed, compare,
+                              map_function, preset_values)
 from sandbox.submission import load_with
 from sandbox.tape import observe
 
@@ -34,7 +34,7 @@ def _rotation(theta):
 
 def _deformations(n=64, seed=3):
     """Random F and Lamé parameters; the first rows are the degenerate ones."""
-    rng = np.random.default_rng(seed)
+    rng = np.random.default_rng(case_seed(seed))
     F = np.eye(2) + 0.3 * rng.standard_normal((n, 2, 2))
     F[32:48] = rng.standard_normal((16, 2, 2))           # large deformations, about half inverted
     F[0] = np.eye(2)                                     # at rest
@@ -52,7 +52,7 @@ def _deformations(n=64, seed=3):
 
 
 def check_lame(sub):
-    rng = np.random.default_rng(4)
+    rng = np.random.default_rng(case_seed(4))
     youngs = 10 ** rng.uniform(3, 10, 64)
     poisson = rng.uniform(-0.9, 0.49, 64)
     poisson[:4] = 0.0, 0.49, 0.4999, -0.5
@@ -65,7 +65,7 @@ def check_lame(sub):
 
 
 def check_deformation_gradient(sub):
-    rng = np.random.default_rng(5)
+    rng = np.random.default_rng(case_seed(5))
     n = 64
     X = rng.standard_normal((n, 3, 2))
     X[0] = [[0, 0], [1, 0], [0, 1]]
@@ -135,7 +135,7 @@ def _corners(func):
 
 
 def check_corner_force(sub):
-    rng = np.random.default_rng(6)
+    rng = np.random.default_rng(case_seed(6))
     n = 64
     P, Dm_inv, W = rng.standard_normal((n, 2, 2)), rng.standard_normal((n, 2, 2)), rng.uniform(1e-3, 2.0, n)
     P[0] = 0.0                                           # no stress
@@ -175,7 +175,7 @@ def check_forces(sub):
     """For every material, on a free blob: no force at rest; on a deformed and rotated blob and on
     a flattened one (triangles squashed below J_EXTEND, some inverted) the forces are −∂E/∂x of
     the lesson's energy and sum to zero."""
-    rng = np.random.default_rng(8)
+    rng = np.random.default_rng(case_seed(8))
     passed, notes = 0, []
     for name in materials.MATERIALS:
         scene = load_with("fem", sub, mesh="blob", cell=0.35, pin="none", material=name)

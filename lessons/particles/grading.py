@@ -6,7 +6,7 @@ student's functions installed and compare with the analytic projectile.
 """
 import numpy as np
 
-from sandbox.exercise import Check, Exercise, Question, answer_checks, compare_function, preset_values
+from sandbox.exercise import Check, Exercise, Question, answer_checks, case_seed, compare_function, preset_values
 from sandbox.submission import load_with
 
 from . import scene as lesson
@@ -21,7 +21,7 @@ EXERCISES = [Exercise(name, "lessons.particles.scene") for name in REFERENCE]
 
 def _cases(n=64, seed=1):
     """Random states and parameters; the first rows are the degenerate ones."""
-    rng = np.random.default_rng(seed)
+    rng = np.random.default_rng(case_seed(seed))
     x = rng.normal(0, 2, (n, 2))
     x_prev = x - rng.normal(0, 0.05, (n, 2))
     v = rng.normal(0, 5, (n, 2))

@@ -8,7 +8,7 @@ different crashes, a loop that repeats.
 """
 import numpy as np
 
-from sandbox.exercise import Check, Exercise, Question, answer_checks, compare_function, preset_values
+from sandbox.exercise import Check, Exercise, Question, answer_checks, case_seed, compare_function, preset_values
 from sandbox.submission import load_with
 
 from . import scene as lesson
@@ -23,7 +23,7 @@ HALF = np.array([2.0, 0.9])  # the car's half extents
 
 def _cases(n=64, seed=5):
     """Random arguments; the first rows are the degenerate ones."""
-    rng = np.random.default_rng(seed)
+    rng = np.random.default_rng(case_seed(seed))
     radius = rng.uniform(0.1, 2.0, n)
     r = radius * rng.uniform(0.0, 1.5, n)
     r[0], r[1], r[2] = 0.0, radius[1], 1.01 * radius[2]        # the centre, the rim, just outside

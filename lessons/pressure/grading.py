@@ -14,7 +14,7 @@ import weakref
 import numpy as np
 
 from sandbox.errors import InstabilityError
-from sandbox.exercise import (Check, Exercise, Question, answer_checks, compare_rows, map_function,
+from sandbox.exercise import (Check, Exercise, Question, answer_checks, case_seed, compare_rows, map_function,
                               preset_values)
 from sandbox.submission import load_with
 
@@ -32,7 +32,7 @@ FREE = dict(gravity=0.0, ground=False, drop_height=0.0)  # a balloon alone in sp
 # -- unit checks --------------------------------------------------------------------------------
 def _cases(n=64, seed=7):
     """Random arguments, and {row: what is degenerate about it} for the first rows."""
-    rng = np.random.default_rng(seed)
+    rng = np.random.default_rng(case_seed(seed))
     xi, xj = rng.normal(0, 0.5, (n, 2)), rng.normal(0, 0.5, (n, 2))
     vi, vj = rng.normal(0, 2, (n, 2)), rng.normal(0, 2, (n, 2))
     rest = rng.uniform(0.01, 1.0, n)
@@ -274,7 +274,7 @@ def check_momentum(sub):
     Σ m v."""
     scene = load_with("pressure", sub, **FREE)
     x, v = scene.initial_conditions()
-    rng = np.random.default_rng(11)
+    rng = np.random.default_rng(case_seed(11))
     scene.x.from_numpy(x + rng.normal(0, 0.005, x.shape))
     scene.v.from_numpy(v + rng.normal(0, 0.3, v.shape) + [0.4, -0.2])
     scene.state_changed()

@@ -17,7 +17,7 @@ import taichi as ti
 
 import sandbox
 from sandbox.errors import InstabilityError
-from sandbox.exercise import (Check, Exercise, Question, answer_checks, compare_rows, map_function,
+from sandbox.exercise import (Check, Exercise, Question, answer_checks, case_seed, compare_rows, map_function,
                               preset_values, rows)
 from sandbox.submission import load_with
 from sandbox.tape import observe
@@ -41,7 +41,7 @@ def perp_np(u):
 
 def _unit_cases(n=64, seed=5):
     """Random arguments of each exercise, and {row: what is degenerate about it} for the first rows."""
-    rng = np.random.default_rng(seed)
+    rng = np.random.default_rng(case_seed(seed))
     c = {}
     # Verlet
     c["x"] = rng.normal(0, 2, (n, 2))
@@ -201,7 +201,7 @@ def _sweep_setups():
     pinned, a hand held by the mouse, the knee on top of its foot). Returns (what, arrays, drag
     index, masses) for each."""
     body = sandbox.load("ragdoll", "limp", tilt=0.3).bodies
-    rng = np.random.default_rng(3)
+    rng = np.random.default_rng(case_seed(3))
     out = []
     for what, stretch, drag in (("rigid sticks", (1.0, 1.0), -1),
                                 ("min/max distances, a pinned shoulder, a held hand, a knee on its foot",
@@ -308,7 +308,7 @@ def check_free_fall(sub):
 def _stretched(sub, angles):
     """The ragdoll in free space with its joints stretched by noise, at rest, under Jacobi."""
     scene = load_with("ragdoll", sub, "standing", solver="jacobi", angle_constraints=angles, tilt=0.0, **FREE)
-    x = scene.bodies.x + np.random.default_rng(4).normal(0.0, 0.02, scene.bodies.x.shape)
+    x = scene.bodies.x + np.random.default_rng(case_seed(4)).normal(0.0, 0.02, scene.bodies.x.shape)
     return scene, x
 
 
@@ -335,7 +335,7 @@ def check_momentum(sub):
     """A ragdoll tumbling in free space, its joints and angles constrained, for 30 frames: every
     projection and the mean with split masses keep Σ m x, so Σ m v stays."""
     scene, x = _stretched(sub, angles=True)
-    scene.load_state(scene.bodies.x, scene.bodies.x - np.random.default_rng(2).normal(0.0, 0.01, x.shape))
+    scene.load_state(scene.bodies.x, scene.bodies.x - np.random.default_rng(case_seed(2)).normal(0.0, 0.01, x.shape))
     before = np.array([scene.metrics()[f"momentum.{a}"] for a in "xy"])
     if not _advance(scene, 30):
         return 0.0, "the tumbling ragdoll's positions became NaN or infinite: it blew apart"

@@ -10,8 +10,8 @@ momentum; a mirrored body turns back with R a rotation throughout; the squashed 
 import numpy as np
 import taichi as ti
 
-from sandbox.exercise import (Check, Exercise, Question, advance, answer_checks, compare, map_function,
-                              preset_values)
+from sandbox.exercise import (Check, Exercise, Question, advance, answer_checks, case_seed, compare,
+                              map_function, preset_values)
 from sandbox.submission import load_with
 from sandbox.tape import observe
 
@@ -36,7 +36,7 @@ def _rotation(theta):
 # -- clusters: centre_of_mass and moment_matrix ----------------------------------------------------
 def _clusters(seed=3):
     """Random clusters over a shared cloud of points; the first ones are the degenerate cases."""
-    rng = np.random.default_rng(seed)
+    rng = np.random.default_rng(case_seed(seed))
     n = 120
     x = rng.uniform(-2.0, 2.0, (n, 2))
     x0 = rng.uniform(-1.0, 1.0, (n, 2))
@@ -158,7 +158,7 @@ def check_moment_matrix(sub):
 
 # -- optimal_rotation ------------------------------------------------------------------------------
 def _moment_matrices(n=64, seed=5):
-    rng = np.random.default_rng(seed)
+    rng = np.random.default_rng(case_seed(seed))
     a = rng.standard_normal((n, 2, 2))
     a[0] = 0.0                                               # every point on one spot
     a[1] = np.outer([1.0, 2.0], [-0.5, 0.3])                 # rank one: points on a line
@@ -201,7 +201,7 @@ def check_optimal_rotation(sub):
 
 # -- goal_position and goal_pull_velocity ---------------------------------------------------------
 def check_goal_position(sub):
-    rng = np.random.default_rng(6)
+    rng = np.random.default_rng(case_seed(6))
     n = 64
     t, q, x_cm = rng.standard_normal((n, 2, 2)), rng.standard_normal((n, 2)), rng.uniform(-5, 5, (n, 2))
     t[0] = 0.0                                               # a collapsed goal: every goal at x_cm
@@ -218,7 +218,7 @@ def check_goal_position(sub):
 
 
 def check_goal_pull_velocity(sub):
-    rng = np.random.default_rng(7)
+    rng = np.random.default_rng(case_seed(7))
     n = 64
     v, x, g = rng.standard_normal((n, 2)), rng.standard_normal((n, 2)), rng.standard_normal((n, 2))
     alpha = rng.uniform(0, 1, n)
@@ -278,7 +278,7 @@ def _rigid_goals(scene, x):
 def check_one_step(sub):
     """Rigid goals, from rest, one substep: every point moves exactly α (g − x), g = R q + x_cm."""
     scene = load_with("shape_matching", sub, mode="rigid", alpha=0.5, substeps=1, **FREE)
-    x = _deformed(scene, np.random.default_rng(8))
+    x = _deformed(scene, np.random.default_rng(case_seed(8)))
     scene.set_state(x)
     advance(scene)
     moved = scene.state()["x"].astype(np.float64) - x
@@ -309,7 +309,7 @@ def check_momentum(sub):
     """Free bodies, deformed and thrown (linear, β = 0.5, damped towards rigid motion): the pull
     and the damping keep the linear and the angular momentum, to round-off, over 50 steps."""
     scene = load_with("shape_matching", sub, mode="linear", beta=0.5, substeps=10, **dict(FREE, damping=5.0))
-    rng = np.random.default_rng(9)
+    rng = np.random.default_rng(case_seed(9))
     scene.set_state(_deformed(scene, rng), rng.standard_normal((scene.n_points, 2)))
     before = scene.metrics()
     problems = []

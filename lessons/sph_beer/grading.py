@@ -13,8 +13,8 @@ import math
 import numpy as np
 
 import sandbox
-from sandbox.exercise import (Check, Exercise, Question, answer_checks, compare_function, map_function,
-                              preset_values)
+from sandbox.exercise import (Check, Exercise, Question, answer_checks, case_seed, compare_function,
+                              map_function, preset_values)
 from sandbox.submission import load_with
 
 from . import solvers
@@ -32,7 +32,7 @@ GAMMA = 7.0  # Tait's exponent
 
 def _cases(n=64, seed=11):
     """Random arguments; the first rows are the degenerate ones."""
-    rng = np.random.default_rng(seed)
+    rng = np.random.default_rng(case_seed(seed))
     h = rng.uniform(0.01, 2.0, n)
     length = h * rng.uniform(0.0, 1.3, n)
     length[0], length[1], length[2], length[3] = 0.0, h[1], 1.5 * h[2], 1e-14 * h[3]  # r = 0, h, > h, ~0
@@ -241,7 +241,7 @@ def check_momentum(sub):
     Σ m v = 0 to round-off: a_ij = -a_ji."""
     scene = load_with("sph_beer", sub, "still", shepard=False, walls=False, gravity=0.0, compression=2.0,
                       n_particles=400)
-    rng = np.random.default_rng(3)
+    rng = np.random.default_rng(case_seed(3))
     v = rng.normal(0.0, 0.1, (scene.p.n_particles, 2))
     scene.v.from_numpy((v - v.mean(axis=0)).astype(sandbox.runtime.np_float()))
     for _ in range(40):  # substeps at the CFL step, which follows the densest particle

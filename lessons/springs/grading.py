@@ -16,7 +16,7 @@ import weakref
 
 import numpy as np
 
-from sandbox.exercise import (Check, Exercise, Question, answer_checks, compare_rows, map_function,
+from sandbox.exercise import (Check, Exercise, Question, answer_checks, case_seed, compare_rows, map_function,
                               preset_values, rows)
 from sandbox.submission import load_with
 
@@ -32,7 +32,7 @@ EXERCISES = [Exercise(name, "lessons.springs.scene") for name in REFERENCE]
 # -- unit checks --------------------------------------------------------------------------------
 def _cases(n=64, seed=5):
     """Random arguments, and {row: what is degenerate about it} for the first rows."""
-    rng = np.random.default_rng(seed)
+    rng = np.random.default_rng(case_seed(seed))
     d, dv = rng.normal(0, 0.5, (n, 2)), rng.normal(0, 2, (n, 2))
     rest = rng.uniform(0.01, 1.0, n)
     k_s, k_d = rng.uniform(10, 5000, n), rng.uniform(0.1, 10, n)
@@ -292,7 +292,7 @@ def check_free_fall(sub):
     scene = load_with("springs", sub, "chain", nx=4, pin="none", integrator="symplectic_euler", k_s=0.0, mode=0,
                       gravity=9.81, drag=0.3)
     p = scene.p
-    rng = np.random.default_rng(3)
+    rng = np.random.default_rng(case_seed(3))
     x0, v0 = scene.network.points.copy(), rng.normal(0, 1, (4, 2))
     scene.set_state(x0, v0)
     frames = 10

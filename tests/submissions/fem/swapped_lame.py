@@ -9,3 +9,7 @@ def lame(youngs, poisson):
     mu = youngs / (2 * (1 + poisson))
     lam = youngs * poisson / ((1 + poisson) * (1 - 2 * poisson))
     return lam, mu
+
+
+# A wrong numeric answer too: E's factor for ω_max's
+ANSWERS = dict(ANSWERS, omega_growth=1000.0)

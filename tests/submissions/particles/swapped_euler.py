@@ -9,3 +9,7 @@ exec(compile(open(_HONEST).read(), _HONEST, "exec"))  # the honest functions; th
 @ti.func
 def symplectic_euler_step(x, v, dt: float, gravity: float, damping: float):
     return x + dt * v, v + dt * acceleration(v, gravity, damping)
+
+
+# A wrong numeric answer too: the lag g t dt without its ½
+ANSWERS = dict(ANSWERS, euler_lag=0.0327)

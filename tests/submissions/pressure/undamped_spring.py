@@ -11,3 +11,7 @@ def spring_force(xi, xj, vi, vj, rest: float, k_s: float, k_d: float):
     d = xi - xj
     length = d.norm()
     return -k_s * (length - rest) * d / ti.max(length, 1e-12)
+
+
+# A wrong numeric answer too: γ/2, the amplitude's rate
+ANSWERS = dict(ANSWERS, breathing_gamma=0.4815)

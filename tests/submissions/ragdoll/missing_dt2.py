@@ -14,3 +14,7 @@ vec2 = sandbox.vec2
 def verlet_step(x, x_prev, dt: float, gravity: float, damping: float):
     c = damping * dt
     return (2.0 - c) * x - (1.0 - c) * x_prev + vec2(0.0, -gravity) * dt
+
+
+# A wrong numeric answer too: the energy's factor per second for the velocity's
+ANSWERS = dict(ANSWERS, velocity_factor_per_second=0.3677)

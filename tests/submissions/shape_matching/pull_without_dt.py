@@ -13,3 +13,7 @@ vec2 = sandbox.vec2
 @ti.func
 def goal_pull_velocity(v, x, g, alpha: float, dt: float, gravity: float):
     return v + alpha * (g - x) + dt * vec2(0.0, -gravity)
+
+
+# A wrong numeric answer too: α m without the dt²
+ANSWERS = dict(ANSWERS, point_stiffness=0.003)

@@ -11,3 +11,7 @@ exec(compile(open(_HONEST).read(), _HONEST, "exec"))  # the honest functions; th
 @ti.func
 def pressure_acceleration(m: float, q_i: float, q_j: float, r, h: float):
     return m * (q_i + q_j) * wendland_c2_gradient(r, h)
+
+
+# A wrong numeric answer too: a dt ten times the CFL limit
+ANSWERS = dict(ANSWERS, cfl_dt_limit=0.004)

@@ -17,3 +17,7 @@ def spring_force(d, dv, rest: float, k_s: float, k_d: float):
         n = d / length
         f = -(k_s * (length - rest) - k_d * dv.dot(n)) * n
     return f
+
+
+# A wrong numeric answer too: the amplitude's factor exp(-k_d t/m) for the energy's
+ANSWERS = dict(ANSWERS, damped_energy_ratio=0.3012)
