@@ -16,10 +16,12 @@ FORCES = "scene: forces are −∂E/∂x, zero at rest"
 CANTILEVER = "scene: the cantilever sags as Euler–Bernoulli says"
 SWING = "scene: the swinging beam keeps its energy"
 CRUSH = "scene: crush: triangles invert and recover"
+GROWTH = ("answer: the factor by which ω_max grew from the default beam to the stiff one, task 5 "
+          "(ANSWERS['omega_growth'])")
 
 
 def test_the_lessons_own_functions_get_full_marks():
-    assert_full_marks(grade_lab(LESSON, "reference"), score=12, checks=9)
+    assert_full_marks(grade_lab(LESSON, "reference"), score=14, checks=11)  # and 2 numeric answers
 
 
 def test_untouched_stubs_get_zero_with_their_hints():
@@ -34,8 +36,9 @@ def test_untouched_stubs_get_zero_with_their_hints():
      {CORNER: "needs its transpose", FORCES: "not −∂E/∂x", SWING: "missing transpose"}),
     ("flipped_neo_hookean", {NEO_HOOKEAN: 0, FORCES: 1.5, CRUSH: 0},
      {NEO_HOOKEAN: "wrong sign", FORCES: "neo_hookean: deformed: f = +∂E/∂x", CRUSH: "sign of P"}),
-    ("swapped_lame", {LAME: 0, CANTILEVER: 0},
-     {LAME: "μ and λ come out swapped", CANTILEVER: "are μ and λ swapped?"}),
+    ("swapped_lame", {LAME: 0, CANTILEVER: 0, GROWTH: 0},
+     {LAME: "μ and λ come out swapped", CANTILEVER: "are μ and λ swapped?",
+      GROWTH: "is too large: not within ±2% of the lesson's value — that is E's factor: ω_max grows as √E"}),
 ])
 def test_broken_submissions_lose_what_their_mistake_breaks(name, lost, symptoms):
     assert_lost_scores(grade_lab(LESSON, name), lost, symptoms)

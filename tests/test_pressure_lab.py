@@ -12,7 +12,7 @@ BREATHING = {"scene: the free balloon breathes around A_eq", "scene: the breathi
 
 
 def test_the_lessons_own_functions_get_full_marks():
-    assert_full_marks(grade_lab("pressure", "reference"), score=10, checks=9)
+    assert_full_marks(grade_lab("pressure", "reference"), score=11, checks=10)  # and 1 numeric answer
 
 
 def test_untouched_stubs_get_zero_with_their_hints():
@@ -27,7 +27,8 @@ def test_untouched_stubs_get_zero_with_their_hints():
      "the balloon collapses inwards"),
     ("area_without_half", {"shoelace_term", "scene: the free balloon breathes around A_eq",
                            "scene: the breathing's frequency"}, "is the shoelace area missing its ½?"),
-    ("undamped_spring", {"spring_force", "scene: the damping's decay rate"},
+    # (and γ answered as the amplitude's rate γ/2)
+    ("undamped_spring", {"spring_force", "scene: the damping's decay rate", "answer"},
      "is the damping term k_d (v_i - v_j)·d̂ missing?"),
 ])
 def test_broken_submissions_lose_what_their_mistake_breaks(name, expected_lost, symptom):
@@ -35,6 +36,10 @@ def test_broken_submissions_lose_what_their_mistake_breaks(name, expected_lost, 
     assert_lost(report, expected_lost, symptom)
     unit = lost_unit_feedback(report)
     assert "every result" in unit or "it matches" in unit, unit  # the unit check names the pattern too
+    if name == "undamped_spring":
+        assert feedback(report, "answer: the breathing's damping rate").endswith(
+            "is too small: not within ±2% of the lesson's value — that is γ/2, the amplitude's rate: γ is the energy's")
+        assert "spring_force failed its unit check" in feedback(report, "scene: the damping's decay rate")
 
 
 def test_hard_cases_are_judged_as_theory_predicts_and_none_escapes_the_guard():

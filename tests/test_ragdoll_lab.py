@@ -12,7 +12,8 @@ pytestmark = pytest.mark.xdist_group("ragdoll_lab")  # one worker grades the sub
 BROKEN = {  # submission: (the checks it loses, a symptom its feedback names)
     "missing_dt2": ({"verlet_step", "scene: free fall follows the parabola",
                      "scene: friction stops a slide after v²/(2 μ g)",
-                     "scene: the default drop keeps its joints and stays out of the surfaces"},
+                     "scene: the default drop keeps its joints and stays out of the surfaces",
+                     "answer"},  # the energy's factor per second given for the velocity's
                     "is the acceleration multiplied by dt instead of dt²?"),
     "sequential": ({"sticks_in_parallel", "scene: the mirror-symmetric ragdoll stays symmetric"},
                    "the mirror-symmetric ragdoll lost its symmetry"),
@@ -31,7 +32,7 @@ def reports():
 
 
 def test_the_lessons_own_functions_get_full_marks(reports):
-    assert_full_marks(reports["reference"], score=12, checks=11)
+    assert_full_marks(reports["reference"], score=14, checks=13)  # 12 for the functions, 2 for the numeric answers
 
 
 def test_untouched_stubs_get_zero_with_their_hints(reports):
@@ -47,6 +48,9 @@ def test_broken_submissions_lose_what_their_mistake_breaks(reports, name):
     assert_lost(report, expected_lost, symptom)
     unit = lost_unit_feedback(report)
     assert "it matches" in unit or "opposite sign" in unit, unit  # the unit check names the pattern too
+    if name == "missing_dt2":
+        assert feedback(report, "answer: the factor on the velocity").endswith(
+            "— that is the energy's factor, not the velocity's")
 
 
 def test_hard_cases_are_judged_as_theory_predicts_and_none_escapes_the_guard():

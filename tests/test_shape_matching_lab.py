@@ -17,10 +17,11 @@ ONE_STEP = "scene: one step from rest goes α of the way to the goals"
 MOMENTUM = "scene: free bodies keep their momentum"
 MIRRORED = "scene: a mirrored body turns back, R a rotation"
 SQUASH = "scene: squash: the box recovers within 1 %"
+STIFFNESS = "answer: a point's stiffness α m / dt² in the default scene, task 5 (N/m) (ANSWERS['point_stiffness'])"
 
 
 def test_the_lessons_own_functions_get_full_marks():
-    assert_full_marks(grade_lab(LESSON, "reference"), score=13, checks=9)
+    assert_full_marks(grade_lab(LESSON, "reference"), score=15, checks=11)  # and 2 numeric answers
 
 
 def test_untouched_stubs_get_zero_with_their_hints():
@@ -33,8 +34,9 @@ def test_untouched_stubs_get_zero_with_their_hints():
 @pytest.mark.parametrize("name, lost, symptoms", [
     ("reflected_rotation", {ROTATION: 0, MIRRORED: 0},
      {ROTATION: "R has det −1", MIRRORED: "R has det −1 (8 of 8 bodies at the end"}),
-    ("pull_without_dt", {PULL: 0, ONE_STEP: 0, SQUASH: 0},
-     {PULL: "not divided by dt", ONE_STEP: "the points barely move", SQUASH: "slumps before the plate"}),
+    ("pull_without_dt", {PULL: 0, ONE_STEP: 0, SQUASH: 0, STIFFNESS: 0},
+     {PULL: "not divided by dt", ONE_STEP: "the points barely move", SQUASH: "slumps before the plate",
+      STIFFNESS: "ANSWERS['point_stiffness'] = 0.003 N/m is too small"}),
     ("goal_without_centre", {GOAL: 0, ONE_STEP: 0, MOMENTUM: 0, SQUASH: 0},
      {GOAL: "lacks the centre of mass", ONE_STEP: "placed at the origin (0, 0)", MOMENTUM: "pushes the bodies as a whole"}),
 ])

@@ -15,7 +15,7 @@ POSITION_BASED = "scene: pbf and pbf_gs hold the column at ρ0"
 
 
 def test_the_lessons_own_functions_get_full_marks():
-    assert_full_marks(grade_lab(LESSON, "reference"), score=11, checks=9)
+    assert_full_marks(grade_lab(LESSON, "reference"), score=13, checks=11)  # and 2 numeric answers
 
 
 def test_untouched_stubs_get_zero_with_their_hints():
@@ -32,8 +32,11 @@ def test_untouched_stubs_get_zero_with_their_hints():
     ("kernel_3d_constant", {"poly6", REST, POSITION_BASED},
      ["a 3D constant (h⁹ in its denominator) in a 2D kernel?",
       "× ρ0 at rest: is the kernel's normalisation missing? It goes as 1/h"]),
-    ("flipped_pressure", {"pressure_acceleration", HYDROSTATIC},
-     ["every result has the wrong sign", "the fluid clumps"]),
+    ("flipped_pressure", {"pressure_acceleration", HYDROSTATIC, "answer"},
+     ["every result has the wrong sign", "the fluid clumps",
+      "ANSWERS['cfl_dt_limit'] = 0.004 s is too large: not within ±2% of the lesson's value",
+      "this check relies on tait_pressure, pressure_acceleration; tait_pressure passed its unit check; "
+      "pressure_acceleration failed its unit check"]),
 ])
 def test_broken_submissions_lose_what_their_mistake_breaks(name, expected_lost, symptoms):
     assert_lost(grade_lab(LESSON, name), expected_lost, *symptoms)

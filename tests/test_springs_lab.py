@@ -13,7 +13,9 @@ IMPLICIT = {"scene: implicit Euler carries the stiff cloth", "scene: implicit Eu
 
 
 def test_the_lessons_own_functions_get_full_marks():
-    assert_full_marks(grade_lab("springs", "reference"), score=12, checks=11)
+    report = grade_lab("springs", "reference")
+    assert_full_marks(report, score=15, checks=14)  # 12 for the functions, 3 for the numeric answers
+    assert feedback(report, "answer: the period of one free spring").endswith("right, within ±2% of the lesson's value")
 
 
 def test_untouched_stubs_get_zero_with_their_hints():
@@ -32,9 +34,11 @@ def test_untouched_stubs_get_zero_with_their_hints():
      {"symplectic_euler_step": "missing its dt", "scene: free fall": "the position update is missing its dt",
       CLOTH: "the springs pull as they should"}),
     # Reversed damping: the spring still rings at its frequency, but grows; the cloth gains energy.
-    ("damping_sign", {"spring_force", "scene: one spring's damping decays as exp(-k_d t/m)", CLOTH},
+    # (Its damped energy is answered with the amplitude's factor.)
+    ("damping_sign", {"spring_force", "scene: one spring's damping decays as exp(-k_d t/m)", CLOTH, "answer"},
      {"spring_force": "damping has the opposite sign", "scene: one spring's damping": "GROWS",
-      CLOTH: "energy grew"}),
+      CLOTH: "energy grew", "answer: the damped spring's energy": "is too large: not within ±2% of the lesson's "
+      "value — that is the amplitude's factor: the energy goes as its square"}),
 ])
 def test_broken_submissions_lose_what_their_mistake_breaks(name, expected_lost, symptoms):
     report = grade_lab("springs", name)

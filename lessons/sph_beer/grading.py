@@ -221,7 +221,8 @@ def check_hydrostatic(sub):
             ratios.append(_hydrostatic_ratio(scene, st["rho"]))
     ratio = float(np.mean(ratios))
     if abs(ratio - 1.0) > 0.05:
-        return 0.0, f"the column's pressure is {ratio:.3g}× the hydrostatic ρ0 g d: check the equation of state"
+        return 0.0, (f"the column's pressure is {ratio:.3g}× the hydrostatic ρ0 g d: check the equation of state "
+                     "and the pressure force")
     return 1.0, f"the column is hydrostatic: ∫p dA = {ratio:.3f}× ρ0 g W D²/2, nothing clumps"
 
 
@@ -329,7 +330,9 @@ def checks():
               _unit("pressure_acceleration", ["m", "q_i", "q_j", "r", "h"], (2,), _pressure_hint),
               exercises=["pressure_acceleration"]),
         Check("scene: a lattice at rest sums to ρ0", 1, check_rest_density, "scene"),
-        Check("scene: the still column is hydrostatic (WCSPH)", 2, check_hydrostatic, "scene"),
+        # (WCSPH's density kernel, Wendland C2, is given: the column needs only these two)
+        Check("scene: the still column is hydrostatic (WCSPH)", 2, check_hydrostatic, "scene",
+              exercises=["tait_pressure", "pressure_acceleration"]),
         Check("scene: the pressure forces conserve momentum", 1, check_momentum, "scene"),
         Check("scene: pbf and pbf_gs hold the column at ρ0", 2, check_position_based, "scene"),
     ] + answer_checks(QUESTIONS)
