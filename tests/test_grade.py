@@ -261,3 +261,21 @@ def test_a_students_seed_draws_other_inputs_and_the_same_ones_again():
 def test_a_bad_language_or_seed_exits_2(option):
     from sandbox.cli import main
     assert main(["grade", "particles", os.path.join(SUBMISSIONS, "reference.py"), *option]) == 2
+
+
+def test_every_lab_asks_its_graded_questions_and_every_stub_has_their_keys():
+    import ast
+    from sandbox.registry import lesson_module, lessons
+    for lesson in lessons():
+        grading = lesson_module(lesson, "grading")
+        if grading is None:
+            continue
+        keys = [q.key for q in grading.QUESTIONS]
+        stub = ast.parse(open(os.path.join(REPO, "lessons", lesson, "exercise.py"), encoding="utf-8").read())
+        answers = next(node.value for node in stub.body if isinstance(node, ast.Assign)
+                       and [t.id for t in node.targets if isinstance(t, ast.Name)] == ["ANSWERS"])
+        assert [k.value for k in answers.keys] == keys and all(
+            isinstance(v, ast.Constant) and v.value is None for v in answers.values), lesson
+        for lab in ("LAB.md", "LAB.sv.md"):
+            text = open(os.path.join(REPO, "lessons", lesson, lab), encoding="utf-8").read()
+            assert all(f'`ANSWERS["{k}"]`' in text for k in keys), (lesson, lab)
