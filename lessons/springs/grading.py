@@ -366,7 +366,9 @@ def check_implicit_stiff(sub):
         worst = max(worst, residual if math.isfinite(residual) else math.inf)
         energy, strain = _energy(scene), _max_strain(scene)
         if not (math.isfinite(energy) and strain < 0.01 and energy <= start):
-            hint = _spring_direction(sub) or (" — check the force and spring_stiffness (is it -∂f/∂p?)"
+            # a NaN state is no evidence against spring_stiffness: the unit checks below say which failed
+            hint = _spring_direction(sub) or ("" if not math.isfinite(energy) else
+                                              " — check the force and spring_stiffness (is it -∂f/∂p?)"
                                               if worst <= tolerance else "")
             return 0.0, (f"implicit Euler fails on the stiff cloth (dt·ω = {scene.dt_omega():.3g}): after {frame} "
                          f"frames the largest strain is {100 * strain:.3g}%, the energy {energy - start:+.3g} J from "
