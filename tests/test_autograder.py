@@ -69,3 +69,15 @@ def test_the_bundle_grades_in_gradescopes_layout(lesson, tmp_path):
     attack, _ = run_autograder(root, os.path.join(SUBMISSIONS, "attacks", "forge_protocol.py"))
     assert_gradescope_results(attack)
     assert attack["score"] == 0
+
+
+def test_the_bundle_takes_the_feedbacks_language_and_runs_taichi_on_one_thread(tmp_path):
+    from sandbox.errors import ParamError
+    with zipfile.ZipFile(build("particles", str(tmp_path / "sv.zip"), lang="sv")) as z:
+        script = z.read("run_autograder").decode()
+    assert "--lang sv" in script and "export SANDBOX_GRADE_THREADS=1" in script
+    with zipfile.ZipFile(build("particles", str(tmp_path / "en.zip"))) as z:
+        assert "--lang" not in z.read("run_autograder").decode()
+    with pytest.raises(ParamError, match="languages: en, sv"):
+        build("particles", str(tmp_path / "fi.zip"), lang="fi")
+    assert not os.path.exists(tmp_path / "fi.zip")
