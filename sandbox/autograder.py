@@ -43,8 +43,14 @@ SUBMISSION="$ROOT/submission/exercise.py"
 if [ ! -f "$SUBMISSION" ]; then
     SUBMISSION="$(find "$ROOT/submission" -maxdepth 2 -name '*.py' -type f | sort | head -n 1)"
 fi
+SEED=()
+{seeded}if [ -f "$ROOT/submission_metadata.json" ]; then  # the student's own inputs, from their Gradescope id
+{seeded}    STUDENT="$("$PYTHON" -c 'import json, sys; print(json.load(open(sys.argv[1]))["users"][0]["id"])' \\
+{seeded}        "$ROOT/submission_metadata.json" 2>/dev/null)"
+{seeded}    if [ -n "$STUDENT" ]; then SEED=(--seed-from "$STUDENT"); fi
+{seeded}fi
 "$PYTHON" -m sandbox.cli grade {lesson} "${{SUBMISSION:-$ROOT/submission/exercise.py}}" --json "$RESULTS" \\
-    --deadline {deadline} --timeout {timeout}{lang}
+    --deadline {deadline} --timeout {timeout}{lang} ${{SEED[@]+"${{SEED[@]}}"}}
 status=$?
 if [ ! -s "$RESULTS" ]; then  # the grader itself failed: say so rather than leave nothing
     printf '{{"score": 0, "output": "the autograder failed (exit %s); ask your teacher", "tests": []}}\\n' \\
@@ -54,8 +60,9 @@ exit 0
 """
 
 
-def build(lesson, out, deadline=540.0, timeout=60.0, lang="en"):
-    """Write the autograder zip for ``lesson`` to ``out``, its feedback in ``lang``; returns its path."""
+def build(lesson, out, deadline=540.0, timeout=60.0, lang="en", seeded=False):
+    """Write the autograder zip for ``lesson`` to ``out``, its feedback in ``lang``; returns its path.
+    seeded: each student's checks drawn from their Gradescope user id (submission_metadata.json)."""
     from .feedback import check_language
     from .grade import check_limit, check_names
     check_names(lesson)
@@ -69,7 +76,8 @@ def build(lesson, out, deadline=540.0, timeout=60.0, lang="en"):
     with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
         _add(z, "setup.sh", SETUP.format(dependencies=dependencies), executable=True)
         _add(z, "run_autograder", RUN.format(lesson=lesson, deadline=f"{deadline:g}", timeout=f"{timeout:g}",
-                                             lang="" if lang == "en" else f" --lang {lang}"), executable=True)
+                                             lang="" if lang == "en" else f" --lang {lang}",
+                                             seeded="" if seeded else "# "), executable=True)
         for package in ("sandbox", "lessons"):
             for folder, dirs, files in os.walk(os.path.join(root, package)):
                 dirs[:] = [d for d in dirs if d != "__pycache__"]

@@ -115,6 +115,8 @@ def build_parser():
     p.add_argument("--deadline", type=float, default=540.0, help="seconds for a whole submission")
     p.add_argument("--timeout", type=float, default=60.0, help="seconds per check")
     p.add_argument("--lang", default="en", help="the feedback's language: en or sv")
+    p.add_argument("--seeded", action="store_true",
+                   help="each student's own random inputs, seeded from their Gradescope user id")
     return parser
 
 
@@ -129,7 +131,8 @@ def _check(args):
 
 def cmd_autograder(args):
     from .autograder import build
-    print(f"wrote {build(args.lesson, args.out, deadline=args.deadline, timeout=args.timeout, lang=args.lang)}")
+    print(f"wrote {build(args.lesson, args.out, deadline=args.deadline, timeout=args.timeout, lang=args.lang,
+                         seeded=args.seeded)}")
 
 
 def _init(args, default_precision):

@@ -77,7 +77,10 @@ def test_the_bundle_takes_the_feedbacks_language_and_runs_taichi_on_one_thread(t
         script = z.read("run_autograder").decode()
     assert "--lang sv" in script and "export SANDBOX_GRADE_THREADS=1" in script
     with zipfile.ZipFile(build("particles", str(tmp_path / "en.zip"))) as z:
-        assert "--lang" not in z.read("run_autograder").decode()
+        script = z.read("run_autograder").decode()
+    assert "--lang" not in script and "\n# if [ -f \"$ROOT/submission_metadata.json\" ]" in script
+    with zipfile.ZipFile(build("particles", str(tmp_path / "seeded.zip"), seeded=True)) as z:
+        assert "\nif [ -f \"$ROOT/submission_metadata.json\" ]" in z.read("run_autograder").decode()
     with pytest.raises(ParamError, match="languages: en, sv"):
         build("particles", str(tmp_path / "fi.zip"), lang="fi")
     assert not os.path.exists(tmp_path / "fi.zip")
