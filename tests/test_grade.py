@@ -279,3 +279,63 @@ def test_every_lab_asks_its_graded_questions_and_every_stub_has_their_keys():
         for lab in ("LAB.md", "LAB.sv.md"):
             text = open(os.path.join(REPO, "lessons", lesson, lab), encoding="utf-8").read()
             assert all(f'`ANSWERS["{k}"]`' in text for k in keys), (lesson, lab)
+
+
+def _feedback_phrases(source):
+    """The phrases a grading module's checks can say: the f-strings and strings of the feedback
+    they return, append to their notes or keep as a hint, cut at the joints that
+    sandbox.feedback.translate cuts at, each placeholder written {}."""
+    import ast
+    import re
+
+    def template(node):
+        if isinstance(node, ast.Constant) and isinstance(node.value, str):
+            return node.value
+        if isinstance(node, ast.JoinedStr):
+            return "".join(v.value if isinstance(v, ast.Constant) else "{}" for v in node.values)
+        return None
+
+    found = set()
+
+    def collect(node):
+        for sub in ast.walk(node):
+            text = template(sub)
+            if text is None or isinstance(getattr(sub, "parent", None), ast.JoinedStr):
+                continue
+            for part in re.split(r" — |; |\n", re.sub(r"\{[^{}]*\}", "{}", text)):
+                part = re.sub(r"(?<=\S)\{\}$", "", part.strip())  # a hint glued on at the end
+                if " " in part:
+                    found.add(part)
+
+    tree = ast.parse(source)
+    for node in ast.walk(tree):
+        for child in ast.iter_child_nodes(node):
+            child.parent = node
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Return) and isinstance(node.value, ast.Tuple) and len(node.value.elts) == 2:
+            collect(node.value.elts[1])
+        elif isinstance(node, ast.Call) and getattr(node.func, "attr", "") == "append":
+            collect(node)
+        elif isinstance(node, ast.Assign) and any(getattr(t, "id", "") == "hint" for t in node.targets):
+            collect(node.value)
+    return found
+
+
+def test_every_phrase_of_a_lesson_with_a_swedish_table_has_its_translation():
+    # particles: the model for the lessons' SWEDISH tables; the others' scene phrases are shown in
+    # English until theirs are written (the grader's own messages and every question are Swedish).
+    import re
+    from lessons.particles import grading
+    normal = {re.sub(r"\{\w*\}", "{}", en) for en in grading.SWEDISH}
+    missing = sorted(_feedback_phrases(open(grading.__file__, encoding="utf-8").read()) - normal)
+    assert not missing, missing
+    from sandbox.feedback import catalogue
+    words = catalogue(grading)
+    text = ("explicit_euler: 0.01635 m = g t dt/2 above the parabola, as theory says; symplectic_euler: off the "
+            "parabola by +0.01 m, theory says +0.01635 m (below) — it matches the other Euler: is the update order "
+            "swapped?\nthis check relies on explicit_euler_step; explicit_euler_step passed its unit check")
+    assert words.translate(text) == (
+        "explicit_euler: 0.01635 m = g t dt/2 över parabeln, som teorin säger; symplectic_euler: avviker från "
+        "parabeln med +0.01 m, teorin säger +0.01635 m (under) — det stämmer med den andra Euler-metoden: är "
+        "uppdateringsordningen omkastad?\nkontrollen bygger på explicit_euler_step; explicit_euler_step klarade "
+        "sin enhetskontroll")

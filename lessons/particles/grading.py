@@ -135,6 +135,43 @@ def check_fountain(sub):
 
 
 
+#: The feedback in Swedish (sandbox grade --lang sv): each English phrase of the checks below with
+#: its translation, placeholders as in sandbox/feedback.py. tests/test_grade.py checks that every
+#: phrase the checks can say is here.
+SWEDISH = {
+    "Verlet follows the parabola to {err} m after {t} s": "Verlet följer parabeln till {err} m efter {t} s",
+    "Verlet is off the parabola by {err} m after {t} s": "Verlet avviker från parabeln med {err} m efter {t} s",
+    "the fall is far too large: is the acceleration multiplied by dt instead of dt²?":
+        "fallet är alldeles för stort: multipliceras accelerationen med dt i stället för dt²?",
+    "the projectiles fall the wrong way or not at all: check the sign of gravity":
+        "projektilerna faller åt fel håll eller inte alls: kontrollera tyngdkraftens tecken",
+    "the projectiles' positions became NaN or infinite": "projektilernas positioner blev NaN eller oändliga",
+    "{integrator}: positions became NaN or infinite": "{integrator}: positionerna blev NaN eller oändliga",
+    "{integrator}: {lag} m = g t dt/2 {side} the parabola, as theory says":
+        "{integrator}: {lag} m = g t dt/2 {side} parabeln, som teorin säger",
+    "{integrator}: off the parabola by {lag} m, theory says {expected} m ({side})":
+        "{integrator}: avviker från parabeln med {lag} m, teorin säger {expected} m ({side})",
+    "above": "över",
+    "below": "under",
+    "it matches the other Euler: is the update order swapped?":
+        "det stämmer med den andra Euler-metoden: är uppdateringsordningen omkastad?",
+    "check the update": "kontrollera uppdateringen",
+    "Verlet with drag gives errors {errors}: not finite": "Verlet med luftmotstånd ger felen {errors}: inte ändliga",
+    "Verlet with drag is second order (error ratios 2^{a}, 2^{b})":
+        "Verlet med luftmotstånd är av andra ordningen (felkvoter 2^{a}, 2^{b})",
+    "Verlet with drag converges with order {order}, not 2: use the central velocity (x' - x*)/(2 dt) for the drag":
+        "Verlet med luftmotstånd konvergerar med ordning {order}, inte 2: använd centralhastigheten "
+        "(x' - x*)/(2 dt) för luftmotståndet",
+    "particles escaped the box": "partiklar lämnade lådan",
+    "the fountain does not rise: its highest particle is {rise} m above the nozzle, under a tenth of v²/(2g) = "
+    "{apex} m": "fontänen stiger inte: dess högsta partikel är {rise} m över munstycket, under en tiondel av "
+                "v²/(2g) = {apex} m",
+    "does the step move the particles?": "flyttar steget partiklarna?",
+    "the fountain's energy grew by {growth}%": "fontänens energi växte med {growth} %",
+    "60 frames, no escapes, energy {ratio}× its start": "60 bildrutor, ingen rymde, energin {ratio}× den vid start",
+}
+
+
 def _lag():
     p = preset_values("particles", "projectile")
     t = 30 * p.substeps * p.dt  # the 30 frames of the lab's render
