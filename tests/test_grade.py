@@ -322,13 +322,15 @@ def _feedback_phrases(source):
 
 
 def test_every_phrase_of_a_lesson_with_a_swedish_table_has_its_translation():
-    # particles: the model for the lessons' SWEDISH tables; the others' scene phrases are shown in
+    # particles and pregenerated have their SWEDISH tables; the others' scene phrases are shown in
     # English until theirs are written (the grader's own messages and every question are Swedish).
     import re
+    from lessons.pregenerated import grading as pregenerated
     from lessons.particles import grading
-    normal = {re.sub(r"\{\w*\}", "{}", en) for en in grading.SWEDISH}
-    missing = sorted(_feedback_phrases(open(grading.__file__, encoding="utf-8").read()) - normal)
-    assert not missing, missing
+    for lesson in (grading, pregenerated):
+        normal = {re.sub(r"\{\w*\}", "{}", en) for en in lesson.SWEDISH}
+        missing = sorted(_feedback_phrases(open(lesson.__file__, encoding="utf-8").read()) - normal)
+        assert not missing, (lesson.__name__, missing)
     from sandbox.feedback import catalogue
     words = catalogue(grading)
     text = ("explicit_euler: 0.01635 m = g t dt/2 above the parabola, as theory says; symplectic_euler: off the "

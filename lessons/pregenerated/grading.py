@@ -135,6 +135,42 @@ def check_wobble_loop(sub):
 
 
 
+#: The feedback in Swedish (sandbox grade --lang sv): each English phrase of the checks below with
+#: its translation, placeholders as in sandbox/feedback.py.
+SWEDISH = {
+    "with every weight 0 the shape is not the rest shape: start the sum from x_rest, add w·δ":
+        "med alla vikter 0 är formen inte viloformen: börja summan från x_rest och lägg till w·δ",
+    "w_squash = 1 is off the squash target by {err} m": "w_squash = 1 avviker från hoptryckningsmålet med {err} m",
+    "w_squash = 0.3 with w_bend = 0.5 is off x_rest + Σ w δ by {err} m":
+        "w_squash = 0.3 med w_bend = 0.5 avviker från x_rest + Σ w δ med {err} m",
+    "the rest shape at w = 0, the target at w = 1, and Σ w δ in between":
+        "viloformen vid w = 0, målet vid w = 1 och Σ w δ däremellan",
+    "{n} vertices beyond the dent's radius moved: the mask must be 0 there":
+        "{n} hörn utanför bucklans radie flyttades: masken måste vara 0 där",
+    "the dent is the wrong shape: at r = {r} m it pushes in {got} m, (1 - (r/R)²)² says {want} m":
+        "bucklan har fel form: vid r = {r} m trycker den in {got} m, (1 - (r/R)²)² säger {want} m",
+    "a local dent: {n} vertices pushed in, up to {depth} m": "en lokal buckla: {n} hörn intryckta, upp till {depth} m",
+    "the rest fixed": "resten stilla",
+    "a hit on wall {wall} (contact point {point}) should dent {dent}, but dented {hit}":
+        "en träff på vägg {wall} (kontaktpunkt {point}) ska buckla {dent}, men bucklade {hit}",
+    "nothing": "ingenting",
+    "same_dent: the fast and the slow car end with different shapes":
+        "same_dent: den snabba och den långsamma bilen slutar med olika former",
+    "same_dent: the cars hit the front wall, but their front dents did not take the damage":
+        "same_dent: bilarna träffar frontväggen, men deras främre bucklor tog inte skadan",
+    "every wall dents its own side, and a fast head-on crash dents exactly like a slow angled one":
+        "varje vägg bucklar sin egen sida, och en snabb frontalkrock bucklar precis som en långsam sned",
+    "at t = {t} s the jelly should be keyframe {frame} exactly": "vid t = {t} s ska geléen vara exakt nyckelbild {frame}",
+    "halfway from the last keyframe to the first (t = 1.05 s) the jelly should be their average: b = (a + 1) mod F":
+        "halvvägs från den sista nyckelbilden till den första (t = 1,05 s) ska geléen vara deras medelvärde: "
+        "b = (a + 1) mod F",
+    "the wobble does not repeat after 5 periods: take the fraction t/T - floor(t/T)":
+        "vickningen upprepas inte efter 5 perioder: ta bråkdelen t/T - floor(t/T)",
+    "keyframes on time, linear in between, and a loop that repeats":
+        "nyckelbilder i tid, linjärt däremellan, och en slinga som upprepas",
+}
+
+
 #: The lab's numeric questions (LAB.md), answered in the exercise file's ANSWERS.
 QUESTIONS = [
     Question("dent_depth", "the front dent's depth at its centre, task 1 (m)",
