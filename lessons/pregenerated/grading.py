@@ -160,7 +160,8 @@ SWEDISH = {
         "same_dent: bilarna träffar frontväggen, men deras främre bucklor tog inte skadan",
     "every wall dents its own side, and a fast head-on crash dents exactly like a slow angled one":
         "varje vägg bucklar sin egen sida, och en snabb frontalkrock bucklar precis som en långsam sned",
-    "at t = {t} s the jelly should be keyframe {frame} exactly": "vid t = {t} s ska geléen vara exakt nyckelbild {frame}",
+    "at t = {t} s the jelly should be keyframe {frame} exactly":
+        "vid t = {t} s ska geléen vara exakt nyckelbild {frame}",
     "halfway from the last keyframe to the first (t = 1.05 s) the jelly should be their average: b = (a + 1) mod F":
         "halvvägs från den sista nyckelbilden till den första (t = 1,05 s) ska geléen vara deras medelvärde: "
         "b = (a + 1) mod F",
