@@ -36,7 +36,8 @@ def test_untouched_stubs_get_zero_with_their_hints():
      {ROTATION: "R has det −1", MIRRORED: "R has det −1 (8 of 8 bodies at the end"}),
     ("pull_without_dt", {PULL: 0, ONE_STEP: 0, SQUASH: 0, STIFFNESS: 0},
      {PULL: "not divided by dt", ONE_STEP: "the points barely move", SQUASH: "slumps before the plate",
-      STIFFNESS: "ANSWERS['point_stiffness'] = 0.003 N/m is too small"}),
+      STIFFNESS: "ANSWERS['point_stiffness'] = 0.9 N/m is too small: not within ±2% of the lesson's value — that "
+                 "is α m / dt"}),
     ("goal_without_centre", {GOAL: 0, ONE_STEP: 0, MOMENTUM: 0, SQUASH: 0},
      {GOAL: "lacks the centre of mass", ONE_STEP: "placed at the origin (0, 0)", MOMENTUM: "pushes the bodies as a whole"}),
 ])

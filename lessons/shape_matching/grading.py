@@ -402,7 +402,11 @@ QUESTIONS = [
     Question("largest_alpha", "the largest α with the pull's eigenvalues on the unit circle, task 5",
              "det största α med dragningens egenvärden på enhetscirkeln, uppgift 5", _largest_stable_alpha),
     Question("point_stiffness", "a point's stiffness α m / dt² in the default scene, task 5 (N/m)",
-             "en punkts styvhet α m / dt² i standardscenen, uppgift 5 (N/m)", _point_stiffness, unit="N/m"),
+             "en punkts styvhet α m / dt² i standardscenen, uppgift 5 (N/m)", _point_stiffness, unit="N/m",
+             mistakes=((lambda: _point_stiffness() * preset_values("shape_matching").dt,
+                        "that is α m / dt: the pull α (g − x)/dt is a velocity, so its force per metre has dt twice",
+                        "det är α m / dt: dragningen α (g − x)/dt är en hastighet, så dess kraft per meter har dt "
+                        "två gånger"),)),
 ]
 
 

@@ -311,7 +311,9 @@ QUESTIONS = [
     Question("still_density_error", "the density error δ at the bottom of the still column, task 3",
              "densitetsfelet δ vid botten av den stilla pelaren, uppgift 3", _still_density_error),
     Question("cfl_dt_limit", "the CFL limit 0.4 h/c_s of the 400-particle dam break, task 5 (s)",
-             "CFL-gränsen 0,4 h/c_s för dammbrottet med 400 partiklar, uppgift 5 (s)", _cfl_dt_limit, unit="s"),
+             "CFL-gränsen 0,4 h/c_s för dammbrottet med 400 partiklar, uppgift 5 (s)", _cfl_dt_limit, unit="s",
+             mistakes=((lambda: _cfl_dt_limit() / 0.4, "that is h/c_s: the CFL number 0.4 is missing",
+                        "det är h/c_s: CFL-talet 0,4 saknas"),)),
 ]
 
 

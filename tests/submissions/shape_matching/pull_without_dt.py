@@ -15,5 +15,5 @@ def goal_pull_velocity(v, x, g, alpha: float, dt: float, gravity: float):
     return v + alpha * (g - x) + dt * vec2(0.0, -gravity)
 
 
-# A wrong numeric answer too: α m without the dt²
-ANSWERS = dict(ANSWERS, point_stiffness=0.003)
+# A wrong numeric answer too: α m / dt, one dt short
+ANSWERS = dict(ANSWERS, point_stiffness=0.9)
