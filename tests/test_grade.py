@@ -341,3 +341,16 @@ def test_every_phrase_of_a_lesson_with_a_swedish_table_has_its_translation():
         "parabeln med +0.01 m, teorin säger +0.01635 m (under) — det stämmer med den andra Euler-metoden: är "
         "uppdateringsordningen omkastad?\nkontrollen bygger på explicit_euler_step; explicit_euler_step klarade "
         "sin enhetskontroll")
+
+
+def test_a_wrong_degenerate_case_is_shown_only_where_the_general_cases_are_right():
+    import numpy as np
+    from sandbox.exercise import compare_rows
+    want = np.arange(1.0, 7.0).reshape(6, 1)
+    labels = {0: "at rest", 1: "no gravity"}
+    only_degenerate = want.copy()
+    only_degenerate[1] += 1.0
+    assert "case #1 (no gravity)" in compare_rows("f", only_degenerate, want, labels)[1]
+    everything = want * 2.0  # every case wrong: the worst general case says more than a degenerate one
+    text = compare_rows("f", everything, want, labels)[1]
+    assert "6 of 6 cases are wrong; case #5: got [12.0], expected [6.0]" in text, text
