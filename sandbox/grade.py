@@ -194,7 +194,8 @@ def grade(lesson, submission, json_path=None, timeout=DEFAULT_TIMEOUT, stream=sy
                 else:
                     outcomes[i] = _judge(check, exercises, message)
                 if check.kind == "scene" and outcomes[i][0] < 1.0:
-                    outcomes[i] = (outcomes[i][0], f"{outcomes[i][1]}\n{_relies_on(check, checks, outcomes, exercises)}")
+                    relies = _relies_on(check, checks, outcomes, exercises)
+                    outcomes[i] = (outcomes[i][0], f"{outcomes[i][1]}\n{relies}")
                 position += 1
                 save()
         finally:

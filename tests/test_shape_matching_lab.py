@@ -17,7 +17,8 @@ ONE_STEP = "scene: one step from rest goes α of the way to the goals"
 MOMENTUM = "scene: free bodies keep their momentum"
 MIRRORED = "scene: a mirrored body turns back, R a rotation"
 SQUASH = "scene: squash: the box recovers within 1 %"
-STIFFNESS = "answer: a point's stiffness α m / dt² in the default scene, task 5 (N/m) (ANSWERS['point_stiffness'])"
+STIFFNESS = ("answer: a point's stiffness α m / dt² in the default scene, task 5 (N/m) "
+             "(ANSWERS['point_stiffness'])")
 
 
 def test_the_lessons_own_functions_get_full_marks():

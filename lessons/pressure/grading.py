@@ -317,6 +317,43 @@ def check_default_drop(sub):
 
 
 
+#: The feedback in Swedish (sandbox grade --lang sv): each English phrase of the checks below with
+#: its translation, placeholders as in sandbox/feedback.py.
+SWEDISH = {
+    "it ends at {area} A_eq with no fold": "den slutar vid {area} A_eq utan veck",
+    "the breathing grows: the damping must oppose (v_i - v_j)·d̂, check its sign":
+        "andningen växer: dämpningen måste motverka (v_i - v_j)·d̂, kontrollera dess tecken",
+    "the breathing keeps its energy: is the damping term k_d (v_i - v_j)·d̂ missing?":
+        "andningen behåller sin energi: saknas dämpningstermen k_d (v_i - v_j)·d̂?",
+    "the default balloon became unstable at frame {frame} ({shape}): {why}":
+        "standardballongen blev instabil i bildruta {frame} ({shape}): {why}",
+    "the default balloon ends at {area} A_eq with {n} crossing edges: it collapsed on landing (does the gas push "
+    "outwards?)": "standardballongen slutar vid {area} A_eq med {n} korsande kanter: den föll ihop vid landningen "
+                  "(trycker gasen utåt?)",
+    "the default balloon landed and bounced for {t} s with no energy growth":
+        "standardballongen landade och studsade i {t} s utan att energin växte",
+    "the default balloon sank {depth} m into the ground": "standardballongen sjönk {depth} m ner i marken",
+    "the free balloon breathes around {area} A_eq (A_eq = {a_eq} m²)":
+        "den fria ballongen andas kring {area} A_eq (A_eq = {a_eq} m²)",
+    "the free balloon does not breathe: its radius crosses its mean {n} times in {t} s":
+        "den fria ballongen andas inte: dess radie korsar sitt medelvärde {n} gånger på {t} s",
+    "the gas is too soft: does it see the right area (the ½ of the shoelace)?":
+        "gasen är för mjuk: ser den rätt area (½ i skosnöresformeln)?",
+    "the jostled free balloon blew up within 0.1 s (positions NaN or beyond 100 m), so its momentum cannot be "
+    "judged: the breathing checks show why": "den knuffade fria ballongen exploderade inom 0,1 s (positioner NaN "
+                                             "eller bortom 100 m), så dess rörelsemängd kan inte bedömas: "
+                                             "andningskontrollerna visar varför",
+    "too stiff: check k_s and the ½ of the pressure force": "för styv: kontrollera k_s och ½ i tryckkraften",
+    "{ratio}× too strong or weak: damp only along the spring, with k_d":
+        "{ratio}× för stark eller svag: dämpa bara längs fjädern, med k_d",
+    "Σ m v drifted by {drift} kg m/s in {t} s of free flight: the forces of a spring on its two ends must be "
+    "opposite, and the gas's ½ P perp(x_{a} - x_{b}) sums to 0":
+        "Σ m v drev {drift} kg m/s på {t} s fri flykt: en fjäders krafter på dess två ändar måste vara motsatta, "
+        "och gasens ½ P perp(x_{a} - x_{b}) summerar till 0",
+    "Σ m v kept to {drift} kg m/s over {t} s of free flight": "Σ m v hölls inom {drift} kg m/s under {t} s fri flykt",
+}
+
+
 def _breathing_gamma():
     p = preset_values("pressure")
     return 4 * p.k_d * math.sin(math.pi / p.n_points) ** 2 / p.mass

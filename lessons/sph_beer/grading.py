@@ -300,6 +300,42 @@ def _still_density_error():
     return p.gravity * 0.2 / p.sound_speed ** 2
 
 
+#: The feedback in Swedish (sandbox grade --lang sv): each English phrase of the checks below with
+#: its translation, placeholders as in sandbox/feedback.py.
+SWEDISH = {
+    "a lattice at rest spacing sums to {ratio} ρ0": "ett gitter med vileavstånd summerar till {ratio} ρ0",
+    "does the pressure force pull the particles together (its sign)?":
+        "drar tryckkraften ihop partiklarna (dess tecken)?",
+    "one NaN spreads to every neighbour: does a kernel gradient divide by |r| = 0?":
+        "ett NaN sprider sig till varje granne: delar en kärngradient med |r| = 0?",
+    "the column is hydrostatic: ∫p dA = {ratio}× ρ0 g W D²/2, nothing clumps":
+        "pelaren är hydrostatisk: ∫p dA = {ratio}× ρ0 g W D²/2, inget klumpar ihop sig",
+    "the column's positions became NaN or infinite after {n} frames":
+        "pelarens positioner blev NaN eller oändliga efter {n} bildrutor",
+    "the column's pressure is {ratio}× the hydrostatic ρ0 g d: check the equation of state and the pressure force":
+        "pelarens tryck är {ratio}× det hydrostatiska ρ0 g d: kontrollera tillståndsekvationen och tryckkraften",
+    "the compressed block barely moved (kinetic energy {ratio}× its start): the pressure does not push":
+        "det hoptryckta blocket rörde sig knappt (kinetisk energi {ratio}× den vid start): trycket trycker inte",
+    "the constraint ρ/ρ0 - 1 does not see the compression: check the kernel (and its gradient)":
+        "villkoret ρ/ρ0 - 1 ser inte hoptryckningen: kontrollera kärnan (och dess gradient)",
+    "the density of a lattice at rest is NaN or infinite": "densiteten för ett gitter i vila är NaN eller oändlig",
+    "the fluid clumps: {share}% of the column is packed above 1.05 ρ0":
+        "vätskan klumpar ihop sig: {share} % av pelaren är packad över 1,05 ρ0",
+    "the velocities became NaN or infinite": "hastigheterna blev NaN eller oändliga",
+    "use q_i + q_j, symmetric in i and j": "använd q_i + q_j, symmetriskt i i och j",
+    "{solver}: 95% of the column below {dense} ρ0, nothing escaped":
+        "{solver}: 95 % av pelaren under {dense} ρ0, inget rymde",
+    "{solver}: particles escaped the glass": "{solver}: partiklar lämnade glaset",
+    "{solver}: the column became NaN at frame {frame}": "{solver}: pelaren blev NaN i bildruta {frame}",
+    "{solver}: the column is crushed, 5% of it above {dense} ρ0":
+        "{solver}: pelaren är hoptryckt, 5 % av den över {dense} ρ0",
+    "Σ m v drifted to {drift} of Σ m |v|: the pressure forces are not equal and opposite":
+        "Σ m v drev till {drift} av Σ m |v|: tryckkrafterna är inte lika stora och motsatta",
+    "Σ m v stays 0 to {drift} of Σ m |v| while the pressure pushes the block apart":
+        "Σ m v förblir 0 inom {drift} av Σ m |v| medan trycket trycker isär blocket",
+}
+
+
 def _cfl_dt_limit():
     from sandbox.registry import scene_class
     p = preset_values("sph_beer", "dam_break", n_particles=400, adaptive=False)
