@@ -297,6 +297,52 @@ def _omega_growth():
     return math.sqrt(preset_values("fem", "stiff").youngs / preset_values("fem").youngs)
 
 
+#: The feedback in Swedish (sandbox grade --lang sv): each English phrase of the checks below with
+#: its translation, placeholders as in sandbox/feedback.py.
+SWEDISH = {
+    "90 frames, energy within {err} % of the elastic swing":
+        "90 bildrutor, energin inom {err} % av den elastiska svängningen",
+    "NaN at frame {frame} with {n} triangles inverted: ln J or F⁻ᵀ at J <= 0? Use the extension below J_EXTEND":
+        "NaN i bildruta {frame} med {n} trianglar inverterade: ln J eller F⁻ᵀ vid J <= 0? Använd förlängningen "
+        "under J_EXTEND",
+    "after the plate lifted {n} triangles stay inverted and the area is {err} % off its rest value: the stress does "
+    "not push inverted triangles back (sign of P? the volume term below J_EXTEND?)":
+        "efter att plattan lyfts förblir {n} trianglar inverterade och arean avviker {err} % från sitt vilovärde: "
+        "spänningen trycker inte tillbaka inverterade trianglar (tecknet på P? volymtermen under J_EXTEND?)",
+    "are μ and λ swapped?": "är μ och λ omkastade?",
+    "far too soft: with ν = 0 this beam has λ = 0 and μ = E/2":
+        "alldeles för mjuk: med ν = 0 har balken λ = 0 och μ = E/2",
+    "far too stiff: the corner forces need the transpose, H = −W P D_m⁻ᵀ":
+        "alldeles för styv: hörnkrafterna behöver transponatet, H = −W P D_m⁻ᵀ",
+    "is the sign of P flipped?": "är tecknet på P omvänt?",
+    "the beam blew up (energy NaN): forces that are not −∂E/∂x (a missing transpose, a flipped sign) do work of "
+    "their own": "balken exploderade (energin NaN): krafter som inte är −∂E/∂x (ett saknat transponat, ett "
+                 "omvänt tecken) uträttar eget arbete",
+    "the beam stores no elastic energy as it swings": "balken lagrar ingen elastisk energi när den svänger",
+    "the block blew up (area {ratio}× its rest value): its forces are not −∂E/∂x and do work of their own":
+        "blocket exploderade (arean {ratio}× sitt vilovärde): dess krafter är inte −∂E/∂x och uträttar eget arbete",
+    "the block collapsed to {share} % of its area and stays so: the stress pulls it together instead of pushing "
+    "back": "blocket föll ihop till {share} % av sin area och förblir så: spänningen drar ihop det i stället för "
+            "att trycka tillbaka",
+    "the cantilever's tip became NaN ({what})": "konsolbalkens spets blev NaN ({what})",
+    "the plate never inverted a triangle: the block is far too stiff":
+        "plattan inverterade aldrig en triangel: blocket är alldeles för styvt",
+    "the tip rises: a force with the wrong sign": "spetsen stiger: en kraft med fel tecken",
+    "the total energy moved by {ratio}× the elastic swing in 90 frames: the forces are not −∂E/∂x (a missing "
+    "transpose, a sign), so they do work of their own": "den totala energin ändrades med {ratio}× den elastiska "
+                                                       "svängningen på 90 bildrutor: krafterna är inte −∂E/∂x (ett "
+                                                       "saknat transponat, ett tecken), så de uträttar eget arbete",
+    "too soft: check μ = E/(2(1 + ν)) and the force's transpose": "för mjuk: kontrollera μ = E/(2(1 + ν)) och "
+                                                                  "kraftens transponat",
+    "up to {n} triangles inverted, all recovered, area {err} %":
+        "upp till {n} trianglar inverterade, alla återhämtade, area {err} %",
+    "{what}, {ratio}× the theory": "{what}, {ratio}× teorin",
+    "{what}: ok": "{what}: ok",
+    "{what}: {why}": "{what}: {why}",
+    "{what}: {err} % off, converging": "{what}: {err} % fel, konvergerar",
+}
+
+
 def _lambda_over_mu():
     nu = preset_values("fem", "incompressible").poisson
     youngs = 1.0  # λ/μ does not depend on E
