@@ -424,6 +424,69 @@ def _damped_energy(rate=2.0):
     return math.exp(-rate * p.k_d * 0.6 / p.mass)
 
 
+#: The feedback in Swedish (sandbox grade --lang sv): each English phrase of the checks below with
+#: its translation, placeholders as in sandbox/feedback.py.
+SWEDISH = {
+    "check the elastic term k_s (|d| - r)": "kontrollera den elastiska termen k_s (|d| - r)",
+    "check the force and spring_stiffness (is it -∂f/∂p?)": "kontrollera kraften och spring_stiffness (är den -∂f/∂p?)",
+    "conjugate gradients did not converge (relative residual {res} > {tol} after {n} iterations): the implicit "
+    "matrix M + dt D + dt² S must be positive definite":
+        "konjugerade gradienter konvergerade inte (relativ residual {res} > {tol} efter {n} iterationer): den "
+        "implicita matrisen M + dt D + dt² S måste vara positivt definit",
+    "do the forces and the step move the points at all?": "flyttar krafterna och steget punkterna över huvud taget?",
+    "does the spring force act, and spring_stiffness give -∂f/∂p?":
+        "verkar fjäderkraften, och ger spring_stiffness -∂f/∂p?",
+    "implicit Euler carries the stiff cloth at dt·ω = {w}: largest strain {strain}%, CG residual ≤ {res}, energy "
+    "falls by {drop} J": "implicit Euler bär det styva tyget vid dt·ω = {w}: största töjning {strain} %, "
+                         "CG-residual ≤ {res}, energin faller med {drop} J",
+    "implicit Euler crushes the jelly at dt·ω = {w} for {t} s, its springs carrying the disc at {h}% of its rest "
+    "height: CG residual ≤ {res}, largest strain {strain}%":
+        "implicit Euler klämmer ihop skumgummit vid dt·ω = {w} i {t} s, dess fjädrar bär skivan vid {h} % av "
+        "vilohöjden: CG-residual ≤ {res}, största töjning {strain} %",
+    "implicit Euler fails on the crushed jelly (dt·ω = {w}): after {n} frames {what}":
+        "implicit Euler misslyckas med det hopklämda skumgummit (dt·ω = {w}): efter {n} bildrutor {what}",
+    "implicit Euler fails on the stiff cloth (dt·ω = {w}): after {n} frames the largest strain is {strain}%, the "
+    "energy {e} J from its start, CG's largest relative residual {res}":
+        "implicit Euler misslyckas med det styva tyget (dt·ω = {w}): efter {n} bildrutor är den största töjningen "
+        "{strain} %, energin {e} J från starten, CG:s största relativa residual {res}",
+    "is k_s {how} (ω ∝ √k_s)?": "är k_s {how} (ω ∝ √k_s)?",
+    "is spring_stiffness S = -∂f/∂p, with the clamp?": "är spring_stiffness S = -∂f/∂p, med avklippningen?",
+    "is spring_stiffness clamped, max(0, 1 - r/|d|)? Without the clamp a compressed spring makes the matrix "
+    "indefinite": "är spring_stiffness avklippt, max(0, 1 - r/|d|)? Utan avklippningen gör en hoptryckt fjäder "
+                  "matrisen indefinit",
+    "it must oppose (v_p - v_q)·d̂": "den måste motverka (v_p - v_q)·d̂",
+    "the chain flies apart in {t} s (largest strain {strain})": "kedjan flyger isär på {t} s (största töjning {strain})",
+    "the chain's energy.total (your spring_energy) is NaN or infinite":
+        "kedjans energy.total (din spring_energy) är NaN eller oändlig",
+    "the chain's energy.total stays within {err}% of its start over {t} s":
+        "kedjans energy.total håller sig inom {err} % av starten under {t} s",
+    "the chain's true energy swings by {err}% in {t} s: the force is not the gradient of k_s (|d| - r)²/2":
+        "kedjans sanna energi svänger med {err} % på {t} s: kraften är inte gradienten av k_s (|d| - r)²/2",
+    "the cloth does not sag: in {t} s its weight did {w} × weight·height of work (a cloth held at two corners must "
+    "fall until its springs carry it)": "tyget hänger inte ner: på {t} s uträttade dess tyngd {w} × tyngd·höjd i "
+                                        "arbete (ett tyg som hålls i två hörn måste falla tills fjädrarna bär det)",
+    "the cloth explodes: after {n} frames ({t} s) {what}": "tyget exploderar: efter {n} bildrutor ({t} s) {what}",
+    "the cloth hangs for {t} s, largest strain {strain}%, sagging by {sag} × weight·height, energy {e} × "
+    "weight·height from its start": "tyget hänger i {t} s, största töjning {strain} %, sjunker {sag} × "
+                                    "tyngd·höjd, energin {e} × tyngd·höjd från starten",
+    "the jelly does not carry the disc: after {t} s it is {h}% of its rest height (its springs must push back and "
+    "keep it above a third)": "skumgummit bär inte skivan: efter {t} s är det {h} % av vilohöjden (dess fjädrar "
+                              "måste trycka tillbaka och hålla det över en tredjedel)",
+    "the oscillation GROWS ({ratio}× in {t} s): damping with the wrong sign feeds energy in":
+        "svängningen VÄXER ({ratio}× på {t} s): dämpning med fel tecken matar in energi",
+    "the spring does not oscillate: its extension changes sign {n} times in {t} s":
+        "fjädern svänger inte: dess förlängning byter tecken {n} gånger på {t} s",
+    "the spring keeps its energy: is the damping term k_d (v_p - v_q)·d̂ missing?":
+        "fjädern behåller sin energi: saknas dämpningstermen k_d (v_p - v_q)·d̂?",
+    "the springs pull as they should: check the integrator step (the free-fall check)":
+        "fjädrarna drar som de ska: kontrollera integrationssteget (kontrollen av det fria fallet)",
+    "{what}: {ratio}×": "{what}: {ratio}×",
+    "{what}: {ratio}× off": "{what}: {ratio}× fel",
+    "{ratio}× too strong or weak: damp (v_p - v_q)·d̂ along d̂, with k_d":
+        "{ratio}× för stark eller svag: dämpa (v_p - v_q)·d̂ längs d̂, med k_d",
+}
+
+
 def _stiff_bound():
     p = preset_values("springs", "stiff")
     return p.dt * math.sqrt(24 * p.k_s / p.mass)
