@@ -455,7 +455,8 @@ SWEDISH = {
     "indefinite": "är spring_stiffness avklippt, max(0, 1 - r/|d|)? Utan avklippningen gör en hoptryckt fjäder "
                   "matrisen indefinit",
     "it must oppose (v_p - v_q)·d̂": "den måste motverka (v_p - v_q)·d̂",
-    "the chain flies apart in {t} s (largest strain {strain})": "kedjan flyger isär på {t} s (största töjning {strain})",
+    "the chain flies apart in {t} s (largest strain {strain})":
+        "kedjan flyger isär på {t} s (största töjning {strain})",
     "the chain's energy.total (your spring_energy) is NaN or infinite":
         "kedjans energy.total (din spring_energy) är NaN eller oändlig",
     "the chain's energy.total stays within {err}% of its start over {t} s":
