@@ -322,8 +322,8 @@ def _feedback_phrases(source):
 
 
 def test_every_phrase_of_a_lesson_with_a_swedish_table_has_its_translation():
-    # Every lesson but ragdoll and shape_matching has its SWEDISH table; their phrases are shown in English
-    # until theirs are written (the grader's own messages and every question are Swedish).
+    # Every lesson but shape_matching has its SWEDISH table; its phrases are shown in English until its
+    # table is written (the grader's own messages and every question are Swedish).
     import re
     from lessons.pregenerated import grading as pregenerated
     from lessons.pressure import grading as pressure
@@ -331,7 +331,8 @@ def test_every_phrase_of_a_lesson_with_a_swedish_table_has_its_translation():
     from lessons.sph_beer import grading as sph_beer
     from lessons.fem import grading as fem
     from lessons.springs import grading as springs
-    for lesson in (grading, pregenerated, pressure, sph_beer, fem, springs):
+    from lessons.ragdoll import grading as ragdoll
+    for lesson in (grading, pregenerated, pressure, sph_beer, fem, springs, ragdoll):
         normal = {re.sub(r"\{\w*\}", "{}", en) for en in lesson.SWEDISH}
         missing = sorted(_feedback_phrases(open(lesson.__file__, encoding="utf-8").read()) - normal)
         assert not missing, (lesson.__name__, missing)

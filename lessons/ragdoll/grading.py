@@ -427,7 +427,8 @@ def check_default_drop(sub):
         problems.append(f"it did not drop: its points are on average {fall:.3g} m lower after {scene.time:.2f} s "
                         "(a dropped ragdoll falls well over 0.1 m)")
     if problems:
-        return 0.0, "the default drop: " + "; ".join(problems)
+        listed = "; ".join(problems)
+        return 0.0, f"the default drop: {listed}"
     return 1.0, (f"the default drop: joints within {worst['constraint.max_rel_error']:.2g} of their rest length, "
                  f"nothing inside a surface, angles within {worst['angle.max_violation']:.1e} rad of their range")
 
@@ -439,6 +440,78 @@ STEPPED = ["verlet_step", "stick_correction", "sticks_in_parallel"]
 
 def _slide_factor():
     return 1.0 / preset_values("ragdoll").dt
+
+
+#: The feedback in Swedish (sandbox grade --lang sv): each English phrase of the checks below with
+#: its translation, placeholders as in sandbox/feedback.py.
+SWEDISH = {
+    "a chain bent {angle} rad beyond its range": "en kedja böjdes {angle} rad utanför sitt intervall",
+    "a particle went {depth} m into the stairs or the obstacle":
+        "en partikel gick {depth} m in i trappan eller hindret",
+    "are the sticks corrected one after the other (each seeing the ones before, as Gauss–Seidel) instead of all "
+    "from the same old positions, averaged?": "korrigeras stängerna en efter en (var och en ser de föregående, som "
+                                              "Gauss–Seidel) i stället för alla från samma gamla positioner, "
+                                              "medelvärdesbildade?",
+    "every stick must propose its candidates from the same old positions (write delta, not x) and each point then "
+    "moves to their mean": "varje stång måste föreslå sina kandidater från samma gamla positioner (skriv delta, "
+                           "inte x) och varje punkt flyttas sedan till deras medelvärde",
+    "is the stick correction's sign flipped (x1 += w1 diff d, x2 -= w2 diff d with d = x2 - x1)?":
+        "är stångkorrigeringens tecken omvänt (x1 += w1 diff d, x2 -= w2 diff d med d = x2 - x1)?",
+    "it did not drop: its points are on average {fall} m lower after {t} s (a dropped ragdoll falls well over "
+    "0.1 m)": "den föll inte: dess punkter är i medel {fall} m lägre efter {t} s (en tappad trasdocka faller "
+              "långt över 0,1 m)",
+    "its joints stretched by up to {err} of their rest length ({last} at the end)":
+        "dess leder töjdes upp till {err} av sin vilolängd ({last} vid slutet)",
+    "the angle's g_j = -(g_i + g_k)), and the mean of the candidates needs the split masses K_i w_i":
+        "vinkelns g_j = -(g_i + g_k)), och kandidaternas medelvärde behöver de delade massorna K_i w_i",
+    "the default drop became unstable at frame {frame} (the guard stopped it): {why}":
+        "standardfallet blev instabilt i bildruta {frame} (vakten stoppade det): {why}",
+    "the default drop: {problems}": "standardfallet: {problems}",
+    "the default drop: joints within {err} of their rest length, nothing inside a surface, angles within {angle} "
+    "rad of their range": "standardfallet: lederna inom {err} av sin vilolängd, inget inne i en yta, vinklarna "
+                          "inom {angle} rad från sitt intervall",
+    "the dropped ragdoll fell {fall} m in {t} s, under a quarter of the {free} m it falls freely or to the ground: "
+    "does verlet_step move the points?": "den tappade trasdockan föll {fall} m på {t} s, under en fjärdedel av de "
+                                         "{free} m den faller fritt eller till marken: flyttar verlet_step punkterna?",
+    "the dropped ragdoll's positions became NaN or infinite":
+        "den tappade trasdockans positioner blev NaN eller oändliga",
+    "the free rope's positions became NaN or infinite": "det fria repets positioner blev NaN eller oändliga",
+    "the mirror-symmetric ragdoll fell {fall} m and stayed symmetric to {err} m for {t} s":
+        "den spegelsymmetriska trasdockan föll {fall} m och förblev symmetrisk inom {err} m i {t} s",
+    "the mirror-symmetric ragdoll lost its symmetry: a point ended {err} m from its mirror image within {t} s":
+        "den spegelsymmetriska trasdockan förlorade sin symmetri: en punkt hamnade {err} m från sin spegelbild "
+        "inom {t} s",
+    "the other checks show which formula": "de andra kontrollerna visar vilken formel",
+    "the sliding pair ends {depth} m inside the ground: the projection p += depth n must move it out along the "
+    "outward normal": "det glidande paret slutar {depth} m inne i marken: projektionen p += depth n måste flytta "
+                      "ut det längs den utåtriktade normalen",
+    "the sliding pair stopped after {got} m, Coulomb's v²/(2 μ g) = {want} m":
+        "det glidande paret stannade efter {got} m, Coulombs v²/(2 μ g) = {want} m",
+    "the sliding pair's positions became NaN or infinite": "det glidande parets positioner blev NaN eller oändliga",
+    "the stretched ragdoll's joints came back from {before} to {after} of their rest lengths":
+        "den sträckta trasdockans leder kom tillbaka från {before} till {after} av sina vilolängder",
+    "the stretched ragdoll's joints came back only from {before} to {after} of their rest lengths in 160 sweeps "
+    "(the lesson's fall below 1/1000 of it): does each projection reach |d| = L* exactly?":
+        "den sträckta trasdockans leder kom bara tillbaka från {before} till {after} av sina vilolängder på 160 "
+        "svep (lektionens faller under 1/1000 av det): når varje projektion |d| = L* exakt?",
+    "the stretched ragdoll's joints stretch further instead of coming back: their error grew from {before} to "
+    "{after} of the rest length in one frame": "den sträckta trasdockans leder töjs längre i stället för att komma "
+                                               "tillbaka: deras fel växte från {before} till {after} av vilolängden "
+                                               "på en bildruta",
+    "the thrown rope follows x0 + v0 t + a t²/2 to {err} m after {t} s":
+        "det kastade repet följer x0 + v0 t + a t²/2 inom {err} m efter {t} s",
+    "the tumbling ragdoll kept Σ m v to {drift} kg m/s over {t} s":
+        "den tumlande trasdockan höll Σ m v inom {drift} kg m/s under {t} s",
+    "the tumbling ragdoll's positions became NaN or infinite: it blew apart":
+        "den tumlande trasdockans positioner blev NaN eller oändliga: den sprängdes",
+    "the tumbling ragdoll's Σ m v drifted by {drift} kg m/s in {t} s of free flight: every projection must keep "
+    "Σ m Δx = 0 (the stick's w1, -w2": "den tumlande trasdockans Σ m v drev {drift} kg m/s på {t} s fri flykt: "
+                                      "varje projektion måste hålla Σ m Δx = 0 (stångens w1, -w2",
+    "{name}: it matches the SEQUENTIAL update (Gauss–Seidel), off the parallel one by {err} m":
+        "{name}: det stämmer med den SEKVENTIELLA uppdateringen (Gauss–Seidel), avviker från den parallella med "
+        "{err} m",
+    "{name}: matches (largest error {err} m)": "{name}: stämmer (största fel {err} m)",
+}
 
 
 def _velocity_factor():
