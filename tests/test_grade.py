@@ -321,21 +321,18 @@ def _feedback_phrases(source):
     return found
 
 
-def test_every_phrase_of_a_lesson_with_a_swedish_table_has_its_translation():
-    # Every lesson but shape_matching has its SWEDISH table; its phrases are shown in English until its
-    # table is written (the grader's own messages and every question are Swedish).
+def test_every_phrase_a_lessons_checks_can_say_has_its_swedish_translation():
+    # Each lesson's SWEDISH table: a phrase missing from it would be shown in English.
     import re
-    from lessons.pregenerated import grading as pregenerated
-    from lessons.pressure import grading as pressure
+    from sandbox.registry import lesson_module, lessons
+    for lesson in lessons():
+        module = lesson_module(lesson, "grading")
+        if module is None:
+            continue
+        normal = {re.sub(r"\{\w*\}", "{}", en) for en in module.SWEDISH}
+        missing = sorted(_feedback_phrases(open(module.__file__, encoding="utf-8").read()) - normal)
+        assert not missing, (lesson, missing)
     from lessons.particles import grading
-    from lessons.sph_beer import grading as sph_beer
-    from lessons.fem import grading as fem
-    from lessons.springs import grading as springs
-    from lessons.ragdoll import grading as ragdoll
-    for lesson in (grading, pregenerated, pressure, sph_beer, fem, springs, ragdoll):
-        normal = {re.sub(r"\{\w*\}", "{}", en) for en in lesson.SWEDISH}
-        missing = sorted(_feedback_phrases(open(lesson.__file__, encoding="utf-8").read()) - normal)
-        assert not missing, (lesson.__name__, missing)
     from sandbox.feedback import catalogue
     words = catalogue(grading)
     text = ("explicit_euler: 0.01635 m = g t dt/2 above the parabola, as theory says; symplectic_euler: off the "

@@ -295,7 +295,7 @@ def check_one_step(sub):
         return 0.0, ("one step from rest pulls every point towards the rest shape placed at the origin (0, 0), "
                      "not on the body — the goal lacks the centre of mass, g = R q + x_cm")
     ratio = float(np.sum(moved * want) / np.sum(want * want))
-    said = f"one step from rest should move every point α (g − x); it moved {ratio:.3g}× that on average"
+    said = f"one step from rest should move every point α (g − x), but it moved {ratio:.3g}× that on average"
     if abs(ratio - dt) < 1e-3 * dt:
         return 0.0, (f"{said} = dt: the points barely move, the bodies are dt = 1/{1 / dt:.0f} × too soft — "
                      "is the pull v += α (g − x) not divided by dt?")
@@ -328,7 +328,8 @@ def check_momentum(sub):
     else:
         hint = ("the pull turns the bodies as a whole: R does not rotate the rest shape onto the points "
                 "(A_pq transposed? the sign of s?)")
-    return 0.0, "; ".join(problems) + " in 50 steps of free flight: " + hint
+    listed = "; ".join(problems)
+    return 0.0, f"{listed} in 50 steps of free flight: {hint}"
 
 
 def check_mirrored(sub):
@@ -383,6 +384,71 @@ def check_squash(sub):
 def _point_stiffness():
     p = preset_values("shape_matching")
     return p.alpha * p.mass / p.dt ** 2
+
+
+#: The feedback in Swedish (sandbox grade --lang sv): each English phrase of the checks below with
+#: its translation, placeholders as in sandbox/feedback.py.
+SWEDISH = {
+    "2 s after a mirrored start the bodies are {err} % off": "2 s efter en speglad start avviker kropparna {err} %",
+    "NaN at frame {frame}": "NaN i bildruta {frame}",
+    "R a rotation every frame": "R en rotation i varje bildruta",
+    "R has det −1 ({n} of {total} bodies at the end": "R har det −1 ({n} av {total} kroppar vid slutet",
+    "R is not a rotation (RᵀR = I and det R = 1)": "R är ingen rotation (RᵀR = I och det R = 1)",
+    "R must be a proper rotation": "R måste vara en äkta rotation",
+    "a mirrored body is matched by a reflection and stays mirrored":
+        "en speglad kropp anpassas med en spegling och förblir speglad",
+    "check x_cm, A_pq (p qᵀ, not q pᵀ) and R": "kontrollera x_cm, A_pq (p qᵀ, inte q pᵀ) och R",
+    "{problems} in 50 steps of free flight: {hint}": "{problems} under 50 steg fri flykt: {hint}",
+    "{what} changed from {before} to {after}": "{what} ändrades från {before} till {after}",
+    "linear momentum (x)": "rörelsemängd (x)",
+    "linear momentum (y)": "rörelsemängd (y)",
+    "angular momentum": "rörelsemängdsmoment",
+    "is it divided by dt, and do the goals sit on the body (g = T q + x_cm)?":
+        "divideras den med dt, och sitter målen på kroppen (g = T q + x_cm)?",
+    "is the pull v += α (g − x) not divided by dt?": "divideras inte dragningen v += α (g − x) med dt?",
+    "linear and angular momentum kept to round-off over 50 steps":
+        "rörelsemängd och rörelsemängdsmoment bevarade till avrundningsfel under 50 steg",
+    "one step from rest moves every point α (g − x) (largest error {err} of the step)":
+        "ett steg från vila flyttar varje punkt α (g − x) (största fel {err} av steget)",
+    "one step from rest pulls every point towards the rest shape placed at the origin (0, 0), not on the body":
+        "ett steg från vila drar varje punkt mot viloformen placerad i origo (0, 0), inte på kroppen",
+    "one step from rest should move every point α (g − x), but it moved {ratio}× that on average":
+        "ett steg från vila ska flytta varje punkt α (g − x), men det flyttade i medel {ratio}× så mycket",
+    "optimal_rotation: NaN for A_pq = 0 (every point of the cluster on one spot): (c, s) = (0, 0) cannot be "
+    "normalised": "optimal_rotation: NaN för A_pq = 0 (klustrets alla punkter på ett ställe): (c, s) = (0, 0) "
+                  "kan inte normeras",
+    "optimal_rotation: R has det −1 for {n} of the {total} mirrored A_pq (det A_pq < 0): R is a reflection there, "
+    "and the body flips inside out. Use the rotation that maximises tr(Rᵀ A_pq): (c, s) ∝ (A00 + A11, A10 − A01)":
+        "optimal_rotation: R har det −1 för {n} av de {total} speglade A_pq (det A_pq < 0): R är en spegling där, "
+        "och kroppen vänds ut och in. Använd rotationen som maximerar tr(Rᵀ A_pq): (c, s) ∝ (A00 + A11, A10 − A01)",
+    "return the identity there": "returnera identiteten där",
+    "squashed to {low} % and back to {back} % of its rest shape":
+        "hoptryckt till {low} % och tillbaka till {back} % av sin viloform",
+    "the box does not recover: {err} % (RMS) off its rest shape 2.5 s after release":
+        "lådan återhämtar sig inte: {err} % (RMS) från sin viloform 2,5 s efter släppet",
+    "the box slumps before the plate reaches it ({err} % off its rest shape) and stays {end} % off: the pull does "
+    "not hold it in shape under gravity": "lådan sjunker ihop innan plattan når den ({err} % från sin viloform) och "
+                                          "förblir {end} % fel: dragningen håller inte formen under tyngdkraften",
+    "the goal lacks the centre of mass, g = R q + x_cm": "målet saknar masscentrum, g = R q + x_cm",
+    "the goals must be centred on the body (g = T q + x_cm, with x_cm the same weighted mean as A_pq's)":
+        "målen måste vara centrerade på kroppen (g = T q + x_cm, med x_cm samma viktade medelvärde som i A_pq)",
+    "the mirrored bodies are still {err} % (RMS) off their rest shapes after 2 s":
+        "de speglade kropparna avviker fortfarande {err} % (RMS) från sina viloformer efter 2 s",
+    "the points' positions became NaN after one step": "punkternas positioner blev NaN efter ett steg",
+    "the pull pushes the bodies as a whole: Σ w (g − x) ≠ 0":
+        "dragningen knuffar kropparna som helhet: Σ w (g − x) ≠ 0",
+    "the pull turns the bodies as a whole: R does not rotate the rest shape onto the points (A_pq transposed? the "
+    "sign of s?)": "dragningen vrider kropparna som helhet: R roterar inte viloformen till punkterna (A_pq "
+                   "transponerad? tecknet på s?)",
+    "{said} (the steps are {err} % off): the goals are not R q + x_cm":
+        "{said} (stegen avviker {err} %): målen är inte R q + x_cm",
+    "{said} = dt: the points barely move, the bodies are dt = 1/{n} × too soft":
+        "{said} = dt: punkterna rör sig knappt, kropparna är dt = 1/{n} × för mjuka",
+    "{said} = dt²: the pull is multiplied by dt where it must be divided, v += α (g − x)/dt":
+        "{said} = dt²: dragningen multipliceras med dt där den måste divideras, v += α (g − x)/dt",
+    "|RᵀR − I|, |det R − 1| up to {worst}): the body flips inside out":
+        "|RᵀR − I|, |det R − 1| upp till {worst}): kroppen vänds ut och in",
+}
 
 
 def _largest_stable_alpha():
