@@ -131,8 +131,9 @@ def _check(args):
 
 def cmd_autograder(args):
     from .autograder import build
-    print(f"wrote {build(args.lesson, args.out, deadline=args.deadline, timeout=args.timeout, lang=args.lang,
-                         seeded=args.seeded)}")
+    path = build(args.lesson, args.out, deadline=args.deadline, timeout=args.timeout, lang=args.lang,
+                 seeded=args.seeded)
+    print(f"wrote {path}")
 
 
 def _init(args, default_precision):
@@ -293,7 +294,9 @@ def cmd_grade(args):
         if args.json:
             raise UsageError("--json is for one submission; a folder gets one JSON per student and grades.csv "
                              f"under --out ({args.out})")
-        print(f"wrote {grade_folder(args.lesson, args.submission, args.out, timeout=timeout, deadline=deadline, lang=args.lang, seeded=args.seed_from is not None)}")
+        path = grade_folder(args.lesson, args.submission, args.out, timeout=timeout, deadline=deadline,
+                            lang=args.lang, seeded=args.seed_from is not None)
+        print(f"wrote {path}")
         return
     if args.json:
         folder = os.path.dirname(os.path.abspath(args.json))

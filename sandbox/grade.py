@@ -36,7 +36,6 @@ from .feedback import say
 MAX_OUTPUT = 4000  # characters of feedback kept per check: students' prints can be huge
 DEFAULT_TIMEOUT = 60.0
 DEFAULT_DEADLINE = 540.0  # inside Gradescope's default 10 minutes, with a margin
-REFERENCE_USED = "uses the reference implementation"
 
 
 def _clip(text):
