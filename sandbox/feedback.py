@@ -119,20 +119,35 @@ class Catalogue:
     def translate(self, text, depth=0):
         if not text or depth > 6:
             return text
+        whole = self._whole(text, depth)
+        if whole is not None:
+            return whole
+        for joint in (" — ", "; ", "\n"):
+            if joint in text:
+                pieces, out, i = text.split(joint), [], 0
+                while i < len(pieces):  # the longest run of pieces that one template says (it may hold a joint)
+                    for j in range(len(pieces), i, -1):
+                        said = self._whole(joint.join(pieces[i:j]), depth) if j > i + 1 else None
+                        if said is not None:
+                            out.append(said)
+                            i = j
+                            break
+                    else:
+                        out.append(self.translate(pieces[i], depth + 1))
+                        i += 1
+                if out != pieces:
+                    return joint.join(out)
+        return text
+
+    def _whole(self, text, depth):
+        """``text`` translated by one template that says all of it, or None."""
         if text in self.literal:
             return self.literal[text]
         for pattern, en, sv in self.entries:
             m = pattern.match(text) if pattern is not None else None
             if m:
-                filled = {k: self.translate(v, depth + 1) for k, v in m.groupdict().items()}
-                return sv.format(**filled)
-        for joint in (" — ", "; ", "\n"):
-            if joint in text:
-                pieces = text.split(joint)
-                translated = [self.translate(p, depth + 1) for p in pieces]
-                if translated != pieces:
-                    return joint.join(translated)
-        return text
+                return sv.format(**{k: self.translate(v, depth + 1) for k, v in m.groupdict().items()})
+        return None
 
 
 def catalogue(grading):

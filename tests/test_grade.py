@@ -231,6 +231,12 @@ def test_a_wrong_answer_is_told_in_english_and_swedish_with_its_mistake():
     assert catalogue(grading).translate(text) == (
         "ANSWERS['one_spring_period'] = 0.0628 s är för stort: inte inom ±2 % av lektionens värde — "
         "det är √(k_s/m): båda ändarna rör sig, så ω = √(2 k_s/m)")
+    # a message that holds a joint itself ("; worst case"), beside another
+    from sandbox.feedback import say
+    two = "; ".join([say("worst_case", name="f output 1", bad=3, n=64, k=2, got=[1.0], want=[2.0]),
+                     say("all_match", name="f output 2", n=64, error="0.00e+00")])
+    assert catalogue(grading).translate(two) == ("f output 1: 3 av 64 fall är fel; värsta fallet #2: fick [1.0], "
+                                                 "väntat [2.0]; f output 2: alla 64 fall stämmer (största fel 0.00e+00)")
     assert judge_answer(period, {"one_spring_period": 0.04443})[0] == 1
     assert judge_answer(period, {"one_spring_period": 0.0435})[0] == 0  # 2.1 % off: outside ±2 %
     assert "not a finite number" in judge_answer(period, {"one_spring_period": "not a number"})[1]
