@@ -6,10 +6,13 @@ near-singular F; a zero stress, a zero area). Scene checks run the lesson with t
 functions installed: the forces against −∂E/∂x of the lesson's own energy, the cantilever against
 Euler–Bernoulli theory, the swinging beam's energy, and the crushed block's recovery.
 """
+import math
+
 import numpy as np
 import taichi as ti
 
-from sandbox.exercise import Check, Exercise, advance, compare, map_function
+from sandbox.exercise import (Check, Exercise, Question, advance, answer_checks, case_seed, compare,
+                              map_function, preset_values)
 from sandbox.submission import load_with
 from sandbox.tape import observe
 
@@ -31,7 +34,7 @@ def _rotation(theta):
 
 def _deformations(n=64, seed=3):
     """Random F and Lamé parameters; the first rows are the degenerate ones."""
-    rng = np.random.default_rng(seed)
+    rng = np.random.default_rng(case_seed(seed))
     F = np.eye(2) + 0.3 * rng.standard_normal((n, 2, 2))
     F[32:48] = rng.standard_normal((16, 2, 2))           # large deformations, about half inverted
     F[0] = np.eye(2)                                     # at rest
@@ -49,7 +52,7 @@ def _deformations(n=64, seed=3):
 
 
 def check_lame(sub):
-    rng = np.random.default_rng(4)
+    rng = np.random.default_rng(case_seed(4))
     youngs = 10 ** rng.uniform(3, 10, 64)
     poisson = rng.uniform(-0.9, 0.49, 64)
     poisson[:4] = 0.0, 0.49, 0.4999, -0.5
@@ -62,7 +65,7 @@ def check_lame(sub):
 
 
 def check_deformation_gradient(sub):
-    rng = np.random.default_rng(5)
+    rng = np.random.default_rng(case_seed(5))
     n = 64
     X = rng.standard_normal((n, 3, 2))
     X[0] = [[0, 0], [1, 0], [0, 1]]
@@ -132,7 +135,7 @@ def _corners(func):
 
 
 def check_corner_force(sub):
-    rng = np.random.default_rng(6)
+    rng = np.random.default_rng(case_seed(6))
     n = 64
     P, Dm_inv, W = rng.standard_normal((n, 2, 2)), rng.standard_normal((n, 2, 2)), rng.uniform(1e-3, 2.0, n)
     P[0] = 0.0                                           # no stress
@@ -172,7 +175,7 @@ def check_forces(sub):
     """For every material, on a free blob: no force at rest; on a deformed and rotated blob and on
     a flattened one (triangles squashed below J_EXTEND, some inverted) the forces are −∂E/∂x of
     the lesson's energy and sum to zero."""
-    rng = np.random.default_rng(8)
+    rng = np.random.default_rng(case_seed(8))
     passed, notes = 0, []
     for name in materials.MATERIALS:
         scene = load_with("fem", sub, mesh="blob", cell=0.35, pin="none", material=name)
@@ -289,6 +292,75 @@ def check_crush(sub):
     return 1.0, f"up to {int(max(inverted))} triangles inverted, all recovered, area {100 * m['area.rel_error']:+.1f} %"
 
 
+
+def _omega_growth():
+    return math.sqrt(preset_values("fem", "stiff").youngs / preset_values("fem").youngs)
+
+
+#: The feedback in Swedish (sandbox grade --lang sv): each English phrase of the checks below with
+#: its translation, placeholders as in sandbox/feedback.py.
+SWEDISH = {
+    "90 frames, energy within {err} % of the elastic swing":
+        "90 bildrutor, energin inom {err} % av den elastiska svängningen",
+    "NaN at frame {frame} with {n} triangles inverted: ln J or F⁻ᵀ at J <= 0? Use the extension below J_EXTEND":
+        "NaN i bildruta {frame} med {n} trianglar inverterade: ln J eller F⁻ᵀ vid J <= 0? Använd förlängningen "
+        "under J_EXTEND",
+    "after the plate lifted {n} triangles stay inverted and the area is {err} % off its rest value: the stress does "
+    "not push inverted triangles back (sign of P? the volume term below J_EXTEND?)":
+        "efter att plattan lyfts förblir {n} trianglar inverterade och arean avviker {err} % från sitt vilovärde: "
+        "spänningen trycker inte tillbaka inverterade trianglar (tecknet på P? volymtermen under J_EXTEND?)",
+    "are μ and λ swapped?": "är μ och λ omkastade?",
+    "far too soft: with ν = 0 this beam has λ = 0 and μ = E/2":
+        "alldeles för mjuk: med ν = 0 har balken λ = 0 och μ = E/2",
+    "far too stiff: the corner forces need the transpose, H = −W P D_m⁻ᵀ":
+        "alldeles för styv: hörnkrafterna behöver transponatet, H = −W P D_m⁻ᵀ",
+    "is the sign of P flipped?": "är tecknet på P omvänt?",
+    "the beam blew up (energy NaN): forces that are not −∂E/∂x (a missing transpose, a flipped sign) do work of "
+    "their own": "balken exploderade (energin NaN): krafter som inte är −∂E/∂x (ett saknat transponat, ett "
+                 "omvänt tecken) uträttar eget arbete",
+    "the beam stores no elastic energy as it swings": "balken lagrar ingen elastisk energi när den svänger",
+    "the block blew up (area {ratio}× its rest value): its forces are not −∂E/∂x and do work of their own":
+        "blocket exploderade (arean {ratio}× sitt vilovärde): dess krafter är inte −∂E/∂x och uträttar eget arbete",
+    "the block collapsed to {share} % of its area and stays so: the stress pulls it together instead of pushing "
+    "back": "blocket föll ihop till {share} % av sin area och förblir så: spänningen drar ihop det i stället för "
+            "att trycka tillbaka",
+    "the cantilever's tip became NaN ({what})": "konsolbalkens spets blev NaN ({what})",
+    "the plate never inverted a triangle: the block is far too stiff":
+        "plattan inverterade aldrig en triangel: blocket är alldeles för styvt",
+    "the tip rises: a force with the wrong sign": "spetsen stiger: en kraft med fel tecken",
+    "the total energy moved by {ratio}× the elastic swing in 90 frames: the forces are not −∂E/∂x (a missing "
+    "transpose, a sign), so they do work of their own": "den totala energin ändrades med {ratio}× den elastiska "
+                                                       "svängningen på 90 bildrutor: krafterna är inte −∂E/∂x (ett "
+                                                       "saknat transponat, ett tecken), så de uträttar eget arbete",
+    "too soft: check μ = E/(2(1 + ν)) and the force's transpose": "för mjuk: kontrollera μ = E/(2(1 + ν)) och "
+                                                                  "kraftens transponat",
+    "up to {n} triangles inverted, all recovered, area {err} %":
+        "upp till {n} trianglar inverterade, alla återhämtade, area {err} %",
+    "{what}, {ratio}× the theory": "{what}, {ratio}× teorin",
+    "{what}: ok": "{what}: ok",
+    "{what}: {why}": "{what}: {why}",
+    "{what}: {err} % off, converging": "{what}: {err} % fel, konvergerar",
+}
+
+
+def _lambda_over_mu():
+    nu = preset_values("fem", "incompressible").poisson
+    youngs = 1.0  # λ/μ does not depend on E
+    mu, lam = youngs / (2 * (1 + nu)), youngs * nu / ((1 + nu) * (1 - 2 * nu))
+    return lam / mu
+
+
+#: The lab's numeric questions (LAB.md), answered in the exercise file's ANSWERS.
+QUESTIONS = [
+    Question("lambda_over_mu", "λ/μ of the incompressible preset's material, task 1",
+             "λ/μ för materialet i förinställningen incompressible, uppgift 1", _lambda_over_mu),
+    Question("omega_growth", "the factor by which ω_max grew from the default beam to the stiff one, task 5",
+             "faktorn som ω_max växte med från standardbalken till den styva, uppgift 5", _omega_growth,
+             mistakes=((lambda: _omega_growth() ** 2, "that is E's factor: ω_max grows as √E",
+                        "det är faktorn för E: ω_max växer som √E"),)),
+]
+
+
 def checks():
     return [
         Check("lame: μ = E/(2(1+ν)), λ = Eν/((1+ν)(1−2ν))", 1, check_lame, exercises=["lame"]),
@@ -303,4 +375,4 @@ def checks():
         Check("scene: the cantilever sags as Euler–Bernoulli says", 2, check_cantilever, "scene"),
         Check("scene: the swinging beam keeps its energy", 1, check_swinging_beam, "scene"),
         Check("scene: crush: triangles invert and recover", 2, check_crush, "scene"),
-    ]
+    ] + answer_checks(QUESTIONS)

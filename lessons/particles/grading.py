@@ -6,7 +6,7 @@ student's functions installed and compare with the analytic projectile.
 """
 import numpy as np
 
-from sandbox.exercise import Check, Exercise, compare_function
+from sandbox.exercise import Check, Exercise, Question, answer_checks, case_seed, compare_function, preset_values
 from sandbox.submission import load_with
 
 from . import scene as lesson
@@ -21,7 +21,7 @@ EXERCISES = [Exercise(name, "lessons.particles.scene") for name in REFERENCE]
 
 def _cases(n=64, seed=1):
     """Random states and parameters; the first rows are the degenerate ones."""
-    rng = np.random.default_rng(seed)
+    rng = np.random.default_rng(case_seed(seed))
     x = rng.normal(0, 2, (n, 2))
     x_prev = x - rng.normal(0, 0.05, (n, 2))
     v = rng.normal(0, 5, (n, 2))
@@ -134,6 +134,65 @@ def check_fountain(sub):
     return 1.0, f"60 frames, no escapes, energy {rec['energy.total'][-1] / rec['energy.total'][0]:.2f}× its start"
 
 
+
+#: The feedback in Swedish (sandbox grade --lang sv): each English phrase of the checks below with
+#: its translation, placeholders as in sandbox/feedback.py. tests/test_grade.py checks that every
+#: phrase the checks can say is here.
+SWEDISH = {
+    "Verlet follows the parabola to {err} m after {t} s": "Verlet följer parabeln till {err} m efter {t} s",
+    "Verlet is off the parabola by {err} m after {t} s": "Verlet avviker från parabeln med {err} m efter {t} s",
+    "the fall is far too large: is the acceleration multiplied by dt instead of dt²?":
+        "fallet är alldeles för stort: multipliceras accelerationen med dt i stället för dt²?",
+    "the projectiles fall the wrong way or not at all: check the sign of gravity":
+        "projektilerna faller åt fel håll eller inte alls: kontrollera tyngdkraftens tecken",
+    "the projectiles' positions became NaN or infinite": "projektilernas positioner blev NaN eller oändliga",
+    "{integrator}: positions became NaN or infinite": "{integrator}: positionerna blev NaN eller oändliga",
+    "{integrator}: {lag} m = g t dt/2 {side} the parabola, as theory says":
+        "{integrator}: {lag} m = g t dt/2 {side} parabeln, som teorin säger",
+    "{integrator}: off the parabola by {lag} m, theory says {expected} m ({side})":
+        "{integrator}: avviker från parabeln med {lag} m, teorin säger {expected} m ({side})",
+    "above": "över",
+    "below": "under",
+    "it matches the other Euler: is the update order swapped?":
+        "det stämmer med den andra Euler-metoden: är uppdateringsordningen omkastad?",
+    "check the update": "kontrollera uppdateringen",
+    "Verlet with drag gives errors {errors}: not finite": "Verlet med luftmotstånd ger felen {errors}: inte ändliga",
+    "Verlet with drag is second order (error ratios 2^{a}, 2^{b})":
+        "Verlet med luftmotstånd är av andra ordningen (felkvoter 2^{a}, 2^{b})",
+    "Verlet with drag converges with order {order}, not 2: use the central velocity (x' - x*)/(2 dt) for the drag":
+        "Verlet med luftmotstånd konvergerar med ordning {order}, inte 2: använd centralhastigheten "
+        "(x' - x*)/(2 dt) för luftmotståndet",
+    "particles escaped the box": "partiklar lämnade lådan",
+    "the fountain does not rise: its highest particle is {rise} m above the nozzle, under a tenth of v²/(2g) = "
+    "{apex} m": "fontänen stiger inte: dess högsta partikel är {rise} m över munstycket, under en tiondel av "
+                "v²/(2g) = {apex} m",
+    "does the step move the particles?": "flyttar steget partiklarna?",
+    "the fountain's energy grew by {growth}%": "fontänens energi växte med {growth} %",
+    "60 frames, no escapes, energy {ratio}× its start": "60 bildrutor, ingen rymde, energin {ratio}× den vid start",
+}
+
+
+def _lag():
+    p = preset_values("particles", "projectile")
+    t = 30 * p.substeps * p.dt  # the 30 frames of the lab's render
+    return 0.5 * p.gravity * t * p.dt
+
+
+#: The lab's numeric questions (LAB.md), answered in the exercise file's ANSWERS.
+QUESTIONS = [
+    Question("euler_lag", "explicit Euler's lag behind the parabola after the 30 frames of task 2 (m)",
+             "explicit Eulers eftersläpning efter parabeln efter de 30 bildrutorna i uppgift 2 (m)", _lag, unit="m",
+             mistakes=((lambda: 2 * _lag(), "did you drop the ½ of g t dt/2?", "tappade du ½ i g t dt/2?"),)),
+    Question("euler_drag_dt_limit", "the largest stable dt of Euler with drag k = 1000 1/s (s)",
+             "det största stabila dt för Euler med luftmotstånd k = 1000 1/s (s)",
+             lambda: 2.0 / preset_values("particles", "projectile", damping=1000.0).damping, unit="s",
+             mistakes=((lambda: 1.0 / 1000.0, "|1 − k dt| < 1 allows k dt up to 2, not 1",
+                        "|1 − k dt| < 1 tillåter k dt upp till 2, inte 1"),)),
+    Question("verlet_drag_order", "the order of Verlet with drag that the study's slope shows",
+             "konvergensordningen för Verlet med luftmotstånd som studiens lutning visar", lambda: 2.0, rtol=0.1),
+]
+
+
 def checks():
     return [
         Check("acceleration: a = g - k v", 1, _unit("acceleration", ["v", "gravity", "damping"], [(2,)]),
@@ -152,4 +211,4 @@ def checks():
               exercises=["verlet_step", "acceleration"]),
         Check("scene: the fountain stays stable and in its box", 1, check_fountain, "scene",
               exercises=["symplectic_euler_step", "acceleration"]),
-    ]
+    ] + answer_checks(QUESTIONS)

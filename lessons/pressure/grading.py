@@ -14,7 +14,8 @@ import weakref
 import numpy as np
 
 from sandbox.errors import InstabilityError
-from sandbox.exercise import Check, Exercise, compare_rows, map_function
+from sandbox.exercise import (Check, Exercise, Question, answer_checks, case_seed, compare_rows, map_function,
+                              preset_values)
 from sandbox.submission import load_with
 
 from . import scene as lesson
@@ -31,7 +32,7 @@ FREE = dict(gravity=0.0, ground=False, drop_height=0.0)  # a balloon alone in sp
 # -- unit checks --------------------------------------------------------------------------------
 def _cases(n=64, seed=7):
     """Random arguments, and {row: what is degenerate about it} for the first rows."""
-    rng = np.random.default_rng(seed)
+    rng = np.random.default_rng(case_seed(seed))
     xi, xj = rng.normal(0, 0.5, (n, 2)), rng.normal(0, 0.5, (n, 2))
     vi, vj = rng.normal(0, 2, (n, 2)), rng.normal(0, 2, (n, 2))
     rest = rng.uniform(0.01, 1.0, n)
@@ -273,7 +274,7 @@ def check_momentum(sub):
     Σ m v."""
     scene = load_with("pressure", sub, **FREE)
     x, v = scene.initial_conditions()
-    rng = np.random.default_rng(11)
+    rng = np.random.default_rng(case_seed(11))
     scene.x.from_numpy(x + rng.normal(0, 0.005, x.shape))
     scene.v.from_numpy(v + rng.normal(0, 0.3, v.shape) + [0.4, -0.2])
     scene.state_changed()
@@ -315,6 +316,58 @@ def check_default_drop(sub):
                  f"at {area:.2f} A_eq with no fold")
 
 
+
+#: The feedback in Swedish (sandbox grade --lang sv): each English phrase of the checks below with
+#: its translation, placeholders as in sandbox/feedback.py.
+SWEDISH = {
+    "it ends at {area} A_eq with no fold": "den slutar vid {area} A_eq utan veck",
+    "the breathing grows: the damping must oppose (v_i - v_j)·d̂, check its sign":
+        "andningen växer: dämpningen måste motverka (v_i - v_j)·d̂, kontrollera dess tecken",
+    "the breathing keeps its energy: is the damping term k_d (v_i - v_j)·d̂ missing?":
+        "andningen behåller sin energi: saknas dämpningstermen k_d (v_i - v_j)·d̂?",
+    "the default balloon became unstable at frame {frame} ({shape}): {why}":
+        "standardballongen blev instabil i bildruta {frame} ({shape}): {why}",
+    "the default balloon ends at {area} A_eq with {n} crossing edges: it collapsed on landing (does the gas push "
+    "outwards?)": "standardballongen slutar vid {area} A_eq med {n} korsande kanter: den föll ihop vid landningen "
+                  "(trycker gasen utåt?)",
+    "the default balloon landed and bounced for {t} s with no energy growth":
+        "standardballongen landade och studsade i {t} s utan att energin växte",
+    "the default balloon sank {depth} m into the ground": "standardballongen sjönk {depth} m ner i marken",
+    "the free balloon breathes around {area} A_eq (A_eq = {a_eq} m²)":
+        "den fria ballongen andas kring {area} A_eq (A_eq = {a_eq} m²)",
+    "the free balloon does not breathe: its radius crosses its mean {n} times in {t} s":
+        "den fria ballongen andas inte: dess radie korsar sitt medelvärde {n} gånger på {t} s",
+    "the gas is too soft: does it see the right area (the ½ of the shoelace)?":
+        "gasen är för mjuk: ser den rätt area (½ i skosnöresformeln)?",
+    "the jostled free balloon blew up within 0.1 s (positions NaN or beyond 100 m), so its momentum cannot be "
+    "judged: the breathing checks show why": "den knuffade fria ballongen exploderade inom 0,1 s (positioner NaN "
+                                             "eller bortom 100 m), så dess rörelsemängd kan inte bedömas: "
+                                             "andningskontrollerna visar varför",
+    "too stiff: check k_s and the ½ of the pressure force": "för styv: kontrollera k_s och ½ i tryckkraften",
+    "{ratio}× too strong or weak: damp only along the spring, with k_d":
+        "{ratio}× för stark eller svag: dämpa bara längs fjädern, med k_d",
+    "Σ m v drifted by {drift} kg m/s in {t} s of free flight: the forces of a spring on its two ends must be "
+    "opposite, and the gas's ½ P perp(x_{a} - x_{b}) sums to 0":
+        "Σ m v drev {drift} kg m/s på {t} s fri flykt: en fjäders krafter på dess två ändar måste vara motsatta, "
+        "och gasens ½ P perp(x_{a} - x_{b}) summerar till 0",
+    "Σ m v kept to {drift} kg m/s over {t} s of free flight": "Σ m v hölls inom {drift} kg m/s under {t} s fri flykt",
+}
+
+
+def _breathing_gamma():
+    p = preset_values("pressure")
+    return 4 * p.k_d * math.sin(math.pi / p.n_points) ** 2 / p.mass
+
+
+#: The lab's numeric questions (LAB.md), answered in the exercise file's ANSWERS.
+QUESTIONS = [
+    Question("breathing_gamma", "the breathing's damping rate γ of the default shell, task 1 (1/s)",
+             "andningens dämpningstakt γ för standardskalet, uppgift 1 (1/s)", _breathing_gamma, unit="1/s",
+             mistakes=((lambda: _breathing_gamma() / 2, "that is γ/2, the amplitude's rate: γ is the energy's",
+                        "det är γ/2, amplitudens takt: γ är energins"),)),
+]
+
+
 def checks():
     return [
         Check("spring_force: f = -(k_s (|d| - r) + k_d (v_i - v_j)·d̂) d̂", 1,
@@ -332,4 +385,4 @@ def checks():
         Check("scene: the damping's decay rate", 1, check_damping, "scene"),
         Check("scene: free flight keeps Σ m v", 1, check_momentum, "scene"),
         Check("scene: the default balloon lands and bounces", 1, check_default_drop, "scene"),
-    ]
+    ] + answer_checks(QUESTIONS)

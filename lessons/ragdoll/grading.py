@@ -17,7 +17,8 @@ import taichi as ti
 
 import sandbox
 from sandbox.errors import InstabilityError
-from sandbox.exercise import Check, Exercise, compare_rows, map_function, rows
+from sandbox.exercise import (Check, Exercise, Question, answer_checks, case_seed, compare_rows, map_function,
+                              preset_values, rows)
 from sandbox.submission import load_with
 from sandbox.tape import observe
 
@@ -40,7 +41,7 @@ def perp_ccw_np(u):
 
 def _unit_cases(n=64, seed=5):
     """Random arguments of each exercise, and {row: what is degenerate about it} for the first rows."""
-    rng = np.random.default_rng(seed)
+    rng = np.random.default_rng(case_seed(seed))
     c = {}
     # Verlet
     c["x"] = rng.normal(0, 2, (n, 2))
@@ -200,7 +201,7 @@ def _sweep_setups():
     pinned, a hand held by the mouse, the knee on top of its foot). Returns (what, arrays, drag
     index, masses) for each."""
     body = sandbox.load("ragdoll", "limp", tilt=0.3).bodies
-    rng = np.random.default_rng(3)
+    rng = np.random.default_rng(case_seed(3))
     out = []
     for what, stretch, drag in (("rigid sticks", (1.0, 1.0), -1),
                                 ("min/max distances, a pinned shoulder, a held hand, a knee on its foot",
@@ -307,7 +308,7 @@ def check_free_fall(sub):
 def _stretched(sub, angles):
     """The ragdoll in free space with its joints stretched by noise, at rest, under Jacobi."""
     scene = load_with("ragdoll", sub, "standing", solver="jacobi", angle_constraints=angles, tilt=0.0, **FREE)
-    x = scene.bodies.x + np.random.default_rng(4).normal(0.0, 0.02, scene.bodies.x.shape)
+    x = scene.bodies.x + np.random.default_rng(case_seed(4)).normal(0.0, 0.02, scene.bodies.x.shape)
     return scene, x
 
 
@@ -334,7 +335,7 @@ def check_momentum(sub):
     """A ragdoll tumbling in free space, its joints and angles constrained, for 30 frames: every
     projection and the mean with split masses keep Σ m x, so Σ m v stays."""
     scene, x = _stretched(sub, angles=True)
-    scene.load_state(scene.bodies.x, scene.bodies.x - np.random.default_rng(2).normal(0.0, 0.01, x.shape))
+    scene.load_state(scene.bodies.x, scene.bodies.x - np.random.default_rng(case_seed(2)).normal(0.0, 0.01, x.shape))
     before = np.array([scene.metrics()[f"momentum.{a}"] for a in "xy"])
     if not _advance(scene, 30):
         return 0.0, "the tumbling ragdoll's positions became NaN or infinite: it blew apart"
@@ -426,13 +427,107 @@ def check_default_drop(sub):
         problems.append(f"it did not drop: its points are on average {fall:.3g} m lower after {scene.time:.2f} s "
                         "(a dropped ragdoll falls well over 0.1 m)")
     if problems:
-        return 0.0, "the default drop: " + "; ".join(problems)
+        listed = "; ".join(problems)
+        return 0.0, f"the default drop: {listed}"
     return 1.0, (f"the default drop: joints within {worst['constraint.max_rel_error']:.2g} of their rest length, "
                  f"nothing inside a surface, angles within {worst['angle.max_violation']:.1e} rad of their range")
 
 
 #: What every scene check relies on: each steps the ragdoll (verlet_step) and projects its sticks.
 STEPPED = ["verlet_step", "stick_correction", "sticks_in_parallel"]
+
+
+
+def _slide_factor():
+    return 1.0 / preset_values("ragdoll").dt
+
+
+#: The feedback in Swedish (sandbox grade --lang sv): each English phrase of the checks below with
+#: its translation, placeholders as in sandbox/feedback.py.
+SWEDISH = {
+    "a chain bent {angle} rad beyond its range": "en kedja böjdes {angle} rad utanför sitt intervall",
+    "a particle went {depth} m into the stairs or the obstacle":
+        "en partikel gick {depth} m in i trappan eller hindret",
+    "are the sticks corrected one after the other (each seeing the ones before, as Gauss–Seidel) instead of all "
+    "from the same old positions, averaged?": "korrigeras stängerna en efter en (var och en ser de föregående, som "
+                                              "Gauss–Seidel) i stället för alla från samma gamla positioner, "
+                                              "medelvärdesbildade?",
+    "every stick must propose its candidates from the same old positions (write delta, not x) and each point then "
+    "moves to their mean": "varje stång måste föreslå sina kandidater från samma gamla positioner (skriv delta, "
+                           "inte x) och varje punkt flyttas sedan till deras medelvärde",
+    "is the stick correction's sign flipped (x1 += w1 diff d, x2 -= w2 diff d with d = x2 - x1)?":
+        "är stångkorrigeringens tecken omvänt (x1 += w1 diff d, x2 -= w2 diff d med d = x2 - x1)?",
+    "it did not drop: its points are on average {fall} m lower after {t} s (a dropped ragdoll falls well over "
+    "0.1 m)": "den föll inte: dess punkter är i medel {fall} m lägre efter {t} s (en tappad trasdocka faller "
+              "långt över 0,1 m)",
+    "its joints stretched by up to {err} of their rest length ({last} at the end)":
+        "dess leder töjdes upp till {err} av sin vilolängd ({last} vid slutet)",
+    "the angle's g_j = -(g_i + g_k)), and the mean of the candidates needs the split masses K_i w_i":
+        "vinkelns g_j = -(g_i + g_k)), och kandidaternas medelvärde behöver de delade massorna K_i w_i",
+    "the default drop became unstable at frame {frame} (the guard stopped it): {why}":
+        "standardfallet blev instabilt i bildruta {frame} (vakten stoppade det): {why}",
+    "the default drop: {problems}": "standardfallet: {problems}",
+    "the default drop: joints within {err} of their rest length, nothing inside a surface, angles within {angle} "
+    "rad of their range": "standardfallet: lederna inom {err} av sin vilolängd, inget inne i en yta, vinklarna "
+                          "inom {angle} rad från sitt intervall",
+    "the dropped ragdoll fell {fall} m in {t} s, under a quarter of the {free} m it falls freely or to the ground: "
+    "does verlet_step move the points?": "den tappade trasdockan föll {fall} m på {t} s, under en fjärdedel av de "
+                                         "{free} m den faller fritt eller till marken: flyttar verlet_step punkterna?",
+    "the dropped ragdoll's positions became NaN or infinite":
+        "den tappade trasdockans positioner blev NaN eller oändliga",
+    "the free rope's positions became NaN or infinite": "det fria repets positioner blev NaN eller oändliga",
+    "the mirror-symmetric ragdoll fell {fall} m and stayed symmetric to {err} m for {t} s":
+        "den spegelsymmetriska trasdockan föll {fall} m och förblev symmetrisk inom {err} m i {t} s",
+    "the mirror-symmetric ragdoll lost its symmetry: a point ended {err} m from its mirror image within {t} s":
+        "den spegelsymmetriska trasdockan förlorade sin symmetri: en punkt hamnade {err} m från sin spegelbild "
+        "inom {t} s",
+    "the other checks show which formula": "de andra kontrollerna visar vilken formel",
+    "the sliding pair ends {depth} m inside the ground: the projection p += depth n must move it out along the "
+    "outward normal": "det glidande paret slutar {depth} m inne i marken: projektionen p += depth n måste flytta "
+                      "ut det längs den utåtriktade normalen",
+    "the sliding pair stopped after {got} m, Coulomb's v²/(2 μ g) = {want} m":
+        "det glidande paret stannade efter {got} m, Coulombs v²/(2 μ g) = {want} m",
+    "the sliding pair's positions became NaN or infinite": "det glidande parets positioner blev NaN eller oändliga",
+    "the stretched ragdoll's joints came back from {before} to {after} of their rest lengths":
+        "den sträckta trasdockans leder kom tillbaka från {before} till {after} av sina vilolängder",
+    "the stretched ragdoll's joints came back only from {before} to {after} of their rest lengths in 160 sweeps "
+    "(the lesson's fall below 1/1000 of it): does each projection reach |d| = L* exactly?":
+        "den sträckta trasdockans leder kom bara tillbaka från {before} till {after} av sina vilolängder på 160 "
+        "svep (lektionens faller under 1/1000 av det): når varje projektion |d| = L* exakt?",
+    "the stretched ragdoll's joints stretch further instead of coming back: their error grew from {before} to "
+    "{after} of the rest length in one frame": "den sträckta trasdockans leder töjs längre i stället för att komma "
+                                               "tillbaka: deras fel växte från {before} till {after} av vilolängden "
+                                               "på en bildruta",
+    "the thrown rope follows x0 + v0 t + a t²/2 to {err} m after {t} s":
+        "det kastade repet följer x0 + v0 t + a t²/2 inom {err} m efter {t} s",
+    "the tumbling ragdoll kept Σ m v to {drift} kg m/s over {t} s":
+        "den tumlande trasdockan höll Σ m v inom {drift} kg m/s under {t} s",
+    "the tumbling ragdoll's positions became NaN or infinite: it blew apart":
+        "den tumlande trasdockans positioner blev NaN eller oändliga: den sprängdes",
+    "the tumbling ragdoll's Σ m v drifted by {drift} kg m/s in {t} s of free flight: every projection must keep "
+    "Σ m Δx = 0 (the stick's w1, -w2": "den tumlande trasdockans Σ m v drev {drift} kg m/s på {t} s fri flykt: "
+                                      "varje projektion måste hålla Σ m Δx = 0 (stångens w1, -w2",
+    "{name}: it matches the SEQUENTIAL update (Gauss–Seidel), off the parallel one by {err} m":
+        "{name}: det stämmer med den SEKVENTIELLA uppdateringen (Gauss–Seidel), avviker från den parallella med "
+        "{err} m",
+    "{name}: matches (largest error {err} m)": "{name}: stämmer (största fel {err} m)",
+}
+
+
+def _velocity_factor():
+    dt = preset_values("ragdoll").dt
+    return (1.0 - 0.5 * dt) ** (1.0 / dt)
+
+
+#: The lab's numeric questions (LAB.md), answered in the exercise file's ANSWERS.
+QUESTIONS = [
+    Question("slide_gravity_factor", "how many times too strong the slide's gravity is at the default dt, task 1",
+             "hur många gånger för stark bildens tyngdkraft är vid standard-dt, uppgift 1", _slide_factor),
+    Question("velocity_factor_per_second", "the factor on the velocity per second with damping = 0.5, task 1",
+             "faktorn på hastigheten per sekund med damping = 0,5, uppgift 1", _velocity_factor,
+             mistakes=((lambda: _velocity_factor() ** 2, "that is the energy's factor, not the velocity's",
+                        "det är energins faktor, inte hastighetens"),)),
+]
 
 
 def checks():
@@ -458,4 +553,4 @@ def checks():
         Check("scene: friction stops a slide after v²/(2 μ g)", 1, check_friction, "scene", exercises=STEPPED),
         Check("scene: the default drop keeps its joints and stays out of the surfaces", 2, check_default_drop,
               "scene", exercises=STEPPED + ["angle_correction", "contact_response"]),
-    ]
+    ] + answer_checks(QUESTIONS)

@@ -10,7 +10,8 @@ momentum; a mirrored body turns back with R a rotation throughout; the squashed 
 import numpy as np
 import taichi as ti
 
-from sandbox.exercise import Check, Exercise, advance, compare, map_function
+from sandbox.exercise import (Check, Exercise, Question, advance, answer_checks, case_seed, compare,
+                              map_function, preset_values)
 from sandbox.submission import load_with
 from sandbox.tape import observe
 
@@ -35,7 +36,7 @@ def _rotation(theta):
 # -- clusters: centre_of_mass and moment_matrix ----------------------------------------------------
 def _clusters(seed=3):
     """Random clusters over a shared cloud of points; the first ones are the degenerate cases."""
-    rng = np.random.default_rng(seed)
+    rng = np.random.default_rng(case_seed(seed))
     n = 120
     x = rng.uniform(-2.0, 2.0, (n, 2))
     x0 = rng.uniform(-1.0, 1.0, (n, 2))
@@ -157,7 +158,7 @@ def check_moment_matrix(sub):
 
 # -- optimal_rotation ------------------------------------------------------------------------------
 def _moment_matrices(n=64, seed=5):
-    rng = np.random.default_rng(seed)
+    rng = np.random.default_rng(case_seed(seed))
     a = rng.standard_normal((n, 2, 2))
     a[0] = 0.0                                               # every point on one spot
     a[1] = np.outer([1.0, 2.0], [-0.5, 0.3])                 # rank one: points on a line
@@ -200,7 +201,7 @@ def check_optimal_rotation(sub):
 
 # -- goal_position and goal_pull_velocity ---------------------------------------------------------
 def check_goal_position(sub):
-    rng = np.random.default_rng(6)
+    rng = np.random.default_rng(case_seed(6))
     n = 64
     t, q, x_cm = rng.standard_normal((n, 2, 2)), rng.standard_normal((n, 2)), rng.uniform(-5, 5, (n, 2))
     t[0] = 0.0                                               # a collapsed goal: every goal at x_cm
@@ -217,7 +218,7 @@ def check_goal_position(sub):
 
 
 def check_goal_pull_velocity(sub):
-    rng = np.random.default_rng(7)
+    rng = np.random.default_rng(case_seed(7))
     n = 64
     v, x, g = rng.standard_normal((n, 2)), rng.standard_normal((n, 2)), rng.standard_normal((n, 2))
     alpha = rng.uniform(0, 1, n)
@@ -277,7 +278,7 @@ def _rigid_goals(scene, x):
 def check_one_step(sub):
     """Rigid goals, from rest, one substep: every point moves exactly α (g − x), g = R q + x_cm."""
     scene = load_with("shape_matching", sub, mode="rigid", alpha=0.5, substeps=1, **FREE)
-    x = _deformed(scene, np.random.default_rng(8))
+    x = _deformed(scene, np.random.default_rng(case_seed(8)))
     scene.set_state(x)
     advance(scene)
     moved = scene.state()["x"].astype(np.float64) - x
@@ -294,7 +295,7 @@ def check_one_step(sub):
         return 0.0, ("one step from rest pulls every point towards the rest shape placed at the origin (0, 0), "
                      "not on the body — the goal lacks the centre of mass, g = R q + x_cm")
     ratio = float(np.sum(moved * want) / np.sum(want * want))
-    said = f"one step from rest should move every point α (g − x); it moved {ratio:.3g}× that on average"
+    said = f"one step from rest should move every point α (g − x), but it moved {ratio:.3g}× that on average"
     if abs(ratio - dt) < 1e-3 * dt:
         return 0.0, (f"{said} = dt: the points barely move, the bodies are dt = 1/{1 / dt:.0f} × too soft — "
                      "is the pull v += α (g − x) not divided by dt?")
@@ -308,7 +309,7 @@ def check_momentum(sub):
     """Free bodies, deformed and thrown (linear, β = 0.5, damped towards rigid motion): the pull
     and the damping keep the linear and the angular momentum, to round-off, over 50 steps."""
     scene = load_with("shape_matching", sub, mode="linear", beta=0.5, substeps=10, **dict(FREE, damping=5.0))
-    rng = np.random.default_rng(9)
+    rng = np.random.default_rng(case_seed(9))
     scene.set_state(_deformed(scene, rng), rng.standard_normal((scene.n_points, 2)))
     before = scene.metrics()
     problems = []
@@ -327,7 +328,8 @@ def check_momentum(sub):
     else:
         hint = ("the pull turns the bodies as a whole: R does not rotate the rest shape onto the points "
                 "(A_pq transposed? the sign of s?)")
-    return 0.0, "; ".join(problems) + " in 50 steps of free flight: " + hint
+    listed = "; ".join(problems)
+    return 0.0, f"{listed} in 50 steps of free flight: {hint}"
 
 
 def check_mirrored(sub):
@@ -378,6 +380,102 @@ def check_squash(sub):
     return 0.0, f"the box does not recover: {100 * settled:.3g} % (RMS) off its rest shape 2.5 s after release"
 
 
+
+def _point_stiffness():
+    p = preset_values("shape_matching")
+    return p.alpha * p.mass / p.dt ** 2
+
+
+#: The feedback in Swedish (sandbox grade --lang sv): each English phrase of the checks below with
+#: its translation, placeholders as in sandbox/feedback.py.
+SWEDISH = {
+    "2 s after a mirrored start the bodies are {err} % off": "2 s efter en speglad start avviker kropparna {err} %",
+    "NaN at frame {frame}": "NaN i bildruta {frame}",
+    "R a rotation every frame": "R en rotation i varje bildruta",
+    "R has det −1 ({n} of {total} bodies at the end": "R har det −1 ({n} av {total} kroppar vid slutet",
+    "R is not a rotation (RᵀR = I and det R = 1)": "R är ingen rotation (RᵀR = I och det R = 1)",
+    "R must be a proper rotation": "R måste vara en äkta rotation",
+    "a mirrored body is matched by a reflection and stays mirrored":
+        "en speglad kropp anpassas med en spegling och förblir speglad",
+    "check x_cm, A_pq (p qᵀ, not q pᵀ) and R": "kontrollera x_cm, A_pq (p qᵀ, inte q pᵀ) och R",
+    "{problems} in 50 steps of free flight: {hint}": "{problems} under 50 steg fri flykt: {hint}",
+    "{what} changed from {before} to {after}": "{what} ändrades från {before} till {after}",
+    "linear momentum (x)": "rörelsemängd (x)",
+    "linear momentum (y)": "rörelsemängd (y)",
+    "angular momentum": "rörelsemängdsmoment",
+    "is it divided by dt, and do the goals sit on the body (g = T q + x_cm)?":
+        "divideras den med dt, och sitter målen på kroppen (g = T q + x_cm)?",
+    "is the pull v += α (g − x) not divided by dt?": "divideras inte dragningen v += α (g − x) med dt?",
+    "linear and angular momentum kept to round-off over 50 steps":
+        "rörelsemängd och rörelsemängdsmoment bevarade till avrundningsfel under 50 steg",
+    "one step from rest moves every point α (g − x) (largest error {err} of the step)":
+        "ett steg från vila flyttar varje punkt α (g − x) (största fel {err} av steget)",
+    "one step from rest pulls every point towards the rest shape placed at the origin (0, 0), not on the body":
+        "ett steg från vila drar varje punkt mot viloformen placerad i origo (0, 0), inte på kroppen",
+    "one step from rest should move every point α (g − x), but it moved {ratio}× that on average":
+        "ett steg från vila ska flytta varje punkt α (g − x), men det flyttade i medel {ratio}× så mycket",
+    "optimal_rotation: NaN for A_pq = 0 (every point of the cluster on one spot): (c, s) = (0, 0) cannot be "
+    "normalised": "optimal_rotation: NaN för A_pq = 0 (klustrets alla punkter på ett ställe): (c, s) = (0, 0) "
+                  "kan inte normeras",
+    "optimal_rotation: R has det −1 for {n} of the {total} mirrored A_pq (det A_pq < 0): R is a reflection there, "
+    "and the body flips inside out. Use the rotation that maximises tr(Rᵀ A_pq): (c, s) ∝ (A00 + A11, A10 − A01)":
+        "optimal_rotation: R har det −1 för {n} av de {total} speglade A_pq (det A_pq < 0): R är en spegling där, "
+        "och kroppen vänds ut och in. Använd rotationen som maximerar tr(Rᵀ A_pq): (c, s) ∝ (A00 + A11, A10 − A01)",
+    "return the identity there": "returnera identiteten där",
+    "squashed to {low} % and back to {back} % of its rest shape":
+        "hoptryckt till {low} % och tillbaka till {back} % av sin viloform",
+    "the box does not recover: {err} % (RMS) off its rest shape 2.5 s after release":
+        "lådan återhämtar sig inte: {err} % (RMS) från sin viloform 2,5 s efter släppet",
+    "the box slumps before the plate reaches it ({err} % off its rest shape) and stays {end} % off: the pull does "
+    "not hold it in shape under gravity": "lådan sjunker ihop innan plattan når den ({err} % från sin viloform) och "
+                                          "förblir {end} % fel: dragningen håller inte formen under tyngdkraften",
+    "the goal lacks the centre of mass, g = R q + x_cm": "målet saknar masscentrum, g = R q + x_cm",
+    "the goals must be centred on the body (g = T q + x_cm, with x_cm the same weighted mean as A_pq's)":
+        "målen måste vara centrerade på kroppen (g = T q + x_cm, med x_cm samma viktade medelvärde som i A_pq)",
+    "the mirrored bodies are still {err} % (RMS) off their rest shapes after 2 s":
+        "de speglade kropparna avviker fortfarande {err} % (RMS) från sina viloformer efter 2 s",
+    "the points' positions became NaN after one step": "punkternas positioner blev NaN efter ett steg",
+    "the pull pushes the bodies as a whole: Σ w (g − x) ≠ 0":
+        "dragningen knuffar kropparna som helhet: Σ w (g − x) ≠ 0",
+    "the pull turns the bodies as a whole: R does not rotate the rest shape onto the points (A_pq transposed? the "
+    "sign of s?)": "dragningen vrider kropparna som helhet: R roterar inte viloformen till punkterna (A_pq "
+                   "transponerad? tecknet på s?)",
+    "{said} (the steps are {err} % off): the goals are not R q + x_cm":
+        "{said} (stegen avviker {err} %): målen är inte R q + x_cm",
+    "{said} = dt: the points barely move, the bodies are dt = 1/{n} × too soft":
+        "{said} = dt: punkterna rör sig knappt, kropparna är dt = 1/{n} × för mjuka",
+    "{said} = dt²: the pull is multiplied by dt where it must be divided, v += α (g − x)/dt":
+        "{said} = dt²: dragningen multipliceras med dt där den måste divideras, v += α (g − x)/dt",
+    "|RᵀR − I|, |det R − 1| up to {worst}): the body flips inside out":
+        "|RᵀR − I|, |det R − 1| upp till {worst}): kroppen vänds ut och in",
+}
+
+
+def _largest_stable_alpha():
+    """The largest α for which the pull's map e' = (1 − α) e + u, u' = u − α e keeps its
+    eigenvalues on the unit circle: bisected on the map itself."""
+    def on_circle(alpha):
+        return np.abs(np.linalg.eigvals(np.array([[1 - alpha, 1.0], [-alpha, 1.0]]))).max() <= 1 + 1e-12
+    low, high = 0.0, 10.0
+    for _ in range(60):
+        mid = 0.5 * (low + high)
+        low, high = (mid, high) if on_circle(mid) else (low, mid)
+    return low
+
+
+#: The lab's numeric questions (LAB.md), answered in the exercise file's ANSWERS.
+QUESTIONS = [
+    Question("largest_alpha", "the largest α with the pull's eigenvalues on the unit circle, task 5",
+             "det största α med dragningens egenvärden på enhetscirkeln, uppgift 5", _largest_stable_alpha),
+    Question("point_stiffness", "a point's stiffness α m / dt² in the default scene, task 5 (N/m)",
+             "en punkts styvhet α m / dt² i standardscenen, uppgift 5 (N/m)", _point_stiffness, unit="N/m",
+             mistakes=((lambda: _point_stiffness() * preset_values("shape_matching").dt,
+                        "that is α m / dt: the pull α (g − x)/dt is a velocity, so its force per metre has dt twice",
+                        "det är α m / dt: dragningen α (g − x)/dt är en hastighet, så dess kraft per meter har dt "
+                        "två gånger"),)),
+]
+
+
 def checks():
     return [
         Check("centre_of_mass: x_cm = Σ w x / Σ w, w = m / shares", 1, check_centre_of_mass,
@@ -392,4 +490,4 @@ def checks():
         Check("scene: free bodies keep their momentum", 1, check_momentum, "scene"),
         Check("scene: a mirrored body turns back, R a rotation", 2, check_mirrored, "scene"),
         Check("scene: squash: the box recovers within 1 %", 2, check_squash, "scene"),
-    ]
+    ] + answer_checks(QUESTIONS)

@@ -13,7 +13,8 @@ import math
 import numpy as np
 
 import sandbox
-from sandbox.exercise import Check, Exercise, compare_function, map_function
+from sandbox.exercise import (Check, Exercise, Question, answer_checks, case_seed, compare_function,
+                              map_function, preset_values)
 from sandbox.submission import load_with
 
 from . import solvers
@@ -31,7 +32,7 @@ GAMMA = 7.0  # Tait's exponent
 
 def _cases(n=64, seed=11):
     """Random arguments; the first rows are the degenerate ones."""
-    rng = np.random.default_rng(seed)
+    rng = np.random.default_rng(case_seed(seed))
     h = rng.uniform(0.01, 2.0, n)
     length = h * rng.uniform(0.0, 1.3, n)
     length[0], length[1], length[2], length[3] = 0.0, h[1], 1.5 * h[2], 1e-14 * h[3]  # r = 0, h, > h, ~0
@@ -220,7 +221,8 @@ def check_hydrostatic(sub):
             ratios.append(_hydrostatic_ratio(scene, st["rho"]))
     ratio = float(np.mean(ratios))
     if abs(ratio - 1.0) > 0.05:
-        return 0.0, f"the column's pressure is {ratio:.3g}× the hydrostatic ρ0 g d: check the equation of state"
+        return 0.0, (f"the column's pressure is {ratio:.3g}× the hydrostatic ρ0 g d: check the equation of state "
+                     "and the pressure force")
     return 1.0, f"the column is hydrostatic: ∫p dA = {ratio:.3f}× ρ0 g W D²/2, nothing clumps"
 
 
@@ -240,7 +242,7 @@ def check_momentum(sub):
     Σ m v = 0 to round-off: a_ij = -a_ji."""
     scene = load_with("sph_beer", sub, "still", shepard=False, walls=False, gravity=0.0, compression=2.0,
                       n_particles=400)
-    rng = np.random.default_rng(3)
+    rng = np.random.default_rng(case_seed(3))
     v = rng.normal(0.0, 0.1, (scene.p.n_particles, 2))
     scene.v.from_numpy((v - v.mean(axis=0)).astype(sandbox.runtime.np_float()))
     for _ in range(40):  # substeps at the CFL step, which follows the densest particle
@@ -292,6 +294,65 @@ def check_position_based(sub):
     return score, "; ".join(notes)
 
 
+
+def _still_density_error():
+    p = preset_values("sph_beer", "still")
+    return p.gravity * 0.2 / p.sound_speed ** 2
+
+
+#: The feedback in Swedish (sandbox grade --lang sv): each English phrase of the checks below with
+#: its translation, placeholders as in sandbox/feedback.py.
+SWEDISH = {
+    "a lattice at rest spacing sums to {ratio} ρ0": "ett gitter med vileavstånd summerar till {ratio} ρ0",
+    "does the pressure force pull the particles together (its sign)?":
+        "drar tryckkraften ihop partiklarna (dess tecken)?",
+    "one NaN spreads to every neighbour: does a kernel gradient divide by |r| = 0?":
+        "ett NaN sprider sig till varje granne: delar en kärngradient med |r| = 0?",
+    "the column is hydrostatic: ∫p dA = {ratio}× ρ0 g W D²/2, nothing clumps":
+        "pelaren är hydrostatisk: ∫p dA = {ratio}× ρ0 g W D²/2, inget klumpar ihop sig",
+    "the column's positions became NaN or infinite after {n} frames":
+        "pelarens positioner blev NaN eller oändliga efter {n} bildrutor",
+    "the column's pressure is {ratio}× the hydrostatic ρ0 g d: check the equation of state and the pressure force":
+        "pelarens tryck är {ratio}× det hydrostatiska ρ0 g d: kontrollera tillståndsekvationen och tryckkraften",
+    "the compressed block barely moved (kinetic energy {ratio}× its start): the pressure does not push":
+        "det hoptryckta blocket rörde sig knappt (kinetisk energi {ratio}× den vid start): trycket trycker inte",
+    "the constraint ρ/ρ0 - 1 does not see the compression: check the kernel (and its gradient)":
+        "villkoret ρ/ρ0 - 1 ser inte hoptryckningen: kontrollera kärnan (och dess gradient)",
+    "the density of a lattice at rest is NaN or infinite": "densiteten för ett gitter i vila är NaN eller oändlig",
+    "the fluid clumps: {share}% of the column is packed above 1.05 ρ0":
+        "vätskan klumpar ihop sig: {share} % av pelaren är packad över 1,05 ρ0",
+    "the velocities became NaN or infinite": "hastigheterna blev NaN eller oändliga",
+    "use q_i + q_j, symmetric in i and j": "använd q_i + q_j, symmetriskt i i och j",
+    "{solver}: 95% of the column below {dense} ρ0, nothing escaped":
+        "{solver}: 95 % av pelaren under {dense} ρ0, inget rymde",
+    "{solver}: particles escaped the glass": "{solver}: partiklar lämnade glaset",
+    "{solver}: the column became NaN at frame {frame}": "{solver}: pelaren blev NaN i bildruta {frame}",
+    "{solver}: the column is crushed, 5% of it above {dense} ρ0":
+        "{solver}: pelaren är hoptryckt, 5 % av den över {dense} ρ0",
+    "Σ m v drifted to {drift} of Σ m |v|: the pressure forces are not equal and opposite":
+        "Σ m v drev till {drift} av Σ m |v|: tryckkrafterna är inte lika stora och motsatta",
+    "Σ m v stays 0 to {drift} of Σ m |v| while the pressure pushes the block apart":
+        "Σ m v förblir 0 inom {drift} av Σ m |v| medan trycket trycker isär blocket",
+}
+
+
+def _cfl_dt_limit():
+    from sandbox.registry import scene_class
+    p = preset_values("sph_beer", "dam_break", n_particles=400, adaptive=False)
+    return p.cfl * p.h * scene_class("sph_beer").spacing_for(p) / p.sound_speed
+
+
+#: The lab's numeric questions (LAB.md), answered in the exercise file's ANSWERS.
+QUESTIONS = [
+    Question("still_density_error", "the density error δ at the bottom of the still column, task 3",
+             "densitetsfelet δ vid botten av den stilla pelaren, uppgift 3", _still_density_error),
+    Question("cfl_dt_limit", "the CFL limit 0.4 h/c_s of the 400-particle dam break, task 5 (s)",
+             "CFL-gränsen 0,4 h/c_s för dammbrottet med 400 partiklar, uppgift 5 (s)", _cfl_dt_limit, unit="s",
+             mistakes=((lambda: _cfl_dt_limit() / 0.4, "that is h/c_s: the CFL number 0.4 is missing",
+                        "det är h/c_s: CFL-talet 0,4 saknas"),)),
+]
+
+
 def checks():
     return [
         Check("poly6: W = 4/(π h⁸) (h² - r²)³", 1, _unit("poly6", ["r2", "h"], (), _kernel_hint),
@@ -307,7 +368,9 @@ def checks():
               _unit("pressure_acceleration", ["m", "q_i", "q_j", "r", "h"], (2,), _pressure_hint),
               exercises=["pressure_acceleration"]),
         Check("scene: a lattice at rest sums to ρ0", 1, check_rest_density, "scene"),
-        Check("scene: the still column is hydrostatic (WCSPH)", 2, check_hydrostatic, "scene"),
+        # (WCSPH's density kernel, Wendland C2, is given: the column needs only these two)
+        Check("scene: the still column is hydrostatic (WCSPH)", 2, check_hydrostatic, "scene",
+              exercises=["tait_pressure", "pressure_acceleration"]),
         Check("scene: the pressure forces conserve momentum", 1, check_momentum, "scene"),
         Check("scene: pbf and pbf_gs hold the column at ρ0", 2, check_position_based, "scene"),
-    ]
+    ] + answer_checks(QUESTIONS)
