@@ -3,7 +3,8 @@ timed in the same run. Medians of several repeats, because the machine is shared
 
 Each lesson may have ``bench.py`` with ``bench(quick=False)`` returning a list of figures,
 ``{"name", "value", "unit", "note"}`` (see :func:`figure`); ``sandbox bench core`` measures the
-canvas, GIF encoding and the wall time of a whole render.
+canvas, GIF encoding and the wall time of a whole render of the lesson whose scene declares
+``RENDER_BENCH`` (see :func:`render_bench_lesson`).
 """
 import os
 import statistics
@@ -18,15 +19,23 @@ __all__ = ["figure", "interleaved_seconds", "machine", "median_ratio", "median_s
            "core_figures", "lesson_figures", "run_bench"]
 
 
-def render_wall_times(repeats=3, frames=120):
-    """Wall seconds of ``sandbox render particles --frames 120`` in a fresh process: cold (an
+def render_bench_lesson():
+    """The lesson whose render the core bench times: the first whose scene declares
+    ``RENDER_BENCH``, else the first lesson."""
+    from .registry import lessons, scene_class
+    names = lessons()
+    return next((name for name in names if scene_class(name).RENDER_BENCH), names[0])
+
+
+def render_wall_times(lesson, repeats=3, frames=120):
+    """Wall seconds of ``sandbox render LESSON --frames FRAMES`` in a fresh process: cold (an
     empty kernel cache) and warm (the cache that the cold run filled); medians."""
     cold, warm = [], []
     for _ in range(repeats):
         with tempfile.TemporaryDirectory() as tmp:
             env = dict(os.environ, SANDBOX_KERNEL_CACHE=os.path.join(tmp, "cache"))
-            cmd = [sys.executable, "-m", "sandbox.cli", "render", "particles", "--frames", str(frames),
-                   "--out", os.path.join(tmp, "p.gif")]
+            cmd = [sys.executable, "-m", "sandbox.cli", "render", lesson, "--frames", str(frames),
+                   "--out", os.path.join(tmp, "render.gif")]
             for bucket in (cold, warm):
                 start = time.perf_counter()
                 done = subprocess.run(cmd, env=env, capture_output=True, text=True)
@@ -41,9 +50,10 @@ def core_figures(quick=False):
     figures = bench_render.canvas_figures(repeats=3 if quick else 7)
     figures += bench_render.gif_figures(repeats=3 if quick else 7)
     figures += bench_render.view3d_figures(repeats=3 if quick else 7)
-    cold, warm = render_wall_times(repeats=1 if quick else 3)
-    figures.append(figure("render particles --frames 120, cold cache", cold, "s", "target ≤ 15 s"))
-    figures.append(figure("render particles --frames 120, warm cache", warm, "s", "target ≤ 5 s"))
+    lesson, frames = render_bench_lesson(), 120
+    cold, warm = render_wall_times(lesson, repeats=1 if quick else 3, frames=frames)
+    figures.append(figure(f"render {lesson} --frames {frames}, cold cache", cold, "s", "target ≤ 15 s"))
+    figures.append(figure(f"render {lesson} --frames {frames}, warm cache", warm, "s", "target ≤ 5 s"))
     return figures
 
 

@@ -37,6 +37,8 @@ class Scene:
       KEYS: the lesson's own keys in the window, in words ("c: crash"); see :meth:`key`.
       REPORT_QUICK_SKIP: presets too heavy for ``sandbox report --quick`` and the README pictures.
       GALLERY_FRAMES: {preset: frames} for presets the gallery renders longer or shorter.
+      RENDER_BENCH: True on the one lesson whose whole render ``sandbox bench core`` times (a
+        small, quick scene: the figure is the sandbox's own overhead, not a technique's cost).
 
     A 3D lesson (positions (N, 3), y up) sets instead of ``view``:
       camera: the :class:`sandbox.view3d.Camera` its view starts from (often
@@ -58,6 +60,7 @@ class Scene:
     KEYS = ""
     REPORT_QUICK_SKIP = ()
     GALLERY_FRAMES = {}
+    RENDER_BENCH = False
     camera = None
     bounds = None
     ground_y = None

@@ -190,3 +190,29 @@ def test_just_below_the_drag_limit_the_guard_stays_silent():
     rec = scene.run(200)
     assert np.all(np.isfinite(rec["energy.total"]))
     assert "<= 2" in scene.stability_limit()
+
+
+# -- sandbox/ knows no lesson -------------------------------------------------------------------
+def test_sandbox_code_names_no_lesson_and_the_core_bench_takes_its_lesson_from_the_registry():
+    """No string in sandbox/'s code (docstrings aside: their examples name lessons) is a lesson's
+    name or module; the core bench's render is the lesson whose scene declares RENDER_BENCH."""
+    import ast
+    import pathlib
+    from sandbox.bench import render_bench_lesson
+    names = set(sandbox.lessons())
+    found = []
+    for path in sorted(pathlib.Path(sandbox.__file__).parent.glob("*.py")):
+        tree = ast.parse(path.read_text())
+        docstrings = {id(node.body[0].value) for node in ast.walk(tree)
+                      if isinstance(node, (ast.Module, ast.FunctionDef, ast.ClassDef, ast.AsyncFunctionDef))
+                      and node.body and isinstance(node.body[0], ast.Expr)
+                      and isinstance(node.body[0].value, ast.Constant)}
+        for node in ast.walk(tree):
+            if isinstance(node, ast.Constant) and isinstance(node.value, str) and id(node) not in docstrings:
+                words = set(node.value.replace(".", " ").split())
+                if node.value in names or any(f"lessons {n}" in " ".join(words) for n in names):
+                    found.append(f"{path.name}:{node.lineno} {node.value!r}")
+    assert not found, found
+    chosen = render_bench_lesson()
+    assert chosen in names and sandbox.registry.scene_class(chosen).RENDER_BENCH
+    assert [n for n in names if sandbox.registry.scene_class(n).RENDER_BENCH] == [chosen]

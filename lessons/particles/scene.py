@@ -193,6 +193,7 @@ class Particles(sandbox.Scene):
     }
     energy_growth = 0.5
     grab_radius = 0.2
+    RENDER_BENCH = True  # the smallest scene: `sandbox bench core` times its whole render
 
     @property
     def view(self):
