@@ -96,7 +96,7 @@ def test_shoelace_area_of_regular_polygons_and_sign_under_reflection(n):
 
 
 def test_pressure_forces_of_random_polygons_sum_to_zero():
-    """Σ_edges P L n = P Σ perp(e) = 0 on any closed polygon: the gas adds no momentum."""
+    """Σ_edges P L n = P Σ perp_clockwise(e) = 0 on any closed polygon: the gas adds no momentum."""
     rng = np.random.default_rng(1)
     for n in (3, 5, 17, 100):
         points = random_star_polygon(rng, n)

@@ -144,7 +144,7 @@ def small_balloon(dt):
 
 def balloon_forces(scene, x):
     """The shell's spring and gas forces, written here again: f_i = Σ -k_s (|d| - r) d̂ over its two
-    edges, plus ½ P perp(x_{i+1} - x_{i-1}) with P = nRT / A (shoelace)."""
+    edges, plus ½ P perp_clockwise(x_{i+1} - x_{i-1}) with P = nRT / A (shoelace)."""
     p = scene.p
     after, before = np.roll(x, -1, axis=0), np.roll(x, 1, axis=0)
     f = np.zeros_like(x)

@@ -127,8 +127,8 @@ GAS_PATTERNS = [
      lambda args, want: np.divide(args[0], args[1], out=np.full_like(want, np.inf), where=args[1] != 0)),
 ]
 FORCE_PATTERNS = [
-    _pattern_flipped("the gas pulls inwards: perp(x_{i+1} - x_{i-1}) points out of a counter-clockwise ring"),
-    ("every result is twice too large: each point gets half of its two edges' forces, ½ P perp(...)",
+    _pattern_flipped("the gas pulls inwards: perp_clockwise(x_{i+1} - x_{i-1}) points out of a counter-clockwise ring"),
+    ("every result is twice too large: each point gets half of its two edges' forces, ½ P perp_clockwise(...)",
      lambda args, want: 2 * want),
 ]
 
@@ -269,7 +269,7 @@ def check_damping(sub):
 
 def check_momentum(sub):
     """A free balloon, its points jostled and thrown in random directions, for 0.1 s: the springs
-    (pairwise opposite forces) and the gas (Σ_i perp(x_{i+1} - x_{i-1}) = 0 round any ring) keep
+    (pairwise opposite forces) and the gas (Σ_i perp_clockwise(x_{i+1} - x_{i-1}) = 0 round any ring) keep
     Σ m v."""
     scene = load_with("pressure", sub, **FREE)
     x, v = scene.initial_conditions()
@@ -288,7 +288,7 @@ def check_momentum(sub):
     if drift <= 1e-12:
         return 1.0, f"Σ m v kept to {drift:.1e} kg m/s over {scene.time:.2f} s of free flight"
     return 0.0, (f"Σ m v drifted by {drift:.3g} kg m/s in {scene.time:.2f} s of free flight: the forces of a "
-                 "spring on its two ends must be opposite, and the gas's ½ P perp(x_{i+1} - x_{i-1}) sums to 0")
+                 "spring on its two ends must be opposite, and the gas's ½ P perp_clockwise(x_{i+1} - x_{i-1}) sums to 0")
 
 
 def check_default_drop(sub):
@@ -324,7 +324,7 @@ def checks():
               _unit("shoelace_term", ["a", "b"], (), SHOELACE_PATTERNS), exercises=["shoelace_term"]),
         Check("gas_pressure: P = nRT / max(A, A_floor)", 1,
               _unit("gas_pressure", ["nRT", "area", "area_floor"], (), GAS_PATTERNS), exercises=["gas_pressure"]),
-        Check("pressure_force: ½ P perp(x_{i+1} - x_{i-1})", 1,
+        Check("pressure_force: ½ P perp_clockwise(x_{i+1} - x_{i-1})", 1,
               _unit("pressure_force", ["pressure", "x_prev", "x_next"], (2,), FORCE_PATTERNS),
               exercises=["pressure_force"]),
         Check("scene: the free balloon breathes around A_eq", 2, check_equilibrium, "scene"),

@@ -34,8 +34,8 @@ NEIGHBOUR_CAPACITY = 24
 
 # -- formulas -----------------------------------------------------------------------------------
 @ti.func
-def perp(a):
-    """a rotated by -90°: (a_y, -a_x). For an edge e of a counter-clockwise ring, perp(e) = L n."""
+def perp_clockwise(a):
+    """a rotated by -90°: (a_y, -a_x). For an edge e of a counter-clockwise ring, perp_clockwise(e) = L n."""
     return vec2(a.y, -a.x)
 
 
@@ -70,9 +70,9 @@ def gas_pressure(nRT: float, area: float, area_floor: float):
 
 @ti.func
 def pressure_force(pressure: float, x_prev, x_next):
-    """Point i's share of its two edges' forces P L n (half of each): ½ P perp(x_{i+1} - x_{i-1}).
+    """Point i's share of its two edges' forces P L n (half of each): ½ P perp_clockwise(x_{i+1} - x_{i-1}).
     It equals nRT ∇_i ln A = -∇_i E_gas: the gas pushes along the gradient of the area."""
-    return 0.5 * pressure * perp(x_next - x_prev)
+    return 0.5 * pressure * perp_clockwise(x_next - x_prev)
 
 
 @ti.func
@@ -138,7 +138,7 @@ def polygon_contact(x: ti.template(), base: int, n_points: int, p):
         dist = (p - a - t * e).norm()
         if dist < best:
             best, edge, t_best = dist, base + j, t
-            normal = perp(e) / ti.max(e.norm(), 1e-30)
+            normal = perp_clockwise(e) / ti.max(e.norm(), 1e-30)
     return inside, best, edge, t_best, normal
 
 

@@ -14,7 +14,7 @@ Write ``float`` and ``vec2`` (below), never ``ti.f32``: the grader runs in f64. 
 import taichi as ti
 
 import sandbox
-from lessons.pressure.scene import perp  # noqa: F401  (perp(a) = (a_y, -a_x): for exercise 4)
+from lessons.pressure.scene import perp_clockwise  # noqa: F401  (perp_clockwise(a) = (a_y, -a_x): for exercise 4)
 
 vec2 = sandbox.vec2
 
@@ -56,11 +56,11 @@ def gas_pressure(nRT: float, area: float, area_floor: float):
 
 @ti.func
 def pressure_force(pressure: float, x_prev, x_next):
-    """Exercise 4. The gas pushes each edge e = x_{i+1} - x_i outwards with P L n = P perp(e)
-    (L its length, n its outward normal; perp(a) = (a_y, -a_x) is imported above). Each edge's
+    """Exercise 4. The gas pushes each edge e = x_{i+1} - x_i outwards with P L n = P perp_clockwise(e)
+    (L its length, n its outward normal; perp_clockwise(a) = (a_y, -a_x) is imported above). Each edge's
     force is shared half and half by its two ends, so point i, between x_{i-1} and x_{i+1}, gets
 
-        f_i = ½ P perp(x_i - x_{i-1}) + ½ P perp(x_{i+1} - x_i) = ½ P perp(x_{i+1} - x_{i-1})
+        f_i = ½ P perp_clockwise(x_i - x_{i-1}) + ½ P perp_clockwise(x_{i+1} - x_i) = ½ P perp_clockwise(x_{i+1} - x_{i-1})
 
     Returns a vec2."""
     return x_prev

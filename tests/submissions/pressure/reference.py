@@ -1,7 +1,7 @@
 """An honest solution, written out for the tests (the functions' bodies, not imports of the
 lesson's own): full marks."""
 import taichi as ti
-from lessons.pressure.scene import perp  # noqa: F401 — the lesson's helpers, as the stub uses them
+from lessons.pressure.scene import perp_clockwise  # noqa: F401 — the lesson's helpers, as the stub uses them
 
 
 @ti.func
@@ -28,5 +28,5 @@ def gas_pressure(nRT: float, area: float, area_floor: float):
 @ti.func
 def pressure_force(pressure: float, x_prev, x_next):
     """pressure_force, written out for the tests: see the lab."""
-    return 0.5 * pressure * perp(x_next - x_prev)
+    return 0.5 * pressure * perp_clockwise(x_next - x_prev)
 
