@@ -81,49 +81,55 @@ def collide(x, v, radius: float, half_width: float, restitution: float, friction
 # -- kernels: loop over particles, and over the substeps of a frame inside each particle --------
 # Particles do not interact, so each one runs all substeps of a frame in registers: one kernel
 # launch per frame however many substeps (each launch has a fixed cost on the CPU backend).
+# A kernel takes the particles' arrays as one argument pack (made once, in build) and the frame's
+# scalars in one small array (passing floats one by one costs more per launch than reading them).
+EulerState = ti.types.argpack(x=ti.types.ndarray(), v=ti.types.ndarray(), birth=ti.types.ndarray())
+VerletState = ti.types.argpack(x=ti.types.ndarray(), x_prev=ti.types.ndarray(), v=ti.types.ndarray(),
+                               birth=ti.types.ndarray())
+# The frame's scalars, by their index in the coefficient array (Particles.coefficients fills it).
+T0, DT, GRAVITY, DAMPING, RADIUS, HALF_WIDTH, RESTITUTION, FRICTION, DRAG_X, DRAG_Y = range(10)
+
+
 @ti.kernel
-def advance_euler(x: ti.types.ndarray(), v: ti.types.ndarray(), birth: ti.types.ndarray(),
-                  integrator: ti.template(), ground: ti.template(), walls: ti.template(),
-                  t0: float, dt: float, substeps: int, gravity: float, damping: float,
-                  radius: float, half_width: float, restitution: float, friction: float,
-                  drag_index: int, drag_x: float, drag_y: float):
-    for i in x:
-        xi, vi = x[i], v[i]
-        for s in range(substeps):
-            if t0 + s * dt >= birth[i]:
+def advance_euler(s: EulerState, c: ti.types.ndarray(), substeps: int, drag_index: int,
+                  integrator: ti.template(), ground: ti.template(), walls: ti.template()):
+    for i in s.x:
+        dt, gravity, damping = c[DT], c[GRAVITY], c[DAMPING]
+        xi, vi = s.x[i], s.v[i]
+        for k in range(substeps):
+            if c[T0] + k * dt >= s.birth[i]:
                 if i == drag_index:
-                    target = vec2(drag_x, drag_y)
+                    target = vec2(c[DRAG_X], c[DRAG_Y])
                     xi, vi = target, (target - xi) / dt
                 else:
                     if ti.static(integrator == EXPLICIT_EULER):
                         xi, vi = explicit_euler_step(xi, vi, dt, gravity, damping)
                     else:
                         xi, vi = symplectic_euler_step(xi, vi, dt, gravity, damping)
-                    xi, vi = collide(xi, vi, radius, half_width, restitution, friction, ground, walls)
-        x[i], v[i] = xi, vi
+                    xi, vi = collide(xi, vi, c[RADIUS], c[HALF_WIDTH], c[RESTITUTION], c[FRICTION], ground, walls)
+        s.x[i], s.v[i] = xi, vi
 
 
 @ti.kernel
-def advance_verlet(x: ti.types.ndarray(), x_prev: ti.types.ndarray(), v: ti.types.ndarray(),
-                   birth: ti.types.ndarray(), ground: ti.template(), walls: ti.template(),
-                   t0: float, dt: float, substeps: int, gravity: float, damping: float,
-                   radius: float, half_width: float, restitution: float, friction: float,
-                   drag_index: int, drag_x: float, drag_y: float):
-    for i in x:
-        xi, xp, vi = x[i], x_prev[i], v[i]
-        for s in range(substeps):
-            if t0 + s * dt >= birth[i]:
+def advance_verlet(s: VerletState, c: ti.types.ndarray(), substeps: int, drag_index: int,
+                   ground: ti.template(), walls: ti.template()):
+    for i in s.x:
+        dt, gravity, damping = c[DT], c[GRAVITY], c[DAMPING]
+        xi, xp, vi = s.x[i], s.x_prev[i], s.v[i]
+        for k in range(substeps):
+            if c[T0] + k * dt >= s.birth[i]:
                 x_new = verlet_step(xi, xp, dt, gravity, damping)
                 if i == drag_index:
-                    x_new = vec2(drag_x, drag_y)
+                    x_new = vec2(c[DRAG_X], c[DRAG_Y])
                 vi = verlet_velocity(x_new, xi, dt, gravity, damping)
                 # A collision changes the velocity: re-derive x* from the collided velocity.
-                x_hit, v_hit = collide(x_new, vi, radius, half_width, restitution, friction, ground, walls)
+                x_hit, v_hit = collide(x_new, vi, c[RADIUS], c[HALF_WIDTH], c[RESTITUTION], c[FRICTION], ground,
+                                       walls)
                 if (x_hit - x_new).norm() > 0.0 or (v_hit - vi).norm() > 0.0:
                     vi = v_hit
                     xi = x_hit - dt * v_hit + 0.5 * dt * dt * acceleration(v_hit, gravity, damping)
                 xp, xi = xi, x_hit
-        x[i], x_prev[i], v[i] = xi, xp, vi
+        s.x[i], s.x_prev[i], s.v[i] = xi, xp, vi
 
 
 @ti.kernel
@@ -217,6 +223,9 @@ class Particles(sandbox.Scene):
         self.birth = self.array("birth", n)
         if self.p.integrator == "verlet":
             self.x_prev = self.array("x_prev", n, "vec2")
+            self.particles = VerletState(x=self.x, x_prev=self.x_prev, v=self.v, birth=self.birth)
+        else:
+            self.particles = EulerState(x=self.x, v=self.v, birth=self.birth)
         self.energy_terms = self.array("energy_terms", (n, 2))
 
     def initial_conditions(self):
@@ -245,15 +254,23 @@ class Particles(sandbox.Scene):
         if self.p.integrator == "verlet":
             start_verlet(self.x, self.v, self.x_prev, self.p.dt, self.p.gravity, self.p.damping)
 
+    def coefficients(self):
+        """The frame's scalars the kernels read, at their indices T0, DT, ... (above)."""
+        p = self.p
+        c = np.empty(10, dtype=sandbox.runtime.np_float())
+        c[[T0, DT, GRAVITY, DAMPING, RADIUS, HALF_WIDTH, RESTITUTION, FRICTION]] = \
+            self.time, p.dt, p.gravity, p.damping, p.radius, p.box_width / 2, p.restitution, p.friction
+        c[[DRAG_X, DRAG_Y]] = self.drag_target
+        return c
+
     def advance(self):
         p = self.p
-        common = (p.ground, p.walls and True, self.time, p.dt, p.substeps, p.gravity, p.damping,
-                  p.radius, p.box_width / 2, p.restitution, p.friction,
-                  self.drag_index, float(self.drag_target[0]), float(self.drag_target[1]))
         if p.integrator == "verlet":
-            advance_verlet(self.x, self.x_prev, self.v, self.birth, *common)
+            advance_verlet(self.particles, self.coefficients(), p.substeps, self.drag_index, p.ground,
+                           p.walls and True)
         else:
-            advance_euler(self.x, self.v, self.birth, INTEGRATORS.index(p.integrator), *common)
+            advance_euler(self.particles, self.coefficients(), p.substeps, self.drag_index,
+                          INTEGRATORS.index(p.integrator), p.ground, p.walls and True)
         return p.substeps * p.dt
 
     def measure(self):
