@@ -146,37 +146,43 @@ def author_targets(rest: ti.types.ndarray(), kind: ti.types.ndarray(), phase: ti
         offsets[k, i] = m * d
 
 
+# The blend's arrays, in two argument packs made once in build: the target library (rest shape,
+# each target's kind and offsets δ_k,i) and the bodies' state (the sliders' weights, the damage,
+# the weights, the frame's hits and contact points, the blended shapes and the term counts).
+Library = ti.types.argpack(rest=ti.types.ndarray(), kind=ti.types.ndarray(), offsets=ti.types.ndarray())
+Bodies = ti.types.argpack(base=ti.types.ndarray(), damage=ti.types.ndarray(), weight=ti.types.ndarray(),
+                          hits=ti.types.ndarray(), contact=ti.types.ndarray(), x_local=ti.types.ndarray(),
+                          terms=ti.types.ndarray())
+
+
 @ti.kernel
-def trigger_and_blend(rest: ti.types.ndarray(), offsets: ti.types.ndarray(), kind: ti.types.ndarray(),
-                      base: ti.types.ndarray(), damage: ti.types.ndarray(), weight: ti.types.ndarray(),
-                      hits: ti.types.ndarray(), contact: ti.types.ndarray(), x_local: ti.types.ndarray(),
-                      terms: ti.types.ndarray(), half_x: float, half_y: float, gain: float,
+def trigger_and_blend(lib: Library, bodies: Bodies, half_x: float, half_y: float, gain: float,
                       wobble_first: int, wobble_frames: int, wobble: float, t: float, period: float):
     """One frame: each hit adds damage to the dent nearest its contact point; the weights are the
     sliders' plus the damage (clamped to 1), and the wobble loop's two keyframes; then every
     vertex of every body is blended over all K targets."""
     half = vec2(half_x, half_y)
-    n_targets = offsets.shape[0]
-    for b in range(weight.shape[0]):
+    n_targets = lib.offsets.shape[0]
+    for b in range(bodies.weight.shape[0]):
         for wall in range(4):
-            if hits[b, wall] > 0:
-                side = nearest_dent(contact[b, wall], half)
+            if bodies.hits[b, wall] > 0:
+                side = nearest_dent(bodies.contact[b, wall], half)
                 for k in range(n_targets):
-                    if kind[k] == side:  # a dent the library lacks: nothing happens
-                        for _ in range(hits[b, wall]):
-                            damage[b, k] = add_damage(damage[b, k], gain)
+                    if lib.kind[k] == side:  # a dent the library lacks: nothing happens
+                        for _ in range(bodies.hits[b, wall]):
+                            bodies.damage[b, k] = add_damage(bodies.damage[b, k], gain)
         for k in range(n_targets):
-            weight[b, k] = ti.min(base[k] + damage[b, k], 1.0)
+            bodies.weight[b, k] = ti.min(bodies.base[k] + bodies.damage[b, k], 1.0)
         if wobble_frames > 0:
             fa, fb, f = wobble_keyframes(t, period, wobble_frames)
-            weight[b, wobble_first + fa] = wobble * (1.0 - f)
-            weight[b, wobble_first + fb] = wobble * f
-    for b, i in x_local:
-        x = rest[i]
+            bodies.weight[b, wobble_first + fa] = wobble * (1.0 - f)
+            bodies.weight[b, wobble_first + fb] = wobble * f
+    for b, i in bodies.x_local:
+        x = lib.rest[i]
         for k in range(n_targets):
-            x = add_target(x, offsets[k, i], weight[b, k])
-        x_local[b, i] = x
-        terms[b, i] = n_targets
+            x = add_target(x, lib.offsets[k, i], bodies.weight[b, k])
+        bodies.x_local[b, i] = x
+        bodies.terms[b, i] = n_targets
 
 
 # -- the library and the scripted path (NumPy: run once, or a few scalars per frame) -------------
@@ -386,6 +392,9 @@ class Pregenerated(sandbox.Scene):
         self.contact = self.array("contact", (p.cars, 4), "vec2")
         self.x_local = self.array("x_local", (p.cars, n), "vec2")
         self.terms = self.array("terms", (p.cars, n), "int")
+        self.library = Library(rest=self.rest, kind=self.kind, offsets=self.offsets)
+        self.bodies = Bodies(base=self.base, damage=self.damage, weight=self.weight, hits=self.hit_counts,
+                             contact=self.contact, x_local=self.x_local, terms=self.terms)
 
     def initialize(self):
         p, f = self.p, sandbox.runtime.np_float()
@@ -411,10 +420,8 @@ class Pregenerated(sandbox.Scene):
                                        for name in self.names], dtype=sandbox.runtime.np_float()))
         self.hit_counts.from_numpy(hits.astype(np.int32))
         wobbles = [i for i, name in enumerate(self.names) if name.startswith("wobble_")]
-        trigger_and_blend(self.rest, self.offsets, self.kind, self.base, self.damage, self.weight,
-                          self.hit_counts, self.contact, self.x_local, self.terms, *self.half,
-                          p.damage_per_hit, wobbles[0] if wobbles else 0, len(wobbles), p.wobble,
-                          t, p.wobble_period)
+        trigger_and_blend(self.library, self.bodies, *self.half, p.damage_per_hit, wobbles[0] if wobbles else 0,
+                          len(wobbles), p.wobble, t, p.wobble_period)
         self.impacts += int(hits.sum())
 
     def advance(self):
