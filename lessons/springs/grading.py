@@ -19,13 +19,13 @@ import numpy as np
 from sandbox.exercise import Check, Exercise, compare_rows, map_function, rows
 from sandbox.submission import load_with
 
-from . import scene as lesson
+from . import formulas as lesson
 
 # The lesson's own functions, kept before any submission is installed in their place.
 REFERENCE = {name: getattr(lesson, name) for name in
              ("spring_force", "spring_energy", "symplectic_euler_step", "spring_stiffness")}
 
-EXERCISES = [Exercise(name, "lessons.springs.scene") for name in REFERENCE]
+EXERCISES = [Exercise(name, "lessons.springs.integrators") for name in REFERENCE]
 
 
 # -- unit checks --------------------------------------------------------------------------------

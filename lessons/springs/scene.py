@@ -10,7 +10,8 @@ Forces are gathered per point through an adjacency list (one parallel loop, no f
 result is bit-identical for any thread count). A substep of explicit or symplectic Euler is one
 parallel loop, of velocity Verlet two, of RK4 four, and several substeps share a kernel launch;
 implicit Euler is an assembly, a conjugate-gradient solve (sandbox/cg.py) and a finishing loop.
-See README.md for the formulas, the stability limits and the presets.
+The formulas are in formulas.py, the kernels in integrators.py, the network in network.py; this
+module holds the scene. See README.md for the formulas, the stability limits and the presets.
 """
 import math
 
@@ -19,464 +20,23 @@ import taichi as ti
 
 import sandbox
 from sandbox import Param, ParamError
-from sandbox.cg import BlockSparseMatrix, ConjugateGradient, diagonal_block, neighbour_block
+from sandbox.cg import BlockSparseMatrix, ConjugateGradient
 from sandbox.runtime import np_float
 
 from . import network as topology
+from .integrators import (DRAG, DT, FRICTION, GRAVITY, K_D, K_S, MASS, OB_RADIUS, OB_SPEED, OB_STOP, OB_X, OB_Y,
+                          T0, UNROLL, EulerState, Model, RK4State, VerletState, accelerations, euler_frame,
+                          implicit_assemble, implicit_finish, measure_cells, measure_terms, rk4_frame, set_velocity,
+                          spring_forces, stiffness_product, verlet_frame)
 
 vec2 = sandbox.vec2
-mat2 = sandbox.mat2
 
 INTEGRATORS = ("explicit_euler", "symplectic_euler", "verlet", "rk4", "implicit_euler")
-#: Substeps per kernel launch in the parallel path: four parallel loops per launch.
-UNROLL = {"explicit_euler": 4, "symplectic_euler": 4, "verlet": 2, "rk4": 1}
 #: dt·ω below which each integrator is stable on an undamped spring (REFERENCES.md); explicit
 #: Euler is stable for no dt, implicit Euler for every dt.
 #: Lanczos steps per estimate of ω_max (the top of a cloth's spectrum is clustered; warm starts help).
 LANCZOS_STEPS = 60
 STABILITY_LIMITS = {"explicit_euler": 0.0, "symplectic_euler": 2.0, "verlet": 2.0, "rk4": 2.0 * math.sqrt(2.0)}
-
-
-# -- formulas -------------------------------------------------------------------------------------
-@ti.func
-def spring_force(d, dv, rest: float, k_s: float, k_d: float):
-    """f = -(k_s (|d| - r) + k_d (v_p - v_q)·d̂) d̂, the force on p from its spring to q, with
-    d = p - q, d̂ = d/|d|. Coincident points have no direction: f = 0 there (never NaN)."""
-    f = vec2(0.0, 0.0)
-    length = d.norm()
-    if length > 0.0:
-        n = d / length
-        f = -(k_s * (length - rest) + k_d * dv.dot(n)) * n
-    return f
-
-
-@ti.func
-def spring_energy(d, rest: float, k_s: float):
-    """E = k_s (|d| - r)² / 2, whose gradient with respect to p is -f (the elastic part)."""
-    stretch = d.norm() - rest
-    return 0.5 * k_s * stretch * stretch
-
-
-@ti.func
-def spring_stiffness(d, rest: float, k_s: float):
-    """S = -∂f/∂p = k_s [d̂d̂ᵀ + max(0, 1 - r/|d|) (I - d̂d̂ᵀ)]: the spring's Jacobian (Baraff &
-    Witkin), its transverse term clamped at 0 under compression so that S stays positive
-    semi-definite and the implicit system stays SPD."""
-    s = mat2([[0.0, 0.0], [0.0, 0.0]])
-    length = d.norm()
-    if length > 0.0:
-        n = d / length
-        nn = n.outer_product(n)
-        s = k_s * (nn + ti.max(0.0, 1.0 - rest / length) * (mat2([[1.0, 0.0], [0.0, 1.0]]) - nn))
-    return s
-
-
-@ti.func
-def spring_damping(d, k_d: float):
-    """D = -∂f/∂v_p = k_d d̂d̂ᵀ."""
-    dmat = mat2([[0.0, 0.0], [0.0, 0.0]])
-    length = d.norm()
-    if length > 0.0:
-        n = d / length
-        dmat = k_d * n.outer_product(n)
-    return dmat
-
-
-@ti.func
-def external_acceleration(v, gravity: float, drag: float):
-    """a = (0, -g) - c v: gravity and linear air drag of rate c."""
-    return vec2(0.0, -gravity) - drag * v
-
-
-@ti.func
-def cell_area(a, b, c, d):
-    """Signed area of the quadrilateral a b c d (shoelace): positive counter-clockwise, negative
-    when the cell is turned inside out — which no spring notices (the lecture)."""
-    return 0.5 * (a.cross(b) + b.cross(c) + c.cross(d) + d.cross(a))
-
-
-@ti.func
-def ground_contact(x, v, friction: float):
-    """Projection onto the ground y >= 0: the approaching normal velocity is removed (inelastic)
-    and the tangential speed shrinks by at most μ times that change (Coulomb friction)."""
-    if x.y < 0.0:
-        x.y = 0.0
-        if v.y < 0.0:
-            lost = -v.y
-            v.y = 0.0
-            v.x = ti.math.sign(v.x) * ti.max(ti.abs(v.x) - friction * lost, 0.0)
-    return x, v
-
-
-@ti.func
-def obstacle_contact(x, v, centre, velocity, radius: float):
-    """Projection out of the moving disc |x - c| < R: x = c + R n, n = (x - c)/|x - c|; the velocity
-    relative to the disc loses its inward normal part."""
-    d = x - centre
-    dist = d.norm()
-    if dist < radius:
-        n = vec2(0.0, 1.0)
-        if dist > 0.0:
-            n = d / dist
-        x = centre + radius * n
-        approach = (v - velocity).dot(n)
-        if approach < 0.0:
-            v -= approach * n
-    return x, v
-
-
-# -- what the kernels share ------------------------------------------------------------------------
-# The scalars of a substep travel in one small NumPy array (each kernel argument costs launch time;
-# the CPU backend reads the array in place): Springs.coefficients() fills it.
-K_S, K_D, MASS, GRAVITY, DRAG, FRICTION, DT, T0, OB_X, OB_Y, OB_SPEED, OB_STOP, OB_RADIUS = range(13)
-
-
-@ti.func
-def is_kinematic(i, kinematic: ti.template(), drag_index: int):
-    """Pinned points and the one the mouse drags move at their own velocity; no force acts on them."""
-    return kinematic[i] != 0 or i == drag_index
-
-
-@ti.func
-def internal_force(i, x: ti.template(), v: ti.template(), adj_start: ti.template(), adj_other: ti.template(),
-                   adj_rest: ti.template(), k_s: float, k_d: float):
-    """f_i = Σ over the springs (i, j) of spring_force(x_i - x_j, v_i - v_j, r_ij), gathered."""
-    f = vec2(0.0, 0.0)
-    xi, vi = x[i], v[i]
-    for e in range(adj_start[i], adj_start[i + 1]):
-        j = adj_other[e]
-        f += spring_force(xi - x[j], vi - v[j], adj_rest[e], k_s, k_d)
-    return f
-
-
-@ti.func
-def acceleration(i, x: ti.template(), v: ti.template(), kinematic: ti.template(), adj_start: ti.template(),
-                 adj_other: ti.template(), adj_rest: ti.template(), c: ti.template(), drag_index: int):
-    """a_i = f_i/m + (0, -g) - c v_i; zero for kinematic points."""
-    a = vec2(0.0, 0.0)
-    if not is_kinematic(i, kinematic, drag_index):
-        a = internal_force(i, x, v, adj_start, adj_other, adj_rest, c[K_S], c[K_D]) / c[MASS] \
-            + external_acceleration(v[i], c[GRAVITY], c[DRAG])
-    return a
-
-
-@ti.func
-def contacts(x, v, t, ground: ti.template(), obstacle: ti.template(), c: ti.template()):
-    """The obstacle (its centre at time t comes down at OB_SPEED until OB_STOP), then the ground."""
-    if ti.static(obstacle):
-        y = c[OB_Y] - c[OB_SPEED] * t
-        vy = -c[OB_SPEED]
-        if y <= c[OB_STOP]:
-            y, vy = ti.min(c[OB_Y], c[OB_STOP]), 0.0
-        x, v = obstacle_contact(x, v, vec2(c[OB_X], y), vec2(0.0, vy), c[OB_RADIUS])
-    if ti.static(ground):
-        x, v = ground_contact(x, v, c[FRICTION])
-    return x, v
-
-
-# -- the integrators, one point at a time ------------------------------------------------------------
-@ti.func
-def explicit_euler_step(x, v, a, dt: float):
-    """x' = x + dt v,   v' = v + dt a: both from the old state."""
-    return x + dt * v, v + dt * a
-
-
-@ti.func
-def symplectic_euler_step(x, v, a, dt: float):
-    """v' = v + dt a,   x' = x + dt v': the new velocity moves the point."""
-    v_new = v + dt * a
-    return x + dt * v_new, v_new
-
-
-@ti.func
-def euler_point(i, x: ti.template(), v: ti.template(), kinematic: ti.template(), adj_start: ti.template(),
-                adj_other: ti.template(), adj_rest: ti.template(), c: ti.template(), drag_index: int, t,
-                symplectic: ti.template(), ground: ti.template(), obstacle: ti.template()):
-    """Explicit Euler   x' = x + dt v,   v' = v + dt a(x, v);
-    symplectic Euler v' = v + dt a(x, v),   x' = x + dt v'   (the new velocity moves the point)."""
-    dt = c[DT]
-    xi, vi = x[i], v[i]
-    if is_kinematic(i, kinematic, drag_index):
-        xi += dt * vi
-    else:
-        a = acceleration(i, x, v, kinematic, adj_start, adj_other, adj_rest, c, drag_index)
-        if ti.static(symplectic):
-            xi, vi = symplectic_euler_step(xi, vi, a, dt)
-        else:
-            xi, vi = explicit_euler_step(xi, vi, a, dt)
-        xi, vi = contacts(xi, vi, t + dt, ground, obstacle, c)
-    return xi, vi
-
-
-@ti.func
-def verlet_drift(i, x: ti.template(), v: ti.template(), a: ti.template(), kinematic: ti.template(),
-                 c: ti.template(), drag_index: int, t, ground: ti.template(), obstacle: ti.template()):
-    """Velocity Verlet, first half: v½ = v + dt/2 a;  x' = x + dt v½ (then the contacts). Also
-    the predicted end velocity ṽ = v½ + dt/2 a, at which the kick takes the damping forces: that
-    keeps the method second order with k_d > 0 (v½ would make it first order)."""
-    dt = c[DT]
-    xi, vi, ai = x[i], v[i], a[i]
-    if is_kinematic(i, kinematic, drag_index):
-        ai = vec2(0.0, 0.0)  # (a point just grabbed still holds its last acceleration)
-    vi += 0.5 * dt * ai
-    xi += dt * vi
-    if not is_kinematic(i, kinematic, drag_index):
-        xi, vi = contacts(xi, vi, t + dt, ground, obstacle, c)
-    return xi, vi, vi + 0.5 * dt * ai
-
-
-@ti.func
-def verlet_kick(i, x: ti.template(), v: ti.template(), v_predicted: ti.template(), kinematic: ti.template(),
-                adj_start: ti.template(), adj_other: ti.template(), adj_rest: ti.template(), c: ti.template(),
-                drag_index: int):
-    """Velocity Verlet, second half: a' = a(x', ṽ);  v' = v½ + dt/2 a'."""
-    a = acceleration(i, x, v_predicted, kinematic, adj_start, adj_other, adj_rest, c, drag_index)
-    return a, v[i] + 0.5 * c[DT] * a
-
-
-@ti.func
-def rk4_stage(i, x: ti.template(), v: ti.template(), xs: ti.template(), vs: ti.template(), x_next: ti.template(),
-              v_next: ti.template(), kx: ti.template(), kv: ti.template(), kinematic: ti.template(),
-              adj_start: ti.template(), adj_other: ti.template(), adj_rest: ti.template(), c: ti.template(),
-              drag_index: int, weight: ti.template(), step: ti.template()):
-    """One RK4 stage at point i: the derivative k = (v_s, a(x_s, v_s)) of the stage state, added to
-    the sum with ``weight`` (1, 2, 2: the first stage starts the sum), and the next stage state
-    y + step dt k."""
-    dx = vs[i]
-    dv = acceleration(i, xs, vs, kinematic, adj_start, adj_other, adj_rest, c, drag_index)
-    if ti.static(weight == 1):
-        kx[i], kv[i] = dx, dv
-    else:
-        kx[i] += weight * dx
-        kv[i] += weight * dv
-    x_next[i] = x[i] + step * c[DT] * dx
-    v_next[i] = v[i] + step * c[DT] * dv
-
-
-@ti.func
-def rk4_last_stage(i, x: ti.template(), v: ti.template(), xs: ti.template(), vs: ti.template(), kx: ti.template(),
-                   kv: ti.template(), kinematic: ti.template(), adj_start: ti.template(), adj_other: ti.template(),
-                   adj_rest: ti.template(), c: ti.template(), drag_index: int, t, ground: ti.template(),
-                   obstacle: ti.template()):
-    """RK4's last stage: y' = y + dt (k1 + 2 k2 + 2 k3 + k4)/6, then the contacts."""
-    dt = c[DT]
-    dv = acceleration(i, xs, vs, kinematic, adj_start, adj_other, adj_rest, c, drag_index)
-    xi = x[i] + dt / 6.0 * (kx[i] + vs[i])
-    vi = v[i] + dt / 6.0 * (kv[i] + dv)
-    if not is_kinematic(i, kinematic, drag_index):
-        xi, vi = contacts(xi, vi, t + dt, ground, obstacle, c)
-    return xi, vi
-
-
-# -- kernels ---------------------------------------------------------------------------------------
-# Each parallel loop is one task for the thread pool; what costs most on the CPU backend is the
-# first of a launch (~50 µs and more on a loaded machine: waking the threads and the Python call),
-# while the loops after it are cheap. So a launch does `unroll` substeps, unrolled at compile time,
-# the Euler state alternating between (x, v) and (x_next, v_next).
-# serial=True instead runs all `substeps` of a frame on one thread in one launch — faster for small
-# networks, and bit-identical, since each point's update reads only the previous state.
-@ti.kernel
-def euler_frame(x: ti.types.ndarray(), v: ti.types.ndarray(), x_next: ti.types.ndarray(),
-                v_next: ti.types.ndarray(), kinematic: ti.types.ndarray(), adj_start: ti.types.ndarray(),
-                adj_other: ti.types.ndarray(), adj_rest: ti.types.ndarray(), c: ti.types.ndarray(),
-                drag_index: int, substeps: int, symplectic: ti.template(), ground: ti.template(),
-                obstacle: ti.template(), unroll: ti.template(), serial: ti.template()):
-    """`unroll` substeps in parallel, (x, v) → (x_next, v_next) → (x, v) ..., or `substeps` serially
-    ending in (x, v)."""
-    if ti.static(serial):
-        ti.loop_config(serialize=True)
-        for s in range(substeps):
-            t = c[T0] + s * c[DT]
-            for i in range(x.shape[0]):
-                x_next[i], v_next[i] = euler_point(i, x, v, kinematic, adj_start, adj_other, adj_rest, c,
-                                                   drag_index, t, symplectic, ground, obstacle)
-            for i in range(x.shape[0]):
-                x[i], v[i] = x_next[i], v_next[i]
-    else:
-        for k in ti.static(range(unroll)):
-            if ti.static(k % 2 == 0):
-                for i in x:
-                    x_next[i], v_next[i] = euler_point(i, x, v, kinematic, adj_start, adj_other, adj_rest, c,
-                                                       drag_index, c[T0] + k * c[DT], symplectic, ground, obstacle)
-            else:
-                for i in x:
-                    x[i], v[i] = euler_point(i, x_next, v_next, kinematic, adj_start, adj_other, adj_rest, c,
-                                             drag_index, c[T0] + k * c[DT], symplectic, ground, obstacle)
-
-
-@ti.kernel
-def verlet_frame(x: ti.types.ndarray(), v: ti.types.ndarray(), v_predicted: ti.types.ndarray(),
-                 a: ti.types.ndarray(), kinematic: ti.types.ndarray(), adj_start: ti.types.ndarray(),
-                 adj_other: ti.types.ndarray(), adj_rest: ti.types.ndarray(), c: ti.types.ndarray(),
-                 drag_index: int, substeps: int, ground: ti.template(), obstacle: ti.template(),
-                 unroll: ti.template(), serial: ti.template()):
-    """Drift, then kick, each point writing only its own x, v, ṽ and a: `unroll` substeps in
-    parallel or `substeps` serially."""
-    if ti.static(serial):
-        ti.loop_config(serialize=True)
-        for s in range(substeps):
-            t = c[T0] + s * c[DT]
-            for i in range(x.shape[0]):
-                x[i], v[i], v_predicted[i] = verlet_drift(i, x, v, a, kinematic, c, drag_index, t, ground, obstacle)
-            for i in range(x.shape[0]):
-                a[i], v[i] = verlet_kick(i, x, v, v_predicted, kinematic, adj_start, adj_other, adj_rest, c,
-                                         drag_index)
-    else:
-        for k in ti.static(range(unroll)):
-            for i in x:
-                x[i], v[i], v_predicted[i] = verlet_drift(i, x, v, a, kinematic, c, drag_index, c[T0] + k * c[DT],
-                                                          ground, obstacle)
-            for i in x:
-                a[i], v[i] = verlet_kick(i, x, v, v_predicted, kinematic, adj_start, adj_other, adj_rest, c,
-                                         drag_index)
-
-
-@ti.kernel
-def rk4_frame(x: ti.types.ndarray(), v: ti.types.ndarray(), xa: ti.types.ndarray(), va: ti.types.ndarray(),
-              xb: ti.types.ndarray(), vb: ti.types.ndarray(), kx: ti.types.ndarray(), kv: ti.types.ndarray(),
-              kinematic: ti.types.ndarray(), adj_start: ti.types.ndarray(), adj_other: ti.types.ndarray(),
-              adj_rest: ti.types.ndarray(), c: ti.types.ndarray(), drag_index: int, substeps: int,
-              ground: ti.template(), obstacle: ti.template(), unroll: ti.template(), serial: ti.template()):
-    """Classical RK4 on (x, v): k1 at the state, k2 and k3 at the half steps, k4 at the full step;
-    the stage states alternate between (xa, va) and (xb, vb). In place in (x, v)."""
-    if ti.static(serial):
-        ti.loop_config(serialize=True)
-        for s in range(substeps):
-            for i in range(x.shape[0]):
-                rk4_stage(i, x, v, x, v, xa, va, kx, kv, kinematic, adj_start, adj_other, adj_rest, c, drag_index,
-                          1, 0.5)
-            for i in range(x.shape[0]):
-                rk4_stage(i, x, v, xa, va, xb, vb, kx, kv, kinematic, adj_start, adj_other, adj_rest, c, drag_index,
-                          2, 0.5)
-            for i in range(x.shape[0]):
-                rk4_stage(i, x, v, xb, vb, xa, va, kx, kv, kinematic, adj_start, adj_other, adj_rest, c, drag_index,
-                          2, 1.0)
-            for i in range(x.shape[0]):
-                x[i], v[i] = rk4_last_stage(i, x, v, xa, va, kx, kv, kinematic, adj_start, adj_other, adj_rest, c,
-                                            drag_index, c[T0] + s * c[DT], ground, obstacle)
-    else:
-        for k in ti.static(range(unroll)):
-            for i in x:
-                rk4_stage(i, x, v, x, v, xa, va, kx, kv, kinematic, adj_start, adj_other, adj_rest, c, drag_index,
-                          1, 0.5)
-            for i in x:
-                rk4_stage(i, x, v, xa, va, xb, vb, kx, kv, kinematic, adj_start, adj_other, adj_rest, c, drag_index,
-                          2, 0.5)
-            for i in x:
-                rk4_stage(i, x, v, xb, vb, xa, va, kx, kv, kinematic, adj_start, adj_other, adj_rest, c, drag_index,
-                          2, 1.0)
-            for i in x:
-                x[i], v[i] = rk4_last_stage(i, x, v, xa, va, kx, kv, kinematic, adj_start, adj_other, adj_rest, c,
-                                            drag_index, c[T0] + k * c[DT], ground, obstacle)
-
-
-# Implicit Euler (Baraff & Witkin): with K = ∂f/∂x and D = ∂f/∂v, one Newton step of backward Euler,
-#     (M - dt D - dt² K) Δv = dt (f0 + dt K v0),   v' = v0 + Δv,   x' = x0 + dt v'.
-# A spring s = (i, j) couples i and j through the block C_s = dt² S_s + dt D_s (S = -∂f/∂p):
-#     (A p)_i = m (1 + dt c) p_i + Σ_s C_s (p_i - p_j),
-# so A's diagonal block of i is m (1 + dt c) I + Σ_s C_s and its block (i, j) is -C_s: the matrix
-# sandbox/cg.py solves, one block per spring end. Kinematic points keep Δv = 0: their rows are the
-# identity and the free rows drop their columns, so A stays symmetric positive definite.
-@ti.kernel
-def implicit_assemble(x: ti.types.ndarray(), v: ti.types.ndarray(), kinematic: ti.types.ndarray(),
-                      adj_start: ti.types.ndarray(), adj_other: ti.types.ndarray(), adj_rest: ti.types.ndarray(),
-                      blocks: ti.types.ndarray(), b: ti.types.ndarray(), c: ti.types.ndarray(), drag_index: int):
-    """Per point: its row of A (the blocks C_s of its springs) and b = dt (f0 + dt K v0)."""
-    dt, k_s, k_d, mass = c[DT], c[K_S], c[K_D], c[MASS]
-    for i in x:
-        xi, vi = x[i], v[i]
-        f = mass * external_acceleration(vi, c[GRAVITY], c[DRAG])
-        k_v = vec2(0.0, 0.0)
-        diagonal = mass * (1.0 + dt * c[DRAG]) * mat2([[1.0, 0.0], [0.0, 1.0]])
-        free = not is_kinematic(i, kinematic, drag_index)
-        for e in range(adj_start[i], adj_start[i + 1]):
-            j = adj_other[e]
-            d = xi - x[j]
-            f += spring_force(d, vi - v[j], adj_rest[e], k_s, k_d)
-            stiffness = spring_stiffness(d, adj_rest[e], k_s)
-            k_v -= stiffness @ (vi - v[j])
-            coupling = dt * dt * stiffness + dt * spring_damping(d, k_d)
-            diagonal += coupling
-            couples = free and not is_kinematic(j, kinematic, drag_index)
-            blocks[neighbour_block(e, i)] = -coupling if couples else mat2(0.0)
-        if free:
-            b[i] = dt * (f + dt * k_v)
-            blocks[diagonal_block(adj_start, i)] = diagonal
-        else:
-            b[i] = vec2(0.0, 0.0)
-            blocks[diagonal_block(adj_start, i)] = mat2([[1.0, 0.0], [0.0, 1.0]])
-
-
-@ti.kernel
-def implicit_finish(x: ti.types.ndarray(), v: ti.types.ndarray(), dv: ti.types.ndarray(),
-                    kinematic: ti.types.ndarray(), c: ti.types.ndarray(), drag_index: int, ground: ti.template(),
-                    obstacle: ti.template()):
-    """v' = v0 + Δv,  x' = x0 + dt v', then the contacts."""
-    for i in x:
-        vi = v[i] + dv[i]
-        xi = x[i] + c[DT] * vi
-        if not is_kinematic(i, kinematic, drag_index):
-            xi, vi = contacts(xi, vi, c[T0] + c[DT], ground, obstacle, c)
-        x[i], v[i] = xi, vi
-
-
-@ti.kernel
-def accelerations(x: ti.types.ndarray(), v: ti.types.ndarray(), a: ti.types.ndarray(),
-                  kinematic: ti.types.ndarray(), adj_start: ti.types.ndarray(), adj_other: ti.types.ndarray(),
-                  adj_rest: ti.types.ndarray(), c: ti.types.ndarray(), drag_index: int):
-    """a_i = a(x, v)_i: what velocity Verlet starts from."""
-    for i in x:
-        a[i] = acceleration(i, x, v, kinematic, adj_start, adj_other, adj_rest, c, drag_index)
-
-
-@ti.kernel
-def set_velocity(v: ti.types.ndarray(), i: int, vx: float, vy: float):
-    v[i] = vec2(vx, vy)
-
-
-@ti.kernel
-def measure_terms(x: ti.types.ndarray(), v: ti.types.ndarray(), springs: ti.types.ndarray(),
-                  rest: ti.types.ndarray(), spring_terms: ti.types.ndarray(), point_terms: ti.types.ndarray(),
-                  k_s: float, mass: float, gravity: float):
-    """Per spring: elastic energy and |strain|; per point: kinetic and potential energy, momentum."""
-    for s in springs:
-        d = x[springs[s][0]] - x[springs[s][1]]
-        spring_terms[s, 0] = spring_energy(d, rest[s], k_s)
-        spring_terms[s, 1] = ti.abs(d.norm() - rest[s]) / rest[s]
-    for i in x:
-        point_terms[i, 0] = 0.5 * mass * v[i].dot(v[i])
-        point_terms[i, 1] = mass * gravity * x[i].y
-
-
-@ti.kernel
-def measure_cells(x: ti.types.ndarray(), cells: ti.types.ndarray(), area: ti.types.ndarray()):
-    for c in range(cells.shape[0]):
-        area[c] = cell_area(x[cells[c, 0]], x[cells[c, 1]], x[cells[c, 2]], x[cells[c, 3]])
-
-
-@ti.kernel
-def spring_forces(x: ti.types.ndarray(), v: ti.types.ndarray(), out: ti.types.ndarray(),
-                  adj_start: ti.types.ndarray(), adj_other: ti.types.ndarray(), adj_rest: ti.types.ndarray(),
-                  k_s: float, k_d: float):
-    for i in x:
-        out[i] = internal_force(i, x, v, adj_start, adj_other, adj_rest, k_s, k_d)
-
-
-@ti.kernel
-def stiffness_product(x: ti.types.ndarray(), u: ti.types.ndarray(), out: ti.types.ndarray(),
-                      kinematic: ti.types.ndarray(), adj_start: ti.types.ndarray(), adj_other: ti.types.ndarray(),
-                      adj_rest: ti.types.ndarray(), k_s: float, mass: float):
-    """out = M⁻¹K u at the current positions, K = -∂f/∂x of the elastic forces: out_i = Σ over the
-    springs (i, j) of S_ij (u_i - u_j)/m for free i, u_j = 0 for pinned j; 0 for pinned i."""
-    for i in x:
-        w = vec2(0.0, 0.0)
-        if kinematic[i] == 0:
-            for e in range(adj_start[i], adj_start[i + 1]):
-                j = adj_other[e]
-                uj = u[j] if kinematic[j] == 0 else vec2(0.0, 0.0)
-                w += spring_stiffness(x[i] - x[j], adj_rest[e], k_s) @ (u[i] - uj)
-            w /= mass
-        out[i] = w
 
 
 @sandbox.register("springs")
@@ -607,14 +167,22 @@ class Springs(sandbox.Scene):
         self.adj_other = self.array("adj_other", 2 * m, "int")
         self.adj_rest = self.array("adj_rest", 2 * m)
         integrator = self.p.integrator
+        self.model = Model(kinematic=self.kinematic, adj_start=self.adj_start, adj_other=self.adj_other,
+                           adj_rest=self.adj_rest)
         if integrator in ("explicit_euler", "symplectic_euler"):  # ping-pong buffers
             self.x_next = self.array("x_next", n, "vec2")
             self.v_next = self.array("v_next", n, "vec2")
+            # One pack for each way round: an odd number of substeps in a launch swaps the roles.
+            self.euler_states = {id(self.x): EulerState(x=self.x, v=self.v, x_next=self.x_next, v_next=self.v_next),
+                                 id(self.x_next): EulerState(x=self.x_next, v=self.v_next, x_next=self.x,
+                                                             v_next=self.v)}
         elif integrator == "verlet":
             self.a = self.array("a", n, "vec2")
             self.v_predicted = self.array("v_predicted", n, "vec2")
+            self.verlet_state = VerletState(x=self.x, v=self.v, v_predicted=self.v_predicted, a=self.a)
         elif integrator == "rk4":
-            self.rk4_buffers = [self.array(name, n, "vec2") for name in ("xa", "va", "xb", "vb", "kx", "kv")]
+            buffers = {name: self.array(name, n, "vec2") for name in ("xa", "va", "xb", "vb", "kx", "kv")}
+            self.rk4_state = RK4State(x=self.x, v=self.v, **buffers)
         else:
             self.matrix = BlockSparseMatrix.from_neighbours(start, other, self.array)
             self.b = self.array("b", n, "vec2")
@@ -635,7 +203,6 @@ class Springs(sandbox.Scene):
         self.adj_start.from_numpy(start.astype(np.int32))
         self.adj_other.from_numpy(other.astype(np.int32))
         self.adj_rest.from_numpy(net.rest[spring].astype(fl))
-        self.adjacency = (self.adj_start, self.adj_other, self.adj_rest)
         self._degree = net.stiffness_degree()
         self._omega, self._omega_vector = None, None
         self._omega_x = ti.ndarray(vec2, n)  # the positions ω_max is estimated at
@@ -671,13 +238,12 @@ class Springs(sandbox.Scene):
         if self.p.integrator == "implicit_euler":
             self.dv.fill(0.0)
         if self.p.integrator == "verlet":
-            accelerations(self.x, self.v, self.a, self.kinematic, *self.adjacency, self.coefficients(self.time),
-                          self.drag_index)
+            accelerations(self.x, self.v, self.a, self.model, self.coefficients(self.time), self.drag_index)
         self.state_changed()
 
     # -- time stepping --------------------------------------------------------------------------
     def coefficients(self, t):
-        """The scalars the kernels read, at time t (see K_S, K_D, ... above)."""
+        """The scalars the kernels read, at time t (their indices K_S, K_D, ... are in integrators.py)."""
         p = self.p
         c = np.zeros(13, dtype=np_float())
         c[[K_S, K_D, MASS, GRAVITY, DRAG, FRICTION, DT, T0]] = p.k_s, p.k_d, p.mass, p.gravity, p.drag, \
@@ -706,16 +272,15 @@ class Springs(sandbox.Scene):
             vx, vy = (np.asarray(self.drag_target) - x) / frame_time
             set_velocity(self.v, self.drag_index, float(vx), float(vy))
         c = self.coefficients(self.time)
-        model = (self.kinematic, *self.adjacency, c, self.drag_index)
         if self.serial:
             if p.integrator in ("explicit_euler", "symplectic_euler"):
-                euler_frame(self.x, self.v, self.x_next, self.v_next, *model, p.substeps,
+                euler_frame(self.euler_states[id(self.x)], self.model, c, self.drag_index, p.substeps,
                             p.integrator == "symplectic_euler", p.ground, p.obstacle, 1, True)
             elif p.integrator == "verlet":
-                verlet_frame(self.x, self.v, self.v_predicted, self.a, *model, p.substeps, p.ground, p.obstacle, 1,
+                verlet_frame(self.verlet_state, self.model, c, self.drag_index, p.substeps, p.ground, p.obstacle, 1,
                              True)
             else:
-                rk4_frame(self.x, self.v, *self.rk4_buffers, *model, p.substeps, p.ground, p.obstacle, 1, True)
+                rk4_frame(self.rk4_state, self.model, c, self.drag_index, p.substeps, p.ground, p.obstacle, 1, True)
             return frame_time
         if p.integrator == "implicit_euler":
             self._cg_iterations, self._cg_residuals = [], []
@@ -728,14 +293,14 @@ class Springs(sandbox.Scene):
             unroll = min(UNROLL[p.integrator], p.substeps - done)
             c[T0] = self.time + done * p.dt
             if p.integrator in ("explicit_euler", "symplectic_euler"):
-                euler_frame(self.x, self.v, self.x_next, self.v_next, *model, 1, p.integrator == "symplectic_euler",
-                            p.ground, p.obstacle, unroll, False)
+                euler_frame(self.euler_states[id(self.x)], self.model, c, self.drag_index, 1,
+                            p.integrator == "symplectic_euler", p.ground, p.obstacle, unroll, False)
                 if unroll % 2:
                     self.x, self.x_next, self.v, self.v_next = self.x_next, self.x, self.v_next, self.v
             elif p.integrator == "verlet":
-                verlet_frame(self.x, self.v, self.v_predicted, self.a, *model, 1, p.ground, p.obstacle, unroll, False)
+                verlet_frame(self.verlet_state, self.model, c, self.drag_index, 1, p.ground, p.obstacle, unroll, False)
             else:
-                rk4_frame(self.x, self.v, *self.rk4_buffers, *model, 1, p.ground, p.obstacle, unroll, False)
+                rk4_frame(self.rk4_state, self.model, c, self.drag_index, 1, p.ground, p.obstacle, unroll, False)
             done += unroll
         return frame_time
 
@@ -748,13 +313,12 @@ class Springs(sandbox.Scene):
         iterations, residual = self.cg.solve(self.matrix, self.b, self.dv, p.cg_tolerance, p.cg_max_iterations)
         self._cg_iterations.append(iterations)
         self._cg_residuals.append(residual)
-        implicit_finish(self.x, self.v, self.dv, self.kinematic, c, self.drag_index, p.ground, p.obstacle)
+        implicit_finish(self.x, self.v, self.dv, self.model, c, self.drag_index, p.ground, p.obstacle)
 
     def assemble_system(self, c):
         """The implicit step's matrix (self.matrix) and right-hand side (self.b) at the current state;
         c: the coefficients (``coefficients``)."""
-        implicit_assemble(self.x, self.v, self.kinematic, *self.adjacency, self.matrix.blocks, self.b, c,
-                          self.drag_index)
+        implicit_assemble(self.x, self.v, self.model, self.matrix.blocks, self.b, c, self.drag_index)
 
     def release(self):
         """Let go of the dragged point; a pinned one stays where the mouse left it."""
@@ -795,7 +359,7 @@ class Springs(sandbox.Scene):
         """The spring forces on every point at the current state, (N, 2) newtons (without their
         damping part if ``damping`` is False)."""
         out = ti.ndarray(vec2, self.n_points)
-        spring_forces(self.x, self.v, out, *self.adjacency, self.p.k_s, self.p.k_d if damping else 0.0)
+        spring_forces(self.x, self.v, out, self.model, self.p.k_s, self.p.k_d if damping else 0.0)
         return out.to_numpy().astype(np.float64)
 
     def omega_max(self):
@@ -810,8 +374,7 @@ class Springs(sandbox.Scene):
 
             def apply(u):
                 u_in.from_numpy(u.astype(fl))
-                stiffness_product(self._omega_x, u_in, u_out, self.kinematic, *self.adjacency, self.p.k_s,
-                                  self.p.mass)
+                stiffness_product(self._omega_x, u_in, u_out, self.model, self.p.k_s, self.p.mass)
                 return u_out.to_numpy()
 
             mass = np.full(n, self.p.mass)

@@ -3,7 +3,7 @@ returns kept: functions that do nothing. Expected score: 0.
 
 Lab exercises for the springs lesson: write these four functions.
 
-Each has the signature of the lesson's own function in ``lessons/springs/scene.py``; keep the
+Each has the signature of the lesson's own function in ``lessons/springs/formulas.py``; keep the
 ``@ti.func`` decorator and return what the docstring says. Check your work with
 
     sandbox grade springs exercise.py            # unit checks, then scene checks
