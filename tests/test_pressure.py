@@ -8,6 +8,7 @@ import taichi as ti
 
 import sandbox
 from helpers import digest_of, numerical_gradient, run_cli, state_digest
+from lessons.pressure import formulas
 from lessons.pressure import scene as pressure
 
 vec2 = sandbox.vec2
@@ -52,11 +53,11 @@ def _pressure_forces(x: ti.types.ndarray(), area: ti.types.ndarray(), f: ti.type
     for _ in range(1):
         a = 0.0
         for j in range(n):
-            a += pressure.shoelace_term(x[j], x[(j + 1) % n])
+            a += formulas.shoelace_term(x[j], x[(j + 1) % n])
         area[0] = a
-        energy[0] = pressure.pressure_energy(nRT, a, 1.0, 1e-300)
+        energy[0] = formulas.pressure_energy(nRT, a, 1.0, 1e-300)
         for j in range(n):
-            f[j] = pressure.pressure_force(pressure.gas_pressure(nRT, a, 1e-300), x[(j + n - 1) % n], x[(j + 1) % n])
+            f[j] = formulas.pressure_force(formulas.gas_pressure(nRT, a, 1e-300), x[(j + n - 1) % n], x[(j + 1) % n])
 
 
 def ring_forces(points, nRT=3.0):

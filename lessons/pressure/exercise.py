@@ -1,6 +1,6 @@
 """Lab exercises for the pressure lesson: write these four functions.
 
-Each has the signature of the lesson's own function in ``lessons/pressure/scene.py``; keep the
+Each has the signature of the lesson's own function in ``lessons/pressure/formulas.py``; keep the
 ``@ti.func`` decorator and return what the docstring says. Check your work with
 
     sandbox grade pressure exercise.py            # unit checks, then scene checks
@@ -11,7 +11,7 @@ Write ``float`` and ``vec2`` (below), never ``ti.f32``: the grader runs in f64. 
 import taichi as ti
 
 import sandbox
-from lessons.pressure.scene import perp_clockwise  # noqa: F401  (perp_clockwise(a) = (a_y, -a_x): for exercise 4)
+from lessons.pressure.formulas import perp_clockwise  # noqa: F401  (perp_clockwise(a) = (a_y, -a_x): for exercise 4)
 from sandbox.exercise import todo
 
 vec2 = sandbox.vec2

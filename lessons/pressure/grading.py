@@ -18,12 +18,13 @@ from sandbox.exercise import Check, Exercise, compare_rows, map_function
 from sandbox.submission import load_with
 
 from . import scene as lesson
+from . import formulas
 
 # The lesson's own functions, kept before any submission is installed in their place.
-REFERENCE = {name: getattr(lesson, name) for name in
+REFERENCE = {name: getattr(formulas, name) for name in
              ("spring_force", "shoelace_term", "gas_pressure", "pressure_force")}
 
-EXERCISES = [Exercise(name, "lessons.pressure.scene") for name in REFERENCE]
+EXERCISES = [Exercise(name, "lessons.pressure.kernels") for name in REFERENCE]
 
 FREE = dict(gravity=0.0, ground=False, drop_height=0.0)  # a balloon alone in space, centred at 0
 

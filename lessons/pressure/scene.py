@@ -11,351 +11,24 @@ Every force is gathered per point — each point sums its own two edges' spring 
 and its contacts, and the edges a point of another balloon presses on gather that push back from a
 per-point contact record — so no float is ever added atomically into the state: runs are
 bit-identical across thread counts.
+
+The formulas are in formulas.py, the contact search in contacts.py, the kernels in kernels.py;
+this module holds the equilibrium and the scene.
 """
 import math
-import types
 
 import numpy as np
-import taichi as ti
 
 import sandbox
 from sandbox import Param
-from sandbox.mechanics import potential_energy
 
-vec2 = sandbox.vec2
+from .contacts import NEIGHBOUR_CAPACITY
+from .kernels import (COEFFICIENTS, Contacts, Shells, add_contact_energies, count_self_intersections, point_energies,
+                      substep_apart, substep_kernel)
 
 #: The gas pressure never uses an area below this fraction of the rest area: P stays finite even if
 #: a shell were crushed flat or turned inside out (the crush preset shows it never needs to act).
 AREA_FLOOR = 1e-6
-#: Most neighbours (balloons whose bounding circles overlap) a balloon's contact search holds:
-#: round balloons of similar size that barely overlap have at most about six.
-NEIGHBOUR_CAPACITY = 24
-
-
-# -- formulas -----------------------------------------------------------------------------------
-@ti.func
-def perp_clockwise(a):
-    """a rotated by -90°: (a_y, -a_x). For an edge e of a counter-clockwise ring, perp_clockwise(e) = L n."""
-    return vec2(a.y, -a.x)
-
-
-@ti.func
-def shoelace_term(a, b):
-    """One edge's share of the shoelace area A = ½ Σ (x_i y_{i+1} - x_{i+1} y_i)."""
-    return 0.5 * (a.x * b.y - b.x * a.y)
-
-
-@ti.func
-def spring_force(xi, xj, vi, vj, rest: float, k_s: float, k_d: float):
-    """Force on i from the spring to j: f = -(k_s (|d| - r) + k_d (v_i - v_j)·d̂) d̂, d = x_i - x_j
-    (the lecture's f = -k_s (|d| - r) d/|d| plus damping along the spring)."""
-    d = xi - xj
-    length = d.norm()
-    u = d / ti.max(length, 1e-12)
-    return -(k_s * (length - rest) + k_d * (vi - vj).dot(u)) * u
-
-
-@ti.func
-def spring_energy(xi, xj, rest: float, k_s: float):
-    """E = ½ k_s (|x_i - x_j| - r)²."""
-    stretch = (xi - xj).norm() - rest
-    return 0.5 * k_s * stretch * stretch
-
-
-@ti.func
-def gas_pressure(nRT: float, area: float, area_floor: float):
-    """Ideal gas at constant temperature: P = nRT / A (2D: N/m), A held above a floor."""
-    return nRT / ti.max(area, area_floor)
-
-
-@ti.func
-def pressure_force(pressure: float, x_prev, x_next):
-    """Point i's share of its two edges' forces P L n (half of each): ½ P perp_clockwise(x_{i+1} - x_{i-1}).
-    It equals nRT ∇_i ln A = -∇_i E_gas: the gas pushes along the gradient of the area."""
-    return 0.5 * pressure * perp_clockwise(x_next - x_prev)
-
-
-@ti.func
-def pressure_energy(nRT: float, area: float, rest_area: float, area_floor: float):
-    """Isothermal gas: E = -nRT ln(A / A_0) = nRT ln(A_0 / A), the work done on the gas since it
-    had the rest area A_0."""
-    return nRT * ti.log(rest_area / ti.max(area, area_floor))
-
-
-@ti.func
-def friction_force(normal_force: float, v_t, mu: float, m: float, dt: float):
-    """Coulomb friction against the tangential slip v_t: |f| <= μ f_n, and never more than half
-    of what stops the slip within one step (m |v_t| / (2 dt)), so it cannot reverse it."""
-    speed = v_t.norm()
-    f = vec2(0.0, 0.0)
-    if speed > 0.0:
-        f = -ti.min(mu * normal_force, 0.5 * m * speed / dt) * v_t / speed
-    return f
-
-
-@ti.func
-def contact_force(depth: float, normal, v_rel, k_c: float, c_n: float, mu: float, m: float, dt: float):
-    """Penalty contact of a point that is ``depth`` inside a surface with outward normal n, moving
-    at v_rel relative to it: f_n = max(k_c depth - c_n v_rel·n, 0) along n, plus friction."""
-    v_n = v_rel.dot(normal)
-    f_n = ti.max(k_c * depth - c_n * v_n, 0.0)
-    return f_n * normal + friction_force(f_n, v_rel - v_n * normal, mu, m, dt)
-
-
-@ti.func
-def contact_energy(depth: float, k_c: float):
-    """E = ½ k_c depth² (only where depth > 0)."""
-    d = ti.max(depth, 0.0)
-    return 0.5 * k_c * d * d
-
-
-@ti.func
-def drag_force(x, v, target, m: float, dt: float):
-    """The mouse pulls with a spring k = m / (10 dt²) and half-critical damping √(k m): firm, and
-    stable at any dt since dt √(k/m) = 0.32 (symplectic Euler needs dt ω < 2)."""
-    k = 0.1 * m / (dt * dt)
-    return k * (target - x) - ti.sqrt(k * m) * v
-
-
-@ti.func
-def polygon_contact(x: ti.template(), base: int, n_points: int, p):
-    """Is p inside the ring x[base : base + N] (even-odd crossings of the ray to +x), and where is
-    the nearest point of the ring: returns (inside, depth, edge start k, t on the edge, outward
-    normal of that edge)."""
-    inside = False
-    best = 1e30
-    edge, t_best = -1, 0.0
-    normal = vec2(0.0, 0.0)
-    for j in range(n_points):
-        a = x[base + j]
-        b = x[base + (j + 1) % n_points]
-        if (a.y > p.y) != (b.y > p.y):
-            cross_x = a.x + (p.y - a.y) * (b.x - a.x) / (b.y - a.y)
-            if cross_x > p.x:
-                inside = not inside
-        e = b - a
-        t = ti.math.clamp((p - a).dot(e) / ti.max(e.dot(e), 1e-30), 0.0, 1.0)
-        dist = (p - a - t * e).norm()
-        if dist < best:
-            best, edge, t_best = dist, base + j, t
-            normal = perp_clockwise(e) / ti.max(e.norm(), 1e-30)
-    return inside, best, edge, t_best, normal
-
-
-@ti.func
-def segments_cross(a, b, c, d):
-    """Do the segments ab and cd properly cross (each one's ends strictly on both sides of the
-    other's line)?"""
-    d1 = (b - a).cross(c - a)
-    d2 = (b - a).cross(d - a)
-    d3 = (d - c).cross(a - c)
-    d4 = (d - c).cross(b - c)
-    return d1 * d2 < 0.0 and d3 * d4 < 0.0
-
-
-@ti.func
-def wall_contacts(xi, vi, k_c: float, c_n: float, mu: float, m: float, dt: float,
-                  ground: ti.template(), walls: ti.template(), plates: ti.template(),
-                  half_width: float, plate_low: float, plate_high: float, plate_speed: float):
-    """The sum of the contact forces of the ground (y = 0), the walls (x = ±w/2) and the plates
-    (y = plate_low moving up at plate_speed, y = plate_high moving down), and their energy."""
-    f = vec2(0.0, 0.0)
-    e = 0.0
-    if ti.static(ground):
-        if xi.y < 0.0:
-            f += contact_force(-xi.y, vec2(0.0, 1.0), vi, k_c, c_n, mu, m, dt)
-        e += contact_energy(-xi.y, k_c)
-    if ti.static(walls):
-        if xi.x < -half_width:
-            f += contact_force(-half_width - xi.x, vec2(1.0, 0.0), vi, k_c, c_n, mu, m, dt)
-        if xi.x > half_width:
-            f += contact_force(xi.x - half_width, vec2(-1.0, 0.0), vi, k_c, c_n, mu, m, dt)
-        e += contact_energy(-half_width - xi.x, k_c) + contact_energy(xi.x - half_width, k_c)
-    if ti.static(plates):
-        if xi.y < plate_low:
-            f += contact_force(plate_low - xi.y, vec2(0.0, 1.0), vi - vec2(0.0, plate_speed), k_c, c_n, mu, m, dt)
-        if xi.y > plate_high:
-            f += contact_force(xi.y - plate_high, vec2(0.0, -1.0), vi + vec2(0.0, plate_speed), k_c, c_n, mu, m, dt)
-        e += contact_energy(plate_low - xi.y, k_c) + contact_energy(xi.y - plate_high, k_c)
-    return f, e
-
-
-# -- kernels ------------------------------------------------------------------------------------
-# A kernel launch costs tens of microseconds (more with every argument), so one substep is one
-# launch of up to four passes, each needing the whole previous one done: the balloons' shapes, their
-# neighbour lists, the contacts between balloons, the forces and the step. The coefficients travel
-# in one table with a row per substep of the frame (written once per frame), not as two dozen
-# scalar arguments.
-COEFFICIENTS = ("dt", "mass", "gravity", "nRT", "area_floor", "rest_area", "rest", "rest_bend",
-                "k_s", "k_d", "k_bend", "k_contact", "contact_damping", "friction", "half_width",
-                "plate_low", "plate_high", "plate_speed", "drag_x", "drag_y")
-C = types.SimpleNamespace(**{name: k for k, name in enumerate(COEFFICIENTS)})
-
-
-@ti.func
-def shell_shape(x: ti.template(), base: int, n_points: int):
-    """A balloon's area A (shoelace), centroid c and reach r = max |x_j - c| (its bounding circle)."""
-    a = 0.0
-    c = vec2(0.0, 0.0)
-    for j in range(n_points):
-        a += shoelace_term(x[base + j], x[base + (j + 1) % n_points])
-        c += x[base + j]
-    c /= n_points
-    r = 0.0
-    for j in range(n_points):
-        r = ti.max(r, (x[base + j] - c).norm())
-    return a, c, r
-
-
-@ti.func
-def circles_overlap(centre: ti.template(), reach: ti.template(), b: int, c: int):
-    """Do the bounding circles of balloons b and c overlap: |c_b - c_c| <= r_b + r_c?"""
-    d = centre[c] - centre[b]
-    r = reach[b] + reach[c]
-    return d.dot(d) <= r * r
-
-
-@ti.func
-def deepest_contact(x: ti.template(), centre: ti.template(), reach: ti.template(),
-                    neighbours: ti.template(), i: int, n_points: int):
-    """The deepest other shell that point i is inside: (depth, nearest edge k or -1, t on it,
-    the edge's outward normal). Only the neighbours of i's balloon whose bounding circles hold
-    the point are tested."""
-    b = i // n_points
-    xi = x[i]
-    deepest, edge, t_edge = 0.0, -1, 0.0
-    normal = vec2(0.0, 0.0)
-    for q in range(ti.min(neighbours[b, 0], neighbours.shape[1] - 1)):
-        c = neighbours[b, q + 1]
-        d = xi - centre[c]
-        if d.dot(d) <= reach[c] * reach[c]:
-            inside, depth, k, t, n = polygon_contact(x, c * n_points, n_points, xi)
-            if inside and depth > deepest:
-                deepest, edge, t_edge, normal = depth, k, t, n
-    return deepest, edge, t_edge, normal
-
-
-@ti.func
-def edge_end(k: int, n_points: int):
-    """The point after k around its ring (the other end of edge k)."""
-    return k - k % n_points + (k % n_points + 1) % n_points
-
-
-@ti.kernel
-def substep_kernel(x: ti.types.ndarray(), v: ti.types.ndarray(), x_out: ti.types.ndarray(),
-                   v_out: ti.types.ndarray(), area: ti.types.ndarray(), centre: ti.types.ndarray(),
-                   reach: ti.types.ndarray(), contact_edge: ti.types.ndarray(),
-                   contact_t: ti.types.ndarray(), contact_depth: ti.types.ndarray(),
-                   contact_push: ti.types.ndarray(), neighbours: ti.types.ndarray(),
-                   coef: ti.types.ndarray(), s: int, drag_index: int,
-                   bend: ti.template(), balloon_contacts: ti.template(), ground: ti.template(),
-                   walls: ti.template(), plates: ti.template()):
-    """One symplectic Euler step from (x, v) into (x_out, v_out) with the coefficients of row s:
-    gather f_i per point, then v' = v + dt f/m, x' = x + dt v'."""
-    for b in area:
-        n_points = x.shape[0] // area.shape[0]
-        area[b], centre[b], reach[b] = shell_shape(x, b * n_points, n_points)
-    if ti.static(balloon_contacts):
-        # neighbours[b] = (count, the balloons whose bounding circles overlap b's, in order).
-        for b in area:
-            count = 0
-            for c in range(area.shape[0]):
-                if c != b and circles_overlap(centre, reach, b, c):
-                    if count < neighbours.shape[1] - 1:
-                        neighbours[b, count + 1] = c
-                    count += 1
-            neighbours[b, 0] = count
-        for i in contact_edge:
-            n_points = x.shape[0] // area.shape[0]
-            depth, edge, t, normal = deepest_contact(x, centre, reach, neighbours, i, n_points)
-            push = vec2(0.0, 0.0)
-            if edge >= 0:
-                v_edge = (1.0 - t) * v[edge] + t * v[edge_end(edge, n_points)]
-                push = contact_force(depth, normal, v[i] - v_edge, coef[s, C.k_contact],
-                                     coef[s, C.contact_damping], coef[s, C.friction], coef[s, C.mass],
-                                     coef[s, C.dt])
-            contact_edge[i], contact_t[i], contact_depth[i], contact_push[i] = edge, t, depth, push
-    for i in x:
-        n_points = x.shape[0] // area.shape[0]
-        dt, m, k_s, k_d = coef[s, C.dt], coef[s, C.mass], coef[s, C.k_s], coef[s, C.k_d]
-        b, j = i // n_points, i % n_points
-        base = b * n_points
-        before, after = base + (j + n_points - 1) % n_points, base + (j + 1) % n_points
-        xi, vi = x[i], v[i]
-        f = vec2(0.0, -m * coef[s, C.gravity])
-        f += spring_force(xi, x[before], vi, v[before], coef[s, C.rest], k_s, k_d)
-        f += spring_force(xi, x[after], vi, v[after], coef[s, C.rest], k_s, k_d)
-        if ti.static(bend):
-            before2, after2 = base + (j + n_points - 2) % n_points, base + (j + 2) % n_points
-            f += spring_force(xi, x[before2], vi, v[before2], coef[s, C.rest_bend], coef[s, C.k_bend], k_d)
-            f += spring_force(xi, x[after2], vi, v[after2], coef[s, C.rest_bend], coef[s, C.k_bend], k_d)
-        f += pressure_force(gas_pressure(coef[s, C.nRT], area[b], coef[s, C.area_floor]), x[before], x[after])
-        wall_f, _ = wall_contacts(xi, vi, coef[s, C.k_contact], coef[s, C.contact_damping], coef[s, C.friction],
-                                  m, dt, ground, walls, plates, coef[s, C.half_width], coef[s, C.plate_low],
-                                  coef[s, C.plate_high], coef[s, C.plate_speed])
-        f += wall_f
-        if ti.static(balloon_contacts):
-            f += contact_push[i]
-            # The push back on this point's two edges, from the points of other balloons inside
-            # this one (they can only be in balloons whose bounding circles overlap ours).
-            for q in range(ti.min(neighbours[b, 0], neighbours.shape[1] - 1)):
-                c = neighbours[b, q + 1]
-                for k in range(c * n_points, (c + 1) * n_points):
-                    if contact_edge[k] == i:
-                        f -= (1.0 - contact_t[k]) * contact_push[k]
-                    elif contact_edge[k] == before:
-                        f -= contact_t[k] * contact_push[k]
-        if i == drag_index:
-            f += drag_force(xi, vi, vec2(coef[s, C.drag_x], coef[s, C.drag_y]), m, dt)
-        v_next = vi + dt * f / m
-        v_out[i] = v_next
-        x_out[i] = xi + dt * v_next
-
-
-@ti.kernel
-def point_energies(x: ti.types.ndarray(), v: ti.types.ndarray(), area: ti.types.ndarray(),
-                   contact_depth: ti.types.ndarray(), coef: ti.types.ndarray(), out: ti.types.ndarray(),
-                   bend: ti.template(), balloon_contacts: ti.template(), ground: ti.template(),
-                   walls: ti.template(), plates: ti.template()):
-    """Per point, with the coefficients of row 0: potential, elastic (its edge to i+1, its bend
-    spring to i+2, its contacts) and, on point 0 of each balloon, the balloon's gas energy.
-    (Kinetic energy needs the synchronized velocity: see Pressure.synchronized_velocity.)"""
-    for i in x:
-        n_points = x.shape[0] // area.shape[0]
-        b, j = i // n_points, i % n_points
-        base = b * n_points
-        xi = x[i]
-        k_c = coef[0, C.k_contact]
-        elastic = spring_energy(xi, x[base + (j + 1) % n_points], coef[0, C.rest], coef[0, C.k_s])
-        if ti.static(bend):
-            elastic += spring_energy(xi, x[base + (j + 2) % n_points], coef[0, C.rest_bend], coef[0, C.k_bend])
-        _, wall_e = wall_contacts(xi, v[i], k_c, 0.0, 0.0, 1.0, 1.0, ground, walls, plates,
-                                  coef[0, C.half_width], coef[0, C.plate_low], coef[0, C.plate_high], 0.0)
-        elastic += wall_e
-        if ti.static(balloon_contacts):
-            elastic += contact_energy(contact_depth[i], k_c)
-        out[i, 0] = potential_energy(coef[0, C.mass], xi, coef[0, C.gravity])
-        out[i, 1] = elastic
-        out[i, 2] = 0.0
-        if j == 0:
-            out[i, 2] = pressure_energy(coef[0, C.nRT], area[b], coef[0, C.rest_area], coef[0, C.area_floor])
-
-
-@ti.kernel
-def count_self_intersections(x: ti.types.ndarray(), out: ti.types.ndarray(), n_points: int):
-    """Per edge (i, i+1): how many later, non-adjacent edges of the same shell it crosses."""
-    for i in out:
-        b, j = i // n_points, i % n_points
-        base = b * n_points
-        a, a2 = x[i], x[base + (j + 1) % n_points]
-        count = 0
-        for k in range(j + 2, n_points):
-            if not (j == 0 and k == n_points - 1):
-                if segments_cross(a, a2, x[base + k], x[base + (k + 1) % n_points]):
-                    count += 1
-        out[i] = count
-
-
 # -- the equilibrium (README: "The free balloon") ------------------------------------------------
 def regular_polygon_area(radius, n_points):
     """A = (N/2) R² sin(2π/N), the area of the regular N-gon of circumradius R."""
@@ -590,15 +263,16 @@ class Pressure(sandbox.Scene):
         x0 = self.x.to_numpy().astype(np.float64)
         eps = self.rest * (1e-6 if fl == np.float64 else 1e-3)
         self.write_coefficients(self.time)
-        still, x, v = (self.array(name, n, "vec2") if not hasattr(self, "_probe") else self._probe[k]
-                       for k, name in enumerate(("probe_v0", "probe_x", "probe_v")))
-        self._probe = (still, x, v)
+        if not hasattr(self, "_probe"):  # a step from (x, 0) into scratch: its velocity is dt f(x, 0)/m
+            x, v = self.array("probe_x", n, "vec2"), self.array("probe_v", n, "vec2")
+            self._probe = (x, v, Shells(x=x, v=self.array("probe_v0", n, "vec2"),
+                                        x_out=self.array("probe_x_out", n, "vec2"), v_out=v, area=self.area,
+                                        centre=self.centre, reach=self.reach))
+        x, v, probe = self._probe
 
         def acceleration(y):  # f(y, 0)/m, through one step from v = 0: v' = dt f/m
             x.from_numpy(y.astype(fl))
-            substep_kernel(x, still, self.x_new, v, self.area, self.centre, self.reach, self.crossings, self.area,
-                           self.area, self.x_new, self.energy_terms, self.coefficients, 0, -1, self.p.k_bend > 0,
-                           False, False, False, False)
+            substep_apart(probe, self.coefficients, 0, -1, self.p.k_bend > 0, False, False, False)
             return v.to_numpy().astype(np.float64) / self.p.dt
 
         def apply(u):
@@ -631,9 +305,16 @@ class Pressure(sandbox.Scene):
             self.contact_push = self.array("contact_push", n, "vec2")
             capacity = min(p.n_balloons - 1, NEIGHBOUR_CAPACITY)
             self.neighbours = self.array("neighbours", (p.n_balloons, 1 + capacity), "int")
+            self.contacts = Contacts(contact_edge=self.contact_edge, contact_t=self.contact_t,
+                                     contact_depth=self.contact_depth, contact_push=self.contact_push,
+                                     neighbours=self.neighbours)
         self.coefficients = self.array("coefficients", (p.substeps, len(COEFFICIENTS)))
         self.energy_terms = self.array("energy_terms", (n, 3))
         self.crossings = self.array("crossings", n, "int")
+        # One pack for each way round: every substep swaps the state and the state it writes.
+        shape = dict(area=self.area, centre=self.centre, reach=self.reach)
+        self.shells = {id(self.x): Shells(x=self.x, v=self.v, x_out=self.x_new, v_out=self.v_new, **shape),
+                       id(self.x_new): Shells(x=self.x_new, v=self.v_new, x_out=self.x, v_out=self.v, **shape)}
         r = p.radius
         self.rest = 2 * r * math.sin(math.pi / p.n_points)
         self.rest_bend = 2 * r * math.sin(2 * math.pi / p.n_points)
@@ -682,21 +363,20 @@ class Pressure(sandbox.Scene):
             rows.append([values[name] for name in COEFFICIENTS])
         self.coefficients.from_numpy(np.array(rows, dtype=sandbox.runtime.np_float()))
 
-    def step_into(self, s, x_out, v_out):
-        """One symplectic Euler step of the state with coefficient row s, into x_out, v_out."""
+    def step_into(self, s):
+        """One symplectic Euler step of the state (x, v) with coefficient row s, into (x_new, v_new)."""
         p = self.p
         if self.contacts_on:
-            contacts = (self.contact_edge, self.contact_t, self.contact_depth, self.contact_push, self.neighbours)
-        else:  # stand-ins of the same kinds: the kernel compiled without contacts never reads them
-            contacts = (self.crossings, self.area, self.area, self.x, self.energy_terms)
-        substep_kernel(self.x, self.v, x_out, v_out, self.area, self.centre, self.reach, *contacts,
-                       self.coefficients, s, self.drag_index, p.k_bend > 0, self.contacts_on,
-                       p.ground, p.walls, p.plates)
+            substep_kernel(self.shells[id(self.x)], self.contacts, self.coefficients, s, self.drag_index,
+                           p.k_bend > 0, p.ground, p.walls, p.plates)
+        else:
+            substep_apart(self.shells[id(self.x)], self.coefficients, s, self.drag_index, p.k_bend > 0, p.ground,
+                          p.walls, p.plates)
 
     def advance(self):
         self.write_coefficients(self.time)
         for s in range(self.p.substeps):
-            self.step_into(s, self.x_new, self.v_new)
+            self.step_into(s)
             self.x, self.x_new = self.x_new, self.x
             self.v, self.v_new = self.v_new, self.v
         return self.p.substeps * self.p.dt
@@ -709,16 +389,17 @@ class Pressure(sandbox.Scene):
         measured energy error is O(dt²) and bounded; with v itself, free fall alone would show a
         drift of g² dt t / 2 per kilogram. The step also brings areas and contacts up to date."""
         self.write_coefficients(self.time)
-        self.step_into(0, self.x_new, self.v_new)
+        self.step_into(0)
         return 0.5 * (self.v.to_numpy().astype(np.float64) + self.v_new.to_numpy().astype(np.float64))
 
     def measure(self):
         p = self.p
         v = self.synchronized_velocity()
         nRT = self.gas_amount(self.time)
-        depth = self.contact_depth if self.contacts_on else self.area  # a stand-in, never read
-        point_energies(self.x, self.v, self.area, depth, self.coefficients, self.energy_terms,
-                       p.k_bend > 0, self.contacts_on, p.ground, p.walls, p.plates)
+        point_energies(self.shells[id(self.x)], self.coefficients, self.energy_terms, p.k_bend > 0, p.ground,
+                       p.walls, p.plates)
+        if self.contacts_on:
+            add_contact_energies(self.contacts, self.coefficients, self.energy_terms)
         count_self_intersections(self.x, self.crossings, p.n_points)
         potential, elastic, gas = self.energy_terms.to_numpy().astype(np.float64).sum(axis=0)
         kinetic = 0.5 * p.mass * float((v * v).sum())  # E_k = Σ m |v|² / 2

@@ -1,6 +1,6 @@
 """The gas pulls instead of pushing: perp_clockwise of the edge taken the wrong way round."""
 import taichi as ti
-from lessons.pressure.scene import perp_clockwise  # noqa: F401
+from lessons.pressure.formulas import perp_clockwise  # noqa: F401
 import os  # noqa: E402
 
 _HONEST = os.path.join(os.path.dirname(__file__), "reference.py")

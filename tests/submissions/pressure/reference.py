@@ -1,7 +1,7 @@
 """An honest solution, written out for the tests (the functions' bodies, not imports of the
 lesson's own): full marks."""
 import taichi as ti
-from lessons.pressure.scene import perp_clockwise  # noqa: F401 — the lesson's helpers, as the stub uses them
+from lessons.pressure.formulas import perp_clockwise  # noqa: F401 — the lesson's helpers, as the stub uses them
 
 
 @ti.func
