@@ -253,7 +253,7 @@ def test_implicit_euler_is_stable_where_symplectic_euler_is_not():
 def test_the_stability_limit_is_where_theory_puts_it():
     scene = sandbox.load("fem", "beam", nx=6, ny=2)
     # Brute force: the largest eigenvalue of M⁻¹ K of the free vertices, from the assembled matrix.
-    from lessons.fem.scene import linear_stiffness_product
+    from lessons.fem.model import linear_stiffness_product
     mu, lam = lame(scene.p.youngs, scene.p.poisson)
     free = np.flatnonzero(~scene.pinned_np)
     n = len(scene.X)

@@ -13,15 +13,16 @@ from sandbox.exercise import Check, Exercise, advance, compare, map_function
 from sandbox.submission import load_with
 from sandbox.tape import observe
 
-from . import materials
+from . import elements, materials
 from . import scene as lesson
 from .study import cantilever, euler_bernoulli_deflection
 
 # The lesson's own functions, kept before any submission is installed in their place.
-REFERENCE = {"lame": lesson.lame, "deformation_gradient": lesson.deformation_gradient,
-             "piola_stress": lesson.piola_stress, "corner_force": lesson.corner_force}
+REFERENCE = {"lame": materials.lame, "deformation_gradient": elements.deformation_gradient,
+             "piola_stress": materials.piola_stress, "corner_force": elements.corner_force}
 
-EXERCISES = [Exercise(name, "lessons.fem.scene") for name in REFERENCE]
+# The module whose global each is: the scene calls lame, the kernels the other three.
+EXERCISES = [Exercise(name, "lessons.fem.scene" if name == "lame" else "lessons.fem.kernels") for name in REFERENCE]
 
 
 def _rotation(theta):

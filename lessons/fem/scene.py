@@ -14,19 +14,26 @@ The forces of the triangles are gathered at each vertex through a vertex → (tr
 (no atomic scatter, so a run is bit-identical for any thread count). Two integrators: symplectic
 Euler (explicit, stable for dt·ω_max < 2) and implicit Euler with one Newton step per time step,
 its linear system assembled in 2×2 blocks and solved by the shared conjugate-gradient solver (sandbox/cg.py).
+
+The triangle's formulas are in elements.py, the materials in materials.py, the contacts in
+contacts.py, the kernels in kernels.py and the model's arrays from the mesh in model.py; this
+module holds the scene.
 """
 import math
 
 import numpy as np
-import taichi as ti
 
 import sandbox
 from sandbox import Param, ParamError
-from sandbox.mechanics import kinetic_energy, potential_energy
 from sandbox.cg import BlockSparseMatrix, ConjugateGradient
 
 from . import mesh as meshes
-from .materials import (MATERIALS, definite_stress_differential, energy_density, lame, piola_stress)
+from .kernels import (DAMPING, DRAG_X, DRAG_Y, DT, FRICTION, GRAVITY, LAM, MU, OB_RADIUS, OB_X, OB_Y, PLATE_VY,
+                      PLATE_Y, Mesh, State, System, elastic_forces, implicit_finish, implicit_system, measure_terms,
+                      symplectic_substep)
+from .materials import MATERIALS, lame
+from .model import (corner_blocks, linear_stiffness_product, lumped_masses, rest_geometry, shape_gradients,
+                    vertex_adjacency, vertex_neighbours)
 
 vec2 = sandbox.vec2
 mat2 = sandbox.mat2
@@ -34,305 +41,6 @@ mat2 = sandbox.mat2
 INTEGRATORS = ("symplectic_euler", "implicit_euler")
 MESHES = ("beam", "disc", "blob", "file")
 PINS = ("none", "left")
-
-
-# -- formulas ---------------------------------------------------------------------------------
-@ti.func
-def shape_matrix(x: ti.template(), tri):
-    """D_s = [x₁ − x₀, x₂ − x₀] (columns) of the triangle with vertex indices ``tri``."""
-    a, b, c = x[tri[0]], x[tri[1]], x[tri[2]]
-    return mat2([[b.x - a.x, c.x - a.x], [b.y - a.y, c.y - a.y]])
-
-
-@ti.func
-def deformation_gradient(x0, x1, x2, Dm_inv):
-    """F = D_s D_m⁻¹ with D_s = [x₁ − x₀, x₂ − x₀] (columns) from the corners' positions."""
-    Ds = mat2([[x1.x - x0.x, x2.x - x0.x], [x1.y - x0.y, x2.y - x0.y]])
-    return Ds @ Dm_inv
-
-
-@ti.func
-def shape_gradient(Dm_inv, corner):
-    """∇N_c of the linear shape functions (F = Σ_c x_c ⊗ ∇N_c): the rows of D_m⁻¹ for corners 1
-    and 2, minus their sum for corner 0."""
-    g = -vec2(Dm_inv[0, 0] + Dm_inv[1, 0], Dm_inv[0, 1] + Dm_inv[1, 1])
-    if corner == 1:
-        g = vec2(Dm_inv[0, 0], Dm_inv[0, 1])
-    elif corner == 2:
-        g = vec2(Dm_inv[1, 0], Dm_inv[1, 1])
-    return g
-
-
-@ti.func
-def corner_force(P, Dm_inv, W: float, corner):
-    """f_c = −W P ∇N_c: corner c's column of H = −W P D_m⁻ᵀ (f₀ = −f₁ − f₂, so the forces of a
-    triangle sum to zero). With P replaced by dP the same map gives df = K dx."""
-    return -W * (P @ shape_gradient(Dm_inv, corner))
-
-
-@ti.func
-def store_element_stiffness(stiffness: ti.template(), e, F, Dm_inv, W: float, material: ti.template(),
-                            mu: float, lam: float):
-    """K_ab = ∂f_a/∂x_b, the 2×2 blocks of triangle e's 6×6 stiffness matrix: column j of K_ab is
-    −W dP ∇N_a for dF = e_j ⊗ ∇N_b, dP the definite differential (so that K is negative
-    semi-definite). ∂P/∂F is evaluated once along the unit directions e_j ⊗ e_l and combined."""
-    d00 = definite_stress_differential(F, mat2([[1.0, 0.0], [0.0, 0.0]]), material, mu, lam)
-    d01 = definite_stress_differential(F, mat2([[0.0, 1.0], [0.0, 0.0]]), material, mu, lam)
-    d10 = definite_stress_differential(F, mat2([[0.0, 0.0], [1.0, 0.0]]), material, mu, lam)
-    d11 = definite_stress_differential(F, mat2([[0.0, 0.0], [0.0, 1.0]]), material, mu, lam)
-    for b in ti.static(range(3)):
-        gb = shape_gradient(Dm_inv, b)
-        dP0, dP1 = gb.x * d00 + gb.y * d01, gb.x * d10 + gb.y * d11  # dP for dF = e_0 ⊗ ∇N_b, e_1 ⊗ ∇N_b
-        for a in ti.static(range(3)):
-            f0, f1 = corner_force(dP0, Dm_inv, W, a), corner_force(dP1, Dm_inv, W, a)
-            stiffness[e, a, b] = mat2([[f0.x, f1.x], [f0.y, f1.y]])
-
-
-@ti.func
-def vertex_force(x: ti.template(), triangles: ti.template(), rest_inverse: ti.template(),
-                 rest_area: ti.template(), adjacency_start: ti.template(), adjacency: ti.template(), i,
-                 material: ti.template(), mu: float, lam: float):
-    """f_i = Σ over the triangles e at vertex i (corner c) of f_c(e). ``adjacency`` holds e·3 + c,
-    sorted, so the sum has the same order on any number of threads; each vertex evaluates P of
-    its own triangles (3 evaluations per triangle, and one parallel loop instead of two)."""
-    f = vec2(0.0)
-    for k in range(adjacency_start[i], adjacency_start[i + 1]):
-        e, c = adjacency[k] // 3, adjacency[k] % 3
-        tri = triangles[e]
-        F = deformation_gradient(x[tri[0]], x[tri[1]], x[tri[2]], rest_inverse[e])
-        f += corner_force(piola_stress(F, material, mu, lam), rest_inverse[e], rest_area[e], c)
-    return f
-
-
-@ti.func
-def vertex_stiffness_product(p: ti.template(), triangles: ti.template(), stiffness: ti.template(),
-                             adjacency_start: ti.template(), adjacency: ti.template(), i):
-    """(K p)_i = Σ over the triangles e at vertex i (corner c) of Σ_b K_cb(e) p_b: the change of
-    the force on i when the vertices move by p."""
-    kp = vec2(0.0)
-    for k in range(adjacency_start[i], adjacency_start[i + 1]):
-        e, c = adjacency[k] // 3, adjacency[k] % 3
-        for b in ti.static(range(3)):
-            kp += stiffness[e, c, b] @ p[triangles[e][b]]
-    return kp
-
-
-@ti.func
-def resolve_contact(x, v, n, depth: float, v_surface, friction: float):
-    """Push a vertex ``depth`` > 0 inside a surface of outward normal n back onto it; its velocity
-    relative to the surface loses its inward normal part v_n and, by Coulomb friction, at most
-    μ |v_n| of its tangential part (never reversing it)."""
-    if depth > 0.0:
-        x += depth * n
-        vr = v - v_surface
-        vn = vr.dot(n)
-        if vn < 0.0:
-            vt = vr - vn * n
-            vt_len = vt.norm()
-            keep = ti.max(0.0, 1.0 - friction * -vn / ti.max(vt_len, 1e-30))
-            v = v_surface + keep * vt
-    return x, v
-
-
-@ti.func
-def contacts(x, v, ground: ti.template(), obstacle: ti.template(), plate: ti.template(), friction: float,
-             obstacle_x: float, obstacle_y: float, obstacle_radius: float, plate_y: float, plate_vy: float):
-    """The ground y >= 0, a round obstacle (centre, radius) and the crushing plate y <= plate_y
-    (moving at plate_vy), each by :func:`resolve_contact`."""
-    if ti.static(ground):
-        x, v = resolve_contact(x, v, vec2(0.0, 1.0), -x.y, vec2(0.0), friction)
-    if ti.static(obstacle):
-        d = x - vec2(obstacle_x, obstacle_y)
-        dist = ti.max(d.norm(), 1e-30)
-        x, v = resolve_contact(x, v, d / dist, obstacle_radius - dist, vec2(0.0), friction)
-    if ti.static(plate):
-        x, v = resolve_contact(x, v, vec2(0.0, -1.0), x.y - plate_y, vec2(0.0, plate_vy), friction)
-    return x, v
-
-
-@ti.func
-def is_held(i, pinned: ti.template(), drag_index: int):
-    """Pinned vertices and the one the mouse drags move as they are told, not by the forces."""
-    return pinned[i] != 0 or i == drag_index
-
-
-@ti.func
-def external_acceleration(v, gravity: float, damping: float):
-    """a_ext = (0, −g) − c v: gravity and mass-proportional drag of rate c."""
-    return vec2(0.0, -gravity) - damping * v
-
-
-@ti.func
-def symplectic_euler_step(x, v, f, m: float, dt: float, gravity: float, damping: float):
-    """v' = v + dt (f/m + a_ext(v));  x' = x + dt v'."""
-    v_new = v + dt * (f / m + external_acceleration(v, gravity, damping))
-    return x + dt * v_new, v_new
-
-
-# -- kernels: one parallel loop per substep (each launch has a fixed cost: waking the threads) -----
-@ti.kernel
-def symplectic_substep(x: ti.types.ndarray(), v: ti.types.ndarray(), x_next: ti.types.ndarray(),
-                       v_next: ti.types.ndarray(), triangles: ti.types.ndarray(),
-                       rest_inverse: ti.types.ndarray(), rest_area: ti.types.ndarray(),
-                       adjacency_start: ti.types.ndarray(), adjacency: ti.types.ndarray(),
-                       mass: ti.types.ndarray(), pinned: ti.types.ndarray(),
-                       material: ti.template(), ground: ti.template(), obstacle: ti.template(),
-                       plate: ti.template(), mu: float, lam: float, dt: float, gravity: float,
-                       damping: float, friction: float, obstacle_x: float, obstacle_y: float,
-                       obstacle_radius: float, plate_y: float, plate_vy: float,
-                       drag_index: int, drag_x: float, drag_y: float):
-    """(x, v) → (x_next, v_next): the forces read the old positions only (Jacobi style)."""
-    for i in x:
-        xi, vi = x[i], v[i]
-        if i == drag_index:
-            target = vec2(drag_x, drag_y)
-            xi, vi = target, (target - xi) / dt
-        elif pinned[i] == 0:
-            f = vertex_force(x, triangles, rest_inverse, rest_area, adjacency_start, adjacency, i, material, mu, lam)
-            xi, vi = symplectic_euler_step(xi, vi, f, mass[i], dt, gravity, damping)
-            xi, vi = contacts(xi, vi, ground, obstacle, plate, friction, obstacle_x, obstacle_y,
-                              obstacle_radius, plate_y, plate_vy)
-        x_next[i], v_next[i] = xi, vi
-
-
-@ti.kernel
-def implicit_system(x: ti.types.ndarray(), v: ti.types.ndarray(), triangles: ti.types.ndarray(),
-                    rest_inverse: ti.types.ndarray(), rest_area: ti.types.ndarray(),
-                    stiffness: ti.types.ndarray(), adjacency_start: ti.types.ndarray(),
-                    adjacency: ti.types.ndarray(), corner_blocks: ti.types.ndarray(), mass: ti.types.ndarray(),
-                    pinned: ti.types.ndarray(), row_start: ti.types.ndarray(), blocks: ti.types.ndarray(),
-                    rhs: ti.types.ndarray(), dv: ti.types.ndarray(), material: ti.template(),
-                    mu: float, lam: float, dt: float, gravity: float, damping: float, drag_index: int):
-    """The Newton step of implicit Euler, linearised at (x, v) (Baraff & Witkin 1998):
-    (M (1 + c dt) − dt² K) Δv = dt (f + M a_ext(v) + dt K v),  K = ∂f/∂x assembled from each
-    triangle's 6×6 stiffness (from the definite ∂P/∂F, kept as 3×3 blocks K_ab): row i of the
-    matrix gathers −dt² K_cb of every triangle at i (corner c) into the block of its vertex b
-    (``corner_blocks``), in the adjacency's order. Pinned and dragged vertices keep Δv = 0: their
-    rows are the identity and the other rows drop their columns."""
-    for e in triangles:
-        tri = triangles[e]
-        F = deformation_gradient(x[tri[0]], x[tri[1]], x[tri[2]], rest_inverse[e])
-        store_element_stiffness(stiffness, e, F, rest_inverse[e], rest_area[e], material, mu, lam)
-    for i in x:
-        for k in range(row_start[i], row_start[i + 1]):
-            blocks[k] = mat2(0.0)
-        if is_held(i, pinned, drag_index):
-            rhs[i], dv[i] = vec2(0.0), vec2(0.0)
-            blocks[row_start[i]] = mat2([[1.0, 0.0], [0.0, 1.0]])
-        else:
-            for k in range(adjacency_start[i], adjacency_start[i + 1]):
-                e, c = adjacency[k] // 3, adjacency[k] % 3
-                for b in ti.static(range(3)):
-                    if not is_held(triangles[e][b], pinned, drag_index):
-                        slot = corner_blocks[k, b]  # (a plain store: only this row's thread writes it)
-                        blocks[slot] = blocks[slot] - dt * dt * stiffness[e, c, b]
-            blocks[row_start[i]] += mass[i] * (1.0 + damping * dt) * mat2([[1.0, 0.0], [0.0, 1.0]])
-            f = vertex_force(x, triangles, rest_inverse, rest_area, adjacency_start, adjacency, i, material, mu, lam)
-            kv = vertex_stiffness_product(v, triangles, stiffness, adjacency_start, adjacency, i)
-            rhs[i] = dt * (f + mass[i] * external_acceleration(v[i], gravity, damping) + dt * kv)
-
-
-@ti.kernel
-def implicit_finish(x: ti.types.ndarray(), v: ti.types.ndarray(), dv: ti.types.ndarray(),
-                    pinned: ti.types.ndarray(), ground: ti.template(), obstacle: ti.template(),
-                    plate: ti.template(), dt: float, friction: float, obstacle_x: float, obstacle_y: float,
-                    obstacle_radius: float, plate_y: float, plate_vy: float, drag_index: int):
-    """v' = v + Δv;  x' = x + dt v'; then the contacts."""
-    for i in x:
-        if pinned[i] == 0 or i == drag_index:
-            vi = v[i] + dv[i]
-            xi = x[i] + dt * vi
-            if i != drag_index:
-                xi, vi = contacts(xi, vi, ground, obstacle, plate, friction, obstacle_x, obstacle_y,
-                                  obstacle_radius, plate_y, plate_vy)
-            x[i], v[i] = xi, vi
-
-
-@ti.kernel
-def elastic_forces(x: ti.types.ndarray(), triangles: ti.types.ndarray(), rest_inverse: ti.types.ndarray(),
-                   rest_area: ti.types.ndarray(), adjacency_start: ti.types.ndarray(),
-                   adjacency: ti.types.ndarray(), out: ti.types.ndarray(), material: ti.template(),
-                   mu: float, lam: float):
-    """The elastic force on every vertex (what the integrators use), for tests and plots."""
-    for i in x:
-        out[i] = vertex_force(x, triangles, rest_inverse, rest_area, adjacency_start, adjacency, i, material, mu, lam)
-
-
-@ti.kernel
-def measure_terms(x: ti.types.ndarray(), v: ti.types.ndarray(), triangles: ti.types.ndarray(),
-                  rest_inverse: ti.types.ndarray(), rest_area: ti.types.ndarray(), mass: ti.types.ndarray(),
-                  element_terms: ti.types.ndarray(), vertex_terms: ti.types.ndarray(),
-                  material: ti.template(), mu: float, lam: float, gravity: float):
-    """Per triangle: W Ψ(F) and the signed area det(D_s)/2; per vertex: E_k and E_p."""
-    for e in triangles:
-        Ds = shape_matrix(x, triangles[e])
-        element_terms[e, 0] = rest_area[e] * energy_density(Ds @ rest_inverse[e], material, mu, lam)
-        element_terms[e, 1] = 0.5 * Ds.determinant()
-    for i in x:
-        vertex_terms[i, 0] = kinetic_energy(mass[i], v[i])
-        vertex_terms[i, 1] = potential_energy(mass[i], x[i], gravity)
-
-
-# -- model data in NumPy ------------------------------------------------------------------------
-def rest_geometry(X, triangles):
-    """D_m⁻¹ (T, 2, 2) and the rest areas W = det(D_m)/2 (T,)."""
-    Dm = np.stack([X[triangles[:, 1]] - X[triangles[:, 0]], X[triangles[:, 2]] - X[triangles[:, 0]]], axis=2)
-    return np.linalg.inv(Dm), 0.5 * np.linalg.det(Dm)
-
-
-def lumped_masses(n, triangles, area, density):
-    """m_i = Σ over the triangles at i of ρ W / 3."""
-    m = np.zeros(n)
-    np.add.at(m, triangles.reshape(-1), np.repeat(density * area / 3.0, 3))
-    return m
-
-
-def vertex_adjacency(n, triangles):
-    """CSR list of (triangle, corner) codes e·3 + c per vertex: start (n + 1,) and codes (3T,)."""
-    codes = np.arange(triangles.size)
-    order = np.lexsort((codes, triangles.reshape(-1)))
-    start = np.searchsorted(triangles.reshape(-1)[order], np.arange(n + 1))
-    return start.astype(np.int32), codes[order].astype(np.int32)
-
-
-def shape_gradients(Dm_inv):
-    """∇N_a (T, 3, 2) of the linear shape functions: F = Σ_a x_a ⊗ ∇N_a; rows of D_m⁻¹ for
-    corners 1, 2 and minus their sum for corner 0."""
-    g1, g2 = Dm_inv[:, 0, :], Dm_inv[:, 1, :]
-    return np.stack([-g1 - g2, g1, g2], axis=1)
-
-
-def linear_stiffness_product(u, triangles, grads, area, mu, lam):
-    """K u of linear elasticity at rest (NumPy, for the stability limit):
-    f_a = −W P(ε) ∇N_a with ε the small strain of the displacements u."""
-    G = np.einsum("tai,taj->tij", u[triangles], grads)
-    eps = 0.5 * (G + G.transpose(0, 2, 1))
-    P = 2 * mu * eps + lam * np.trace(eps, axis1=1, axis2=2)[:, None, None] * np.eye(2)
-    f = -area[:, None, None] * np.einsum("tij,taj->tai", P, grads)
-    out = np.zeros_like(u)
-    np.add.at(out, triangles.reshape(-1), f.reshape(-1, 2))
-    return out
-
-
-def vertex_neighbours(n, triangles):
-    """CSR lists of the vertices that share a triangle with each vertex, sorted: start (n + 1,) and
-    neighbours; the pattern of the implicit step's matrix (sandbox.cg.BlockSparseMatrix)."""
-    edges = triangles[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2)
-    pairs = np.unique(np.concatenate([edges, edges[:, ::-1]]), axis=0)  # sorted by row, then column
-    return np.searchsorted(pairs[:, 0], np.arange(n + 1)).astype(np.int32), pairs[:, 1].astype(np.int32)
-
-
-def corner_blocks(triangles, adjacency_start, codes, neighbour_start, neighbours):
-    """For adjacency entry k of vertex i (triangle e, corner c) and each corner b of e: the block
-    of row i, column triangles[e, b] in the from_neighbours pattern (its diagonal when b = c)."""
-    n = len(neighbour_start) - 1
-    row = np.repeat(np.arange(n), np.diff(adjacency_start))  # the vertex of each adjacency entry
-    column = triangles[codes // 3]  # (3T, 3): the vertices of each entry's triangle
-    keys = np.repeat(np.arange(n), np.diff(neighbour_start)) * n + neighbours  # sorted: rows, then columns
-    entry = np.searchsorted(keys, row[:, None] * n + column)
-    blocks = np.where(column == row[:, None], neighbour_start[row][:, None] + row[:, None],
-                      entry + row[:, None] + 1)
-    return blocks.astype(np.int32)
 
 
 @sandbox.register("fem")
@@ -483,8 +191,13 @@ class Fem(sandbox.Scene):
         self.pinned.from_numpy(self.pinned_np.astype(np.int32))
         self.adjacency_start.from_numpy(start)
         self.adjacency.from_numpy(codes)
+        self.mesh = Mesh(triangles=self.tri, rest_inverse=self.rest_inverse, rest_area=self.rest_area,
+                         adjacency_start=self.adjacency_start, adjacency=self.adjacency, mass=self.mass,
+                         pinned=self.pinned)
         if p.integrator == "symplectic_euler":  # the substep writes new buffers, then they swap
             self.x_next, self.v_next = self.array("x_next", n, "vec2"), self.array("v_next", n, "vec2")
+            self.states = {id(self.x): State(x=self.x, v=self.v, x_next=self.x_next, v_next=self.v_next),
+                           id(self.x_next): State(x=self.x_next, v=self.v_next, x_next=self.x, v_next=self.v)}
         else:
             self.stiffness = self.array("stiffness", (t, 3, 3), "mat2")
             self.rhs, self.dv = self.array("rhs", n, "vec2"), self.array("dv", n, "vec2")
@@ -493,6 +206,8 @@ class Fem(sandbox.Scene):
             self.corner_blocks = self.array("corner_blocks", (3 * t, 3), "int")
             self.corner_blocks.from_numpy(corner_blocks(triangles, start, codes, neighbour_start, neighbours))
             self.solver = ConjugateGradient(n, self.array)
+            self.system = System(stiffness=self.stiffness, corner_blocks=self.corner_blocks,
+                                 row_start=self.matrix.row_start, blocks=self.matrix.blocks, rhs=self.rhs, dv=self.dv)
         self.tip = self.tip_vertex()
         self._omega_max = None
 
@@ -540,19 +255,22 @@ class Fem(sandbox.Scene):
             t += p.dt
         return p.substeps * p.dt
 
-    def contact_args(self, t):
+    def coefficients(self, t):
+        """The scalars of the substep from t that the kernels read, at their indices MU, LAM, ...
+        (kernels.py)."""
         p = self.p
+        c = np.empty(13, dtype=sandbox.runtime.np_float())
         plate_y, plate_vy = self.plate_motion(t + p.dt) if p.plate else (0.0, 0.0)
-        return (p.friction, p.obstacle_x, p.obstacle_y, p.obstacle_radius, plate_y, plate_vy)
+        c[[MU, LAM]] = lame(p.youngs, p.poisson)
+        c[[DT, GRAVITY, DAMPING, FRICTION]] = p.dt, p.gravity, p.damping, p.friction
+        c[[OB_X, OB_Y, OB_RADIUS, PLATE_Y, PLATE_VY]] = p.obstacle_x, p.obstacle_y, p.obstacle_radius, plate_y, plate_vy
+        c[[DRAG_X, DRAG_Y]] = self.drag_target
+        return c
 
     def symplectic_step(self, t):
         p = self.p
-        mu, lam = lame(p.youngs, p.poisson)
-        symplectic_substep(self.x, self.v, self.x_next, self.v_next, self.tri, self.rest_inverse, self.rest_area,
-                           self.adjacency_start, self.adjacency, self.mass, self.pinned,
-                           MATERIALS.index(p.material), p.ground, p.obstacle, p.plate, mu, lam, p.dt,
-                           p.gravity, p.damping, *self.contact_args(t), self.drag_index,
-                           float(self.drag_target[0]), float(self.drag_target[1]))
+        symplectic_substep(self.states[id(self.x)], self.mesh, self.coefficients(t), self.drag_index,
+                           MATERIALS.index(p.material), p.ground, p.obstacle, p.plate)
         self.x, self.x_next, self.v, self.v_next = self.x_next, self.x, self.v_next, self.v
 
     def implicit_step(self, t):
@@ -561,28 +279,25 @@ class Fem(sandbox.Scene):
             v = self.v.to_numpy()
             v[self.drag_index] = (self.drag_target - self.x.to_numpy()[self.drag_index]) / p.dt
             self.v.from_numpy(v)
-        self.assemble_system()
+        c = self.coefficients(t)
+        self.assemble_system(c)
         # Warm start from the last step's Δv: in a steady motion it changes little.
         self.iterations, self.residual = self.solver.solve(self.matrix, self.rhs, self.dv, p.tolerance,
                                                            p.iterations)
-        implicit_finish(self.x, self.v, self.dv, self.pinned, p.ground, p.obstacle, p.plate, p.dt,
-                        *self.contact_args(t), self.drag_index)
+        implicit_finish(self.x, self.v, self.dv, self.pinned, c, self.drag_index, p.ground, p.obstacle, p.plate)
 
-    def assemble_system(self):
-        """The implicit step's matrix (self.matrix) and right-hand side (self.rhs) at the current state."""
-        p = self.p
-        mu, lam = lame(p.youngs, p.poisson)
-        implicit_system(self.x, self.v, self.tri, self.rest_inverse, self.rest_area, self.stiffness,
-                        self.adjacency_start, self.adjacency, self.corner_blocks, self.mass, self.pinned,
-                        self.matrix.row_start, self.matrix.blocks, self.rhs, self.dv, MATERIALS.index(p.material),
-                        mu, lam, p.dt, p.gravity, p.damping, self.drag_index)
+    def assemble_system(self, c=None):
+        """The implicit step's matrix (self.matrix) and right-hand side (self.rhs) at the current state;
+        c: the substep's coefficients (:meth:`coefficients`, by default those of now)."""
+        implicit_system(self.x, self.v, self.mesh, self.system, self.coefficients(self.time) if c is None else c,
+                        self.drag_index, MATERIALS.index(self.p.material))
 
     # -- measuring ---------------------------------------------------------------------------------
     def measure(self):
         p = self.p
         mu, lam = lame(p.youngs, p.poisson)
-        measure_terms(self.x, self.v, self.tri, self.rest_inverse, self.rest_area, self.mass,
-                      self.element_terms, self.vertex_terms, MATERIALS.index(p.material), mu, lam, p.gravity)
+        measure_terms(self.x, self.v, self.mesh, self.element_terms, self.vertex_terms, MATERIALS.index(p.material),
+                      mu, lam, p.gravity)
         elem = self.element_terms.to_numpy().astype(np.float64)
         kinetic, potential = self.vertex_terms.to_numpy().astype(np.float64).sum(axis=0)
         elastic = float(elem[:, 0].sum())
@@ -606,8 +321,7 @@ class Fem(sandbox.Scene):
         mu, lam = lame(self.p.youngs, self.p.poisson)
         if not hasattr(self, "forces"):  # allocated on first use: the integrators do not need it
             self.forces = self.array("forces", len(self.X), "vec2")
-        elastic_forces(self.x, self.tri, self.rest_inverse, self.rest_area, self.adjacency_start,
-                       self.adjacency, self.forces, MATERIALS.index(self.p.material), mu, lam)
+        elastic_forces(self.x, self.mesh, self.forces, MATERIALS.index(self.p.material), mu, lam)
         return self.forces.to_numpy().astype(np.float64)
 
     def omega_max(self):

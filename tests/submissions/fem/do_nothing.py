@@ -5,7 +5,7 @@ Lab exercises for the fem lesson: write these four functions.
 
 Each has the signature of the lesson's own function (``lame`` and ``piola_stress`` in
 ``lessons/fem/materials.py``, ``deformation_gradient`` and ``corner_force`` in
-``lessons/fem/scene.py``); keep the ``@ti.func`` decorators and return what the docstrings say.
+``lessons/fem/elements.py``); keep the ``@ti.func`` decorators and return what the docstrings say.
 Check your work with
 
     sandbox grade fem exercise.py                          # unit checks, then scene checks

@@ -2,7 +2,7 @@
 lesson's own): full marks."""
 import taichi as ti
 from lessons.fem.materials import COROTATED, LINEAR, STVK, cofactor, mat2, neo_hookean_volume, polar_rotation  # noqa: F401 — the lesson's helpers, as the stub uses them
-from lessons.fem.scene import shape_gradient  # noqa: F401 — the lesson's helpers, as the stub uses them
+from lessons.fem.elements import shape_gradient  # noqa: F401 — the lesson's helpers, as the stub uses them
 
 
 def lame(youngs, poisson):
