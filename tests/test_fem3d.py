@@ -16,7 +16,8 @@ from sandbox.view3d import View3D
 
 from lessons.fem3d import materials as mat
 from lessons.fem3d import mesh as meshes
-from lessons.fem3d.scene import lame, linear_stiffness_triplets
+from lessons.fem3d.materials import lame
+from lessons.fem3d.model import linear_stiffness_triplets
 
 MU, LAM = 1.3, 2.1
 NONLINEAR = ("corotated", "stvk", "neo_hookean")

@@ -19,350 +19,22 @@ solves one linearised step in 3×3 blocks with the shared conjugate-gradient sol
 import math
 
 import numpy as np
-import taichi as ti
 
 import sandbox
 from sandbox import Param, ParamError
-from sandbox.mechanics import kinetic_energy, potential_energy
 from sandbox.cg import BlockSparseMatrix, ConjugateGradient
 from sandbox.view3d import Camera
 
 from . import mesh as meshes
-from .materials import LINEAR, MATERIALS, energy_density, lame, piola_stress, polar_rotation
+from .kernels import (AXIS_Y, AXIS_Z, DAMPING, DRAG_X, DRAG_Y, DRAG_Z, DT, FRICTION, GRAVITY, LAM, MU, OB_RADIUS, OB_X,
+                      OB_Y, OB_Z, PLATE_VY, PLATE_Y, TWIST_ANGLE, Mesh, State, System, elastic_forces,
+                      implicit_finish, implicit_system, measure_terms, symplectic_substep)
+from .materials import MATERIALS, lame
+from .model import (corner_blocks, linear_stiffness_product, lumped_masses, rest_geometry, shape_gradients,
+                    vertex_adjacency, vertex_neighbours)
 
 INTEGRATORS = ("symplectic_euler", "implicit_euler")
 PINS = ("none", "left", "ends")
-
-
-# -- formulas ---------------------------------------------------------------------------------
-@ti.func
-def deformation_gradient(x: ti.template(), tet, Dm_inv):
-    """F = D_s D_m⁻¹ with D_s = [x₁ − x₀, x₂ − x₀, x₃ − x₀] (columns)."""
-    a = x[tet[0]]
-    d1, d2, d3 = x[tet[1]] - a, x[tet[2]] - a, x[tet[3]] - a
-    Ds = sandbox.mat3([[d1.x, d2.x, d3.x], [d1.y, d2.y, d3.y], [d1.z, d2.z, d3.z]])
-    return Ds @ Dm_inv
-
-
-@ti.func
-def shape_gradient(Dm_inv, corner):
-    """∇N_c of the linear shape functions (F = Σ_c x_c ⊗ ∇N_c): row c − 1 of D_m⁻¹ for corners
-    1 to 3, minus the sum of the rows for corner 0."""
-    g = ti.Vector([0.0, 0.0, 0.0])
-    if corner == 0:
-        for r in ti.static(range(3)):
-            g -= ti.Vector([Dm_inv[r, 0], Dm_inv[r, 1], Dm_inv[r, 2]])
-    else:
-        g = ti.Vector([Dm_inv[corner - 1, 0], Dm_inv[corner - 1, 1], Dm_inv[corner - 1, 2]])
-    return g
-
-
-@ti.func
-def element_forces(P, Dm_inv, V: float):
-    """H = −V P D_m⁻ᵀ = [f₁ f₂ f₃]: the forces on corners 1 to 3 of a tetrahedron (f_c = −V P ∇N_c)."""
-    return -V * (P @ Dm_inv.transpose())
-
-
-@ti.func
-def corner_force(H, corner):
-    """f_c, column c − 1 of H for corners 1 to 3, and f₀ = −f₁ − f₂ − f₃: the forces of a
-    tetrahedron sum to zero, so momentum is conserved."""
-    f = -(ti.Vector([H[0, 0], H[1, 0], H[2, 0]]) + ti.Vector([H[0, 1], H[1, 1], H[2, 1]])
-          + ti.Vector([H[0, 2], H[1, 2], H[2, 2]]))
-    if corner > 0:
-        f = ti.Vector([H[0, corner - 1], H[1, corner - 1], H[2, corner - 1]])
-    return f
-
-
-@ti.func
-def store_element_forces(x: ti.template(), tets: ti.template(), rest_inverse: ti.template(),
-                         rest_volume: ti.template(), H: ti.template(), material: ti.template(),
-                         mu: float, lam: float):
-    """H_e of every tetrahedron: P evaluated once per element (its own slot: no race)."""
-    for e in range(tets.shape[0]):
-        F = deformation_gradient(x, tets[e], rest_inverse[e])
-        H[e] = element_forces(piola_stress(F, material, mu, lam), rest_inverse[e], rest_volume[e])
-
-
-@ti.func
-def vertex_force(H: ti.template(), adjacency_start: ti.template(), adjacency: ti.template(), i):
-    """f_i = Σ over the tetrahedra e at vertex i (corner c) of f_c(e), in the sorted order of
-    ``adjacency`` (codes e·4 + c): the same sum on any number of threads."""
-    f = ti.Vector([0.0, 0.0, 0.0])
-    for k in range(adjacency_start[i], adjacency_start[i + 1]):
-        f += corner_force(H[adjacency[k] // 4], adjacency[k] % 4)
-    return f
-
-
-@ti.func
-def store_element_stiffness(stiffness: ti.template(), e, F, Dm_inv, V: float, material: ti.template(),
-                            mu: float, lam: float):
-    """K_ab = ∂f_a/∂x_b of tetrahedron e, the corotated linear stiffness (stiffness warping,
-    Müller & Gross 2004): K_ab = R K⁰_ab Rᵀ with R the polar rotation of F (I for the linear
-    material) and K⁰ linear elasticity at rest,
-    K⁰_ab = −V (μ (∇N_a·∇N_b) I + μ ∇N_b ⊗ ∇N_a + λ ∇N_a ⊗ ∇N_b).
-    Negative semi-definite for every F, and exact for the linear material and at rest for all."""
-    R = sandbox.mat3([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
-    if ti.static(material != LINEAR):
-        R = polar_rotation(F)
-    I = sandbox.mat3([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
-    for a in range(4):  # (run-time loops: unrolled, the kernel takes minutes to compile)
-        ga = shape_gradient(Dm_inv, a)
-        for b in range(4):
-            gb = shape_gradient(Dm_inv, b)
-            K0 = -V * (mu * ga.dot(gb) * I + mu * gb.outer_product(ga) + lam * ga.outer_product(gb))
-            stiffness[e, a, b] = R @ K0 @ R.transpose()
-
-
-@ti.func
-def resolve_contact(x, v, n, depth: float, v_surface, friction: float):
-    """Push a vertex ``depth`` > 0 inside a surface of outward normal n back onto it; its velocity
-    relative to the surface loses its inward normal part v_n and, by Coulomb friction, at most
-    μ |v_n| of its tangential part (never reversing it)."""
-    if depth > 0.0:
-        x += depth * n
-        vr = v - v_surface
-        vn = vr.dot(n)
-        if vn < 0.0:
-            vt = vr - vn * n
-            keep = ti.max(0.0, 1.0 - friction * -vn / ti.max(vt.norm(), 1e-30))
-            v = v_surface + keep * vt
-    return x, v
-
-
-@ti.func
-def contacts(x, v, ground: ti.template(), obstacle: ti.template(), plate: ti.template(), friction: float,
-             obstacle_c, obstacle_radius: float, plate_y: float, plate_vy: float):
-    """The ground y >= 0, a kinematic sphere (centre, radius) and the crushing plate y <= plate_y
-    (moving at plate_vy), each by :func:`resolve_contact`."""
-    zero = ti.Vector([0.0, 0.0, 0.0])
-    if ti.static(ground):
-        x, v = resolve_contact(x, v, ti.Vector([0.0, 1.0, 0.0]), -x.y, zero, friction)
-    if ti.static(obstacle):
-        d = x - obstacle_c
-        dist = ti.max(d.norm(), 1e-30)
-        x, v = resolve_contact(x, v, d / dist, obstacle_radius - dist, zero, friction)
-    if ti.static(plate):
-        x, v = resolve_contact(x, v, ti.Vector([0.0, -1.0, 0.0]), x.y - plate_y, ti.Vector([0.0, plate_vy, 0.0]),
-                               friction)
-    return x, v
-
-
-@ti.func
-def held_position(X, pin_code, angle: float, axis_y: float, axis_z: float):
-    """Where a pinned vertex is held: at rest, or (twist) turned about the bar's axis, the line
-    y = axis_y, z = axis_z along x, by −angle at the left end (code 1) and +angle at the right (2)."""
-    a = angle if pin_code == 2 else -angle
-    c, s = ti.cos(a), ti.sin(a)
-    dy, dz = X.y - axis_y, X.z - axis_z
-    return ti.Vector([X.x, axis_y + c * dy - s * dz, axis_z + s * dy + c * dz])
-
-
-@ti.func
-def external_acceleration(v, gravity: float, damping: float):
-    """a_ext = (0, −g, 0) − c v: gravity and mass-proportional drag of rate c."""
-    return ti.Vector([0.0, -gravity, 0.0]) - damping * v
-
-
-@ti.func
-def symplectic_euler_step(x, v, f, m: float, dt: float, gravity: float, damping: float):
-    """v' = v + dt (f/m + a_ext(v));  x' = x + dt v'."""
-    v_new = v + dt * (f / m + external_acceleration(v, gravity, damping))
-    return x + dt * v_new, v_new
-
-
-# -- kernels -------------------------------------------------------------------------------------
-@ti.kernel
-def symplectic_substep(x: ti.types.ndarray(), v: ti.types.ndarray(), x_next: ti.types.ndarray(),
-                       v_next: ti.types.ndarray(), rest: ti.types.ndarray(), tets: ti.types.ndarray(),
-                       rest_inverse: ti.types.ndarray(), rest_volume: ti.types.ndarray(), H: ti.types.ndarray(),
-                       adjacency_start: ti.types.ndarray(), adjacency: ti.types.ndarray(),
-                       mass: ti.types.ndarray(), pinned: ti.types.ndarray(),
-                       material: ti.template(), ground: ti.template(), obstacle: ti.template(),
-                       plate: ti.template(), mu: float, lam: float, dt: float, gravity: float,
-                       damping: float, friction: float, obstacle_x: float, obstacle_y: float, obstacle_z: float,
-                       obstacle_radius: float, plate_y: float, plate_vy: float, twist_angle: float,
-                       twist_rate: float, axis_y: float, axis_z: float,
-                       drag_index: int, drag_x: float, drag_y: float, drag_z: float):
-    """(x, v) → (x_next, v_next): the forces read the old positions only (Jacobi style); the
-    elements' forces first, then each vertex gathers its own."""
-    store_element_forces(x, tets, rest_inverse, rest_volume, H, material, mu, lam)
-    for i in range(x.shape[0]):
-        xi, vi = x[i], v[i]
-        if i == drag_index:
-            target = ti.Vector([drag_x, drag_y, drag_z])
-            xi, vi = target, (target - xi) / dt
-        elif pinned[i] != 0:
-            target = held_position(rest[i], pinned[i], twist_angle, axis_y, axis_z)
-            xi, vi = target, (target - xi) / dt
-        else:
-            f = vertex_force(H, adjacency_start, adjacency, i)
-            xi, vi = symplectic_euler_step(xi, vi, f, mass[i], dt, gravity, damping)
-            xi, vi = contacts(xi, vi, ground, obstacle, plate, friction,
-                              ti.Vector([obstacle_x, obstacle_y, obstacle_z]), obstacle_radius, plate_y, plate_vy)
-        x_next[i], v_next[i] = xi, vi
-
-
-@ti.kernel
-def implicit_system(x: ti.types.ndarray(), v: ti.types.ndarray(), tets: ti.types.ndarray(),
-                    rest_inverse: ti.types.ndarray(), rest_volume: ti.types.ndarray(), H: ti.types.ndarray(),
-                    stiffness: ti.types.ndarray(), adjacency_start: ti.types.ndarray(),
-                    adjacency: ti.types.ndarray(), corner_blocks: ti.types.ndarray(), mass: ti.types.ndarray(),
-                    pinned: ti.types.ndarray(), row_start: ti.types.ndarray(), blocks: ti.types.ndarray(),
-                    rhs: ti.types.ndarray(), dv: ti.types.ndarray(), material: ti.template(),
-                    mu: float, lam: float, dt: float, gravity: float, damping: float, drag_index: int):
-    """One linearised step of implicit Euler (Baraff & Witkin 1998):
-    (M (1 + c dt) − dt² K) Δv = dt (f + M a_ext(v) + dt K v),  K = ∂f/∂x in 3×3 blocks from each
-    tetrahedron's K_ab (``store_element_stiffness``): row i gathers −dt² K_cb of every tetrahedron
-    at i (corner c) into the block of its vertex b (``corner_blocks``), in the adjacency's order.
-    Held vertices (pinned, dragged) keep Δv = 0: their rows are the identity, the other rows drop
-    their columns."""
-    I = sandbox.mat3([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
-    for e in range(tets.shape[0]):
-        F = deformation_gradient(x, tets[e], rest_inverse[e])
-        H[e] = element_forces(piola_stress(F, material, mu, lam), rest_inverse[e], rest_volume[e])
-        store_element_stiffness(stiffness, e, F, rest_inverse[e], rest_volume[e], material, mu, lam)
-    for i in range(x.shape[0]):
-        for k in range(row_start[i], row_start[i + 1]):
-            blocks[k] = I * 0.0
-        if pinned[i] != 0 or i == drag_index:
-            rhs[i], dv[i] = ti.Vector([0.0, 0.0, 0.0]), ti.Vector([0.0, 0.0, 0.0])
-            blocks[row_start[i]] = I
-        else:
-            kv = ti.Vector([0.0, 0.0, 0.0])
-            for k in range(adjacency_start[i], adjacency_start[i + 1]):
-                e, c = adjacency[k] // 4, adjacency[k] % 4
-                for b in range(4):
-                    j = tets[e][b]
-                    kv += stiffness[e, c, b] @ v[j]
-                    if pinned[j] == 0 and j != drag_index:
-                        slot = corner_blocks[k, b]  # (a plain store: only this row's thread writes it)
-                        blocks[slot] = blocks[slot] - dt * dt * stiffness[e, c, b]
-            blocks[row_start[i]] += mass[i] * (1.0 + damping * dt) * I
-            f = vertex_force(H, adjacency_start, adjacency, i)
-            rhs[i] = dt * (f + mass[i] * external_acceleration(v[i], gravity, damping) + dt * kv)
-
-
-@ti.kernel
-def implicit_finish(x: ti.types.ndarray(), v: ti.types.ndarray(), dv: ti.types.ndarray(), rest: ti.types.ndarray(),
-                    pinned: ti.types.ndarray(), ground: ti.template(), obstacle: ti.template(),
-                    plate: ti.template(), dt: float, friction: float, obstacle_x: float, obstacle_y: float,
-                    obstacle_z: float, obstacle_radius: float, plate_y: float, plate_vy: float,
-                    twist_angle: float, axis_y: float, axis_z: float,
-                    drag_index: int, drag_x: float, drag_y: float, drag_z: float):
-    """v' = v + Δv;  x' = x + dt v'; then the contacts. Held vertices go where they are held."""
-    for i in range(x.shape[0]):
-        xi, vi = x[i], v[i]
-        if i == drag_index or pinned[i] != 0:
-            target = ti.Vector([drag_x, drag_y, drag_z])
-            if i != drag_index:
-                target = held_position(rest[i], pinned[i], twist_angle, axis_y, axis_z)
-            xi, vi = target, (target - xi) / dt
-        else:
-            vi = vi + dv[i]
-            xi = xi + dt * vi
-            xi, vi = contacts(xi, vi, ground, obstacle, plate, friction,
-                              ti.Vector([obstacle_x, obstacle_y, obstacle_z]), obstacle_radius, plate_y, plate_vy)
-        x[i], v[i] = xi, vi
-
-
-@ti.kernel
-def elastic_forces(x: ti.types.ndarray(), tets: ti.types.ndarray(), rest_inverse: ti.types.ndarray(),
-                   rest_volume: ti.types.ndarray(), H: ti.types.ndarray(), adjacency_start: ti.types.ndarray(),
-                   adjacency: ti.types.ndarray(), out: ti.types.ndarray(), material: ti.template(),
-                   mu: float, lam: float):
-    """The elastic force on every vertex (what the integrator uses), for tests and plots."""
-    store_element_forces(x, tets, rest_inverse, rest_volume, H, material, mu, lam)
-    for i in range(x.shape[0]):
-        out[i] = vertex_force(H, adjacency_start, adjacency, i)
-
-
-@ti.kernel
-def measure_terms(x: ti.types.ndarray(), v: ti.types.ndarray(), tets: ti.types.ndarray(),
-                  rest_inverse: ti.types.ndarray(), rest_volume: ti.types.ndarray(), mass: ti.types.ndarray(),
-                  element_terms: ti.types.ndarray(), vertex_terms: ti.types.ndarray(),
-                  material: ti.template(), mu: float, lam: float, gravity: float):
-    """Per tetrahedron: V Ψ(F) and the signed volume V det F; per vertex: E_k and E_p."""
-    for e in range(tets.shape[0]):
-        F = deformation_gradient(x, tets[e], rest_inverse[e])
-        element_terms[e, 0] = rest_volume[e] * energy_density(F, material, mu, lam)
-        element_terms[e, 1] = rest_volume[e] * F.determinant()
-    for i in range(x.shape[0]):
-        vertex_terms[i, 0] = kinetic_energy(mass[i], v[i])
-        vertex_terms[i, 1] = potential_energy(mass[i], x[i], gravity)
-
-
-# -- model data in NumPy ------------------------------------------------------------------------
-def rest_geometry(X, tets):
-    """D_m⁻¹ (T, 3, 3) and the rest volumes V = det(D_m)/6 (T,)."""
-    Dm = np.stack([X[tets[:, k]] - X[tets[:, 0]] for k in (1, 2, 3)], axis=2)
-    return np.linalg.inv(Dm), np.linalg.det(Dm) / 6.0
-
-
-def lumped_masses(n, tets, volume, density):
-    """m_i = Σ over the tetrahedra at i of ρ V / 4."""
-    return np.bincount(tets.reshape(-1), weights=np.repeat(density * volume / 4.0, 4), minlength=n)
-
-
-def vertex_adjacency(n, tets):
-    """CSR list of (tetrahedron, corner) codes e·4 + c per vertex: start (n + 1,) and codes (4T,)."""
-    codes = np.arange(tets.size)
-    order = np.lexsort((codes, tets.reshape(-1)))
-    start = np.searchsorted(tets.reshape(-1)[order], np.arange(n + 1))
-    return start.astype(np.int32), codes[order].astype(np.int32)
-
-
-def vertex_neighbours(n, tets):
-    """CSR lists of the vertices that share a tetrahedron with each vertex, sorted: start (n + 1,)
-    and neighbours; the pattern of the implicit step's matrix (sandbox.cg.BlockSparseMatrix)."""
-    edges = tets[:, [0, 1, 0, 2, 0, 3, 1, 2, 1, 3, 2, 3]].reshape(-1, 2)
-    pairs = np.unique(np.concatenate([edges, edges[:, ::-1]]), axis=0)  # sorted by row, then column
-    return np.searchsorted(pairs[:, 0], np.arange(n + 1)).astype(np.int32), pairs[:, 1].astype(np.int32)
-
-
-def corner_blocks(tets, adjacency_start, codes, neighbour_start, neighbours):
-    """For adjacency entry k of vertex i (tetrahedron e, corner c) and each corner b of e: the block
-    of row i, column tets[e, b] in the from_neighbours pattern (its diagonal when b = c)."""
-    n = len(neighbour_start) - 1
-    row = np.repeat(np.arange(n), np.diff(adjacency_start))  # the vertex of each adjacency entry
-    column = tets[codes // 4]  # (4T, 4): the vertices of each entry's tetrahedron
-    keys = np.repeat(np.arange(n), np.diff(neighbour_start)) * n + neighbours  # sorted: rows, then columns
-    entry = np.searchsorted(keys, row[:, None] * n + column)
-    blocks = np.where(column == row[:, None], neighbour_start[row][:, None] + row[:, None],
-                      entry + row[:, None] + 1)
-    return blocks.astype(np.int32)
-
-
-def shape_gradients(Dm_inv):
-    """∇N_a (T, 4, 3): rows of D_m⁻¹ for corners 1 to 3 and minus their sum for corner 0."""
-    return np.concatenate([-Dm_inv.sum(axis=1, keepdims=True), Dm_inv], axis=1)
-
-
-def linear_stiffness_product(u, tets, grads, volume, mu, lam):
-    """K u of linear elasticity at rest (NumPy): f_a = −V P(ε) ∇N_a, ε the small strain of u."""
-    G = np.einsum("tai,taj->tij", u[tets], grads)
-    eps = 0.5 * (G + G.transpose(0, 2, 1))
-    P = 2 * mu * eps + lam * np.trace(eps, axis1=1, axis2=2)[:, None, None] * np.eye(3)
-    f = -volume[:, None, None] * np.einsum("tij,taj->tai", P, grads)
-    out = np.zeros_like(u)
-    for k in range(3):
-        out[:, k] = np.bincount(tets.reshape(-1), weights=f[..., k].reshape(-1), minlength=len(u))
-    return out
-
-
-def linear_stiffness_triplets(tets, grads, volume, mu, lam):
-    """K of linear elasticity at rest as COO triplets (rows, columns, values) over the 3N degrees
-    of freedom (vertex a's component i is 3a + i):
-    K_ab,ij = −V (μ (δ_ij ∇N_a·∇N_b + ∇N_a,j ∇N_b,i) + λ ∇N_a,i ∇N_b,j); duplicates add up."""
-    g = grads  # (T, 4, 3)
-    dots = np.einsum("tak,tbk->tab", g, g)
-    K = mu * dots[:, :, :, None, None] * np.eye(3) + mu * np.einsum("taj,tbi->tabij", g, g) \
-        + lam * np.einsum("tai,tbj->tabij", g, g)
-    K = -volume[:, None, None, None, None] * K
-    rows = 3 * tets[:, :, None, None, None] + np.arange(3)[None, None, None, :, None]
-    cols = 3 * tets[:, None, :, None, None] + np.arange(3)[None, None, None, None, :]
-    rows, cols = np.broadcast_to(rows, K.shape), np.broadcast_to(cols, K.shape)
-    return rows.reshape(-1), cols.reshape(-1), K.reshape(-1)
 
 
 @sandbox.register("fem3d")
@@ -517,6 +189,12 @@ class Fem3d(sandbox.Scene):
         self.pinned.from_numpy(self.pinned_np)
         self.adjacency_start.from_numpy(start)
         self.adjacency.from_numpy(codes)
+        self.mesh = Mesh(rest=self.rest, tets=self.tet, rest_inverse=self.rest_inverse, rest_volume=self.rest_volume,
+                         H=self.H, adjacency_start=self.adjacency_start, adjacency=self.adjacency, mass=self.mass,
+                         pinned=self.pinned)
+        # One pack for each way round: every symplectic substep swaps the state and the one it writes.
+        self.states = {id(self.x): State(x=self.x, v=self.v, x_next=self.x_next, v_next=self.v_next),
+                       id(self.x_next): State(x=self.x_next, v=self.v_next, x_next=self.x, v_next=self.v)}
         if p.integrator == "implicit_euler":
             self.stiffness = self.array("stiffness", (t, 4, 4), "mat3")
             self.rhs, self.dv = self.array("rhs", n, "vec3"), self.array("dv", n, "vec3")
@@ -525,6 +203,8 @@ class Fem3d(sandbox.Scene):
             self.corner_blocks = self.array("corner_blocks", (4 * t, 4), "int")
             self.corner_blocks.from_numpy(corner_blocks(tets, start, codes, neighbour_start, neighbours))
             self.solver = ConjugateGradient(n, self.array, dim=3)
+            self.system = System(stiffness=self.stiffness, corner_blocks=self.corner_blocks,
+                                 row_start=self.matrix.row_start, blocks=self.matrix.blocks, rhs=self.rhs, dv=self.dv)
         self.tip = self.tip_vertex()
         self._omega_max = None
 
@@ -568,35 +248,41 @@ class Fem3d(sandbox.Scene):
         return math.copysign(min(abs(p.twist_rate) * t, p.twist_max), p.twist_rate) if p.pin == "ends" else 0.0
 
     # -- the integrator ----------------------------------------------------------------------------
+    def coefficients(self, t):
+        """The scalars of the substep from t that the kernels read, at their indices MU, LAM, ...
+        (kernels.py): the contacts and the pins at its end, t + dt."""
+        p = self.p
+        c = np.empty(18, dtype=sandbox.runtime.np_float())
+        plate_y, plate_vy = self.plate_motion(t + p.dt) if p.plate else (0.0, 0.0)
+        c[[MU, LAM]] = lame(p.youngs, p.poisson)
+        c[[DT, GRAVITY, DAMPING, FRICTION]] = p.dt, p.gravity, p.damping, p.friction
+        c[[OB_X, OB_Y, OB_Z, OB_RADIUS, PLATE_Y, PLATE_VY]] = (p.obstacle_x, p.obstacle_y, p.obstacle_z,
+                                                               p.obstacle_radius, plate_y, plate_vy)
+        c[[TWIST_ANGLE, AXIS_Y, AXIS_Z]] = self.twist_angle(t + p.dt), *self.axis
+        c[[DRAG_X, DRAG_Y, DRAG_Z]] = self.drag_target3()
+        return c
+
     def advance(self):
         p = self.p
-        mu, lam = lame(p.youngs, p.poisson)
+        material = MATERIALS.index(p.material)
         t = self.time
         for _ in range(p.substeps):
-            plate_y, plate_vy = self.plate_motion(t + p.dt) if p.plate else (0.0, 0.0)
-            contact = (p.friction, p.obstacle_x, p.obstacle_y, p.obstacle_z, p.obstacle_radius, plate_y, plate_vy)
-            held = (self.twist_angle(t + p.dt), *self.axis, self.drag_index, *(float(c) for c in self.drag_target3()))
+            c = self.coefficients(t)
             if p.integrator == "implicit_euler":
-                self.implicit_step(mu, lam, contact, held)
+                self.implicit_step(c)
             else:
-                symplectic_substep(self.x, self.v, self.x_next, self.v_next, self.rest, self.tet, self.rest_inverse,
-                                   self.rest_volume, self.H, self.adjacency_start, self.adjacency, self.mass,
-                                   self.pinned, MATERIALS.index(p.material), p.ground, p.obstacle, p.plate, mu, lam,
-                                   p.dt, p.gravity, p.damping, *contact, held[0], p.twist_rate, *held[1:])
+                symplectic_substep(self.states[id(self.x)], self.mesh, c, self.drag_index, material, p.ground,
+                                   p.obstacle, p.plate)
                 self.x, self.x_next, self.v, self.v_next = self.x_next, self.x, self.v_next, self.v
             t += p.dt
         return p.substeps * p.dt
 
-    def implicit_step(self, mu, lam, contact, held):
+    def implicit_step(self, c):
         p = self.p
-        implicit_system(self.x, self.v, self.tet, self.rest_inverse, self.rest_volume, self.H, self.stiffness,
-                        self.adjacency_start, self.adjacency, self.corner_blocks, self.mass, self.pinned,
-                        self.matrix.row_start, self.matrix.blocks, self.rhs, self.dv, MATERIALS.index(p.material),
-                        mu, lam, p.dt, p.gravity, p.damping, self.drag_index)
+        implicit_system(self.x, self.v, self.mesh, self.system, c, self.drag_index, MATERIALS.index(p.material))
         # Warm start from the last step's Δv: in a steady motion it changes little.
         self.iterations, self.residual = self.solver.solve(self.matrix, self.rhs, self.dv, p.tolerance, p.iterations)
-        implicit_finish(self.x, self.v, self.dv, self.rest, self.pinned, p.ground, p.obstacle, p.plate, p.dt,
-                        *contact, held[0], *held[1:])
+        implicit_finish(self.x, self.v, self.dv, self.mesh, c, self.drag_index, p.ground, p.obstacle, p.plate)
 
     def drag_target3(self):
         target = np.zeros(3)
@@ -607,8 +293,8 @@ class Fem3d(sandbox.Scene):
     def measure(self):
         p = self.p
         mu, lam = lame(p.youngs, p.poisson)
-        measure_terms(self.x, self.v, self.tet, self.rest_inverse, self.rest_volume, self.mass,
-                      self.element_terms, self.vertex_terms, MATERIALS.index(p.material), mu, lam, p.gravity)
+        measure_terms(self.x, self.v, self.mesh, self.element_terms, self.vertex_terms, MATERIALS.index(p.material),
+                      mu, lam, p.gravity)
         elem = self.element_terms.to_numpy().astype(np.float64)
         kinetic, potential = self.vertex_terms.to_numpy().astype(np.float64).sum(axis=0)
         elastic = float(elem[:, 0].sum())
@@ -633,8 +319,7 @@ class Fem3d(sandbox.Scene):
         mu, lam = lame(self.p.youngs, self.p.poisson)
         if not hasattr(self, "forces"):  # allocated on first use: the integrator does not need it
             self.forces = self.array("forces", len(self.X), "vec3")
-        elastic_forces(self.x, self.tet, self.rest_inverse, self.rest_volume, self.H, self.adjacency_start,
-                       self.adjacency, self.forces, MATERIALS.index(self.p.material), mu, lam)
+        elastic_forces(self.x, self.mesh, self.forces, MATERIALS.index(self.p.material), mu, lam)
         return self.forces.to_numpy().astype(np.float64)
 
     def free(self):
