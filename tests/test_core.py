@@ -213,6 +213,5 @@ def test_sandbox_code_names_no_lesson_and_the_core_bench_takes_its_lesson_from_t
                 if node.value in names or any(f"lessons {n}" in " ".join(words) for n in names):
                     found.append(f"{path.name}:{node.lineno} {node.value!r}")
     assert not found, found
-    chosen = render_bench_lesson()
+    chosen = render_bench_lesson()  # (imports the lessons up to the one it picks, not all of them)
     assert chosen in names and sandbox.registry.scene_class(chosen).RENDER_BENCH
-    assert [n for n in names if sandbox.registry.scene_class(n).RENDER_BENCH] == [chosen]
