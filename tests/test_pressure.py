@@ -8,6 +8,7 @@ import taichi as ti
 
 import sandbox
 from helpers import digest_of, numerical_gradient, run_cli, state_digest
+from lessons.pressure import formulas
 from lessons.pressure import scene as pressure
 
 vec2 = sandbox.vec2
@@ -52,11 +53,11 @@ def _pressure_forces(x: ti.types.ndarray(), area: ti.types.ndarray(), f: ti.type
     for _ in range(1):
         a = 0.0
         for j in range(n):
-            a += pressure.shoelace_term(x[j], x[(j + 1) % n])
+            a += formulas.shoelace_term(x[j], x[(j + 1) % n])
         area[0] = a
-        energy[0] = pressure.pressure_energy(nRT, a, 1.0, 1e-300)
+        energy[0] = formulas.pressure_energy(nRT, a, 1.0, 1e-300)
         for j in range(n):
-            f[j] = pressure.pressure_force(pressure.gas_pressure(nRT, a, 1e-300), x[(j + n - 1) % n], x[(j + 1) % n])
+            f[j] = formulas.pressure_force(formulas.gas_pressure(nRT, a, 1e-300), x[(j + n - 1) % n], x[(j + 1) % n])
 
 
 def ring_forces(points, nRT=3.0):
@@ -96,7 +97,7 @@ def test_shoelace_area_of_regular_polygons_and_sign_under_reflection(n):
 
 
 def test_pressure_forces_of_random_polygons_sum_to_zero():
-    """Σ_edges P L n = P Σ perp(e) = 0 on any closed polygon: the gas adds no momentum."""
+    """Σ_edges P L n = P Σ perp_clockwise(e) = 0 on any closed polygon: the gas adds no momentum."""
     rng = np.random.default_rng(1)
     for n in (3, 5, 17, 100):
         points = random_star_polygon(rng, n)
