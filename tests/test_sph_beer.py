@@ -4,20 +4,58 @@ import math
 
 import numpy as np
 import pytest
+import taichi as ti
 
 import sandbox
 from helpers import numerical_gradient, run_cli, state_digest
 
-from lessons.sph_beer import neighbours, solvers
+from lessons.sph_beer import neighbours
+from lessons.sph_beer.smoothing import (poly6, poly6_gradient, spiky, spiky_gradient, viscosity_gradient,
+                                        viscosity_kernel, viscosity_laplacian, wall_fraction, wall_fraction_slope,
+                                        wendland_c2, wendland_c2_gradient, wendland_wall_fraction,
+                                        wendland_wall_fraction_slope)
+
+vec2 = sandbox.vec2
 
 H = 0.1  # support radius of the kernel tests (m)
+
+
+@ti.kernel
+def evaluate_kernels(r: ti.types.ndarray(), h: float, values: ti.types.ndarray(),
+                     gradients: ti.types.ndarray()):
+    """W and ∇W of poly6, spiky, viscosity and Wendland C2, and Φ, Φ' of the wall for poly6 and
+    Wendland C2 (for r[i, 0] as d), at points r (N, 2).
+    values: poly6, spiky, viscosity, Φ_poly6, ∇²W_visc, W_C2, Φ_C2; gradients: poly6, spiky,
+    viscosity, (Φ'_poly6, 0), ∇W_C2, (Φ'_C2, 0)."""
+    for i in range(r.shape[0]):
+        ri = vec2(r[i, 0], r[i, 1])
+        r2 = ri.dot(ri)
+        values[i, 0] = poly6(r2, h)
+        values[i, 1] = spiky(r2, h)
+        values[i, 2] = viscosity_kernel(r2, h)
+        values[i, 3] = wall_fraction(r[i, 0], h)
+        values[i, 4] = viscosity_laplacian(r2, h)
+        g0, g1, g2 = poly6_gradient(ri, h), spiky_gradient(ri, h), viscosity_gradient(ri, h)
+        for d in ti.static(range(2)):
+            gradients[i, 0, d] = g0[d]
+            gradients[i, 1, d] = g1[d]
+            gradients[i, 2, d] = g2[d]
+        gradients[i, 3, 0] = wall_fraction_slope(r[i, 0], h)
+        gradients[i, 3, 1] = 0.0
+        values[i, 5] = wendland_c2(r2, h)
+        values[i, 6] = wendland_wall_fraction(r[i, 0], h)
+        g3 = wendland_c2_gradient(ri, h)
+        for d in ti.static(range(2)):
+            gradients[i, 4, d] = g3[d]
+        gradients[i, 5, 0] = wendland_wall_fraction_slope(r[i, 0], h)
+        gradients[i, 5, 1] = 0.0
 
 
 def kernel_table(points, h=H):
     points = np.ascontiguousarray(points, dtype=np.float64)
     values = np.zeros((len(points), 7))
     gradients = np.zeros((len(points), 6, 2))
-    solvers.evaluate_kernels(points, h, values, gradients)
+    evaluate_kernels(points, h, values, gradients)
     return values, gradients
 
 

@@ -27,11 +27,11 @@ def wcsph_scene(n):
     return scene
 
 
-# -- the NumPy reference: the same substep as solvers.wcsph_substep ----------------------------------------
+# -- the NumPy reference: the same substep as wcsph.wcsph_substep -----------------------------------------
 def numpy_wcsph_substep(x, v, dt, s):
     """One WCSPH substep in vectorised NumPy: Wendland C2 density with the glass's share of that
     kernel, Tait pressure, the Wendland C2-gradient pressure force, Müller viscosity, the wall's
-    push, gravity, symplectic Euler and the glass projection — the arithmetic of solvers.py, pair
+    push, gravity, symplectic Euler and the glass projection — the arithmetic of wcsph.py, pair
     by pair from a cKDTree."""
     from scipy.spatial import cKDTree
     p, h, m, rho0 = s.p, s.support, s.mass, s.p.rest_density
@@ -82,7 +82,7 @@ def wall_planes(hb, slope, height):
 
 
 def wall_fraction(d, h):
-    """kernels.wendland_wall_fraction: Φ(d) of Wendland C2."""
+    """smoothing.wendland_wall_fraction: Φ(d) of Wendland C2."""
     u = np.clip(d / h, 0.0, 1.0)
     ell = np.sqrt(1 - u * u)
     a = np.log((1 + ell) / np.maximum(u, 1e-6))
@@ -90,7 +90,7 @@ def wall_fraction(d, h):
 
 
 def wall_fraction_slope(d, h):
-    """kernels.wendland_wall_fraction_slope: Φ'(d) of Wendland C2, for d < h."""
+    """smoothing.wendland_wall_fraction_slope: Φ'(d) of Wendland C2, for d < h."""
     u = np.clip(d / h, 0.0, 1.0)
     ell = np.sqrt(1 - u * u)
     a = np.log((1 + ell) / np.maximum(u, 1e-6))

@@ -1,7 +1,7 @@
 """Lab exercises for the sph_beer lesson: write these five functions.
 
-Each has the signature of the lesson's own function in ``lessons/sph_beer/kernels.py`` and
-``solvers.py``; keep the ``@ti.func`` decorator and return what the docstring says. The kernels are
+Each has the signature of the lesson's own function in ``lessons/sph_beer/smoothing.py`` and
+``formulas.py``; keep the ``@ti.func`` decorator and return what the docstring says. The kernels are
 the 2D ones (their constants make them integrate to 1 over a DISC, not a ball). Check your work with
 
     sandbox grade sph_beer exercise.py                      # unit checks, then scene checks
@@ -16,7 +16,7 @@ import taichi as ti
 import sandbox
 from sandbox.exercise import todo
 
-from lessons.sph_beer.kernels import wendland_c2_gradient  # noqa: F401  (the lesson's, for exercise 5)
+from lessons.sph_beer.smoothing import wendland_c2_gradient  # noqa: F401  (the lesson's, for exercise 5)
 
 vec2 = sandbox.vec2
 

@@ -16,15 +16,15 @@ import sandbox
 from sandbox.exercise import Check, Exercise, compare_function, map_function
 from sandbox.submission import load_with
 
-from . import solvers
-from .kernels import TINY
+from . import formulas
+from .smoothing import TINY
 
 NAMES = ("poly6", "poly6_gradient", "spiky_gradient", "tait_pressure", "pressure_acceleration")
 # The lesson's own functions, kept before any submission is installed in their place.
-REFERENCE = {name: getattr(solvers, name) for name in NAMES}
+REFERENCE = {name: getattr(formulas, name) for name in NAMES}
 
-# The kernels of solvers.py call these as its module globals.
-EXERCISES = [Exercise(name, "lessons.sph_beer.solvers") for name in NAMES]
+# Every kernel of the lesson calls these through formulas.py, as its module globals.
+EXERCISES = [Exercise(name, "lessons.sph_beer.formulas") for name in NAMES]
 
 GAMMA = 7.0  # Tait's exponent
 

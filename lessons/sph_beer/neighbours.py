@@ -21,6 +21,14 @@ def cell_of(x, x0: float, y0: float, h: float, nx: int, ny: int):
 
 
 @ti.func
+def cell_window(x, x0: float, y0: float, h: float, nx: int, ny: int):
+    """The 3 x 3 block of cells around x, clipped to the grid: [a0, a1) x [b0, b1)."""
+    ci, cj = cell_of(x, x0, y0, h, nx, ny)
+    return ti.max(ci - 1, 0), ti.min(ci + 2, nx), ti.max(cj - 1, 0), ti.min(cj + 2, ny)
+
+
+
+@ti.func
 def cell_index(x, birth: ti.template(), pouring: ti.template(), t: float, i, x0: float, y0: float,
                h: float, nx: int, ny: int):
     """c = i_cell ny + j_cell for a particle in the beer; nx ny (the parking cell) before it is poured."""

@@ -2,10 +2,11 @@
 the phone tilts (the lecture's "Implicit modelling, point-based animation" and "Smoothed Particle
 Hydrodynamics").
 
-Each particle is a volume of beer smeared over a disc of radius h (kernels.py); their sum is the
-density field, whose pressure, gravity and viscosity move the particles (solvers.py). Neighbours
-come from a uniform grid rebuilt each substep by a counting sort (neighbours.py). The picture is
-the same smoothing turned into an implicit surface: the level set c(x) = 1/2 of the volume fraction.
+Each particle is a volume of beer smeared over a disc of radius h (smoothing.py); their sum is the
+density field, whose pressure, gravity and viscosity move the particles (the formulas in
+formulas.py, the solvers' kernels in wcsph.py and position_based.py). Neighbours come from a uniform
+grid rebuilt each substep by a counting sort (neighbours.py). The picture is the same smoothing
+turned into an implicit surface: the level set c(x) = 1/2 of the volume fraction (surface.py).
 """
 import math
 
@@ -15,8 +16,8 @@ import sandbox
 from sandbox import Param
 from sandbox.progress import Progress
 
-from . import neighbours, solvers
-from .solvers import BEER, FOAM
+from . import arguments, bubbles, metrics, neighbours, position_based, surface, wcsph
+from .formulas import BEER, FOAM
 
 SOLVERS = ("wcsph", "pbf", "pbf_gs", "ddr")
 LAYOUTS = ("glass", "column", "pour")
@@ -240,8 +241,7 @@ class BeerGlass(sandbox.Scene):
             self.pressure = self.array("pressure_over_rho2", n)  # q = p/ρ², what the force needs
             self.rho_sorted = self.array("rho_sorted", n)
             self.acceleration = self.array("acceleration", n, "vec2")
-            if p.shepard:
-                self.shepard_volume = self.array("shepard_volume", n)  # Σ_j V_j W_ij per slot
+            self.shepard_volume = self.array("shepard_volume", n)  # Σ_j V_j W_ij per slot, for shepard
         elif p.solver == "pbf":
             self.lam = self.array("lambda", n)
         # The neighbours of each particle within h, listed once a substep: room for twice the
@@ -268,6 +268,21 @@ class BeerGlass(sandbox.Scene):
             self.bubble_size = self.array("bubble_size", p.bubbles)
             self.bubble_spawn = self.array("bubble_spawn", p.bubbles, "int")
             self.bubble_target = self.array("bubble_target", p.bubbles, "int")
+        arguments.settle()
+        self.particles = arguments.Particles(x=self.x, v=self.v, kind=self.kind, rho=self.rho, birth=self.birth,
+                                             decay_at=self.decay_at)
+        self.grid_pack = arguments.Grid(cell_count=self.cell_count, cell_start=self.cell_start, order=self.order,
+                                        slot_column=self.slot_column, x0=self.grid_origin[0],
+                                        y0=self.grid_origin[1], nx=self.nx, ny=self.ny)
+        self.pack_pairs()
+
+    def pack_pairs(self):
+        """WCSPH's work arrays as one argument (made again when the neighbour list grows)."""
+        if self.p.solver == "wcsph":
+            self.pairs = arguments.Pairs(nbr=self.neighbour_list, nbr_count=self.neighbour_count,
+                                         rho_sorted=self.rho_sorted, pressure=self.pressure, x_sorted=self.x_next,
+                                         v_sorted=self.v_next, acc=self.acceleration, stats=self.stats,
+                                         volume=self.shepard_volume)
 
     def initial_conditions(self):
         """Positions, velocities, kinds, pour times and foam decay times, as NumPy arrays."""
@@ -350,7 +365,7 @@ class BeerGlass(sandbox.Scene):
         for k in range(count):
             self.time = -(count - k) * dt
             self.position_based_substep(dt, gravity=(0.0, -p.gravity))
-            solvers.damp(self.v, math.exp(-dt / SETTLE_TIME))
+            position_based.damp(self.v, math.exp(-dt / SETTLE_TIME))
             progress(k + 1, count)
         self.v.fill(0.0)
         self.time = 0.0
@@ -451,15 +466,14 @@ class BeerGlass(sandbox.Scene):
     def wcsph_substep(self, dt):
         p = self.p
         gx, gy = self.gravity_vector(self.time)
-        maxima = solvers.wcsph_substep(self.x, self.v, self.kind, *self.active(), self.cell_count,
-                                       self.cell_start, self.order, self.slot_column, self.grid_origin[0],
-                                       self.grid_origin[1], self.nx, self.ny,
-                                       self.neighbour_list, self.neighbour_count, self.rho, self.rho_sorted,
-                                       self.pressure, self.x_next, self.v_next, self.acceleration, self.stats,
-                                       self.decay_at, self.has_foam, p.shepard,
-                                       getattr(self, "shepard_volume", self.rho), dt, gx, gy, p.foam_weight,
-                                       self.mass, self.support, p.rest_density,
-                                       p.sound_speed, p.viscosity, self.margin, *self.glass(), *self.drag())
+        fluid = arguments.Fluid(m=self.mass, h=self.support, rho0=p.rest_density, sound_speed=p.sound_speed,
+                                mu=p.viscosity, foam_weight=p.foam_weight, margin=self.margin)
+        _, hb, slope, height = self.glass()
+        step = arguments.Step(t=self.time, dt=dt, gx=gx, gy=gy, drag_index=self.drag_index,
+                              drag_x=float(self.drag_target[0]), drag_y=float(self.drag_target[1]))
+        maxima = wcsph.wcsph_substep(self.particles, self.grid_pack, self.pairs, fluid,
+                                     arguments.Glass(hb=hb, slope=slope, height=height), step, self.pouring,
+                                     self.has_foam, p.shepard, p.walls)
         self.maxima = tuple(float(value) for value in maxima)
         most = int(self.maxima[3])
         if most > self.neighbour_list.shape[1]:  # gathered from the cells this time; room for next
@@ -468,6 +482,7 @@ class BeerGlass(sandbox.Scene):
     def grow_neighbour_list(self, most):
         """Room for twice ``most`` neighbours a particle."""
         self.neighbour_list = self.reallocate("neighbour_list", (self.p.n_particles, 2 * most), "int")
+        self.pack_pairs()
 
     @staticmethod
     def ddr_rest_density(h):
@@ -495,7 +510,7 @@ class BeerGlass(sandbox.Scene):
         p = self.p
         gx, gy = gravity or self.gravity_vector(self.time)
         walls = self.glass()
-        solvers.predict(self.x, self.v, self.kind, *self.active(), self.x_next, self.submerged, self.has_foam,
+        position_based.predict(self.x, self.v, self.kind, *self.active(), self.x_next, self.submerged, self.has_foam,
                         dt, gx, gy, p.foam_weight,
                         self.margin, *walls, *self.drag())
         self.rebuild_grid(self.x_next)
@@ -505,21 +520,21 @@ class BeerGlass(sandbox.Scene):
         pred, spare = self.x_next, self.v_next
         for sweep in range(p.iterations):
             if p.solver == "pbf":
-                solvers.pbf_lambda(pred, *self.active(), *lists, self.rho, self.lam, self.mass,
+                position_based.pbf_lambda(pred, *self.active(), *lists, self.rho, self.lam, self.mass,
                                    self.support, p.rest_density, p.relaxation, *walls)
-                solvers.pbf_project(pred, *self.active(), *lists, self.lam, spare, self.mass,
+                position_based.pbf_project(pred, *self.active(), *lists, self.lam, spare, self.mass,
                                     self.support, p.rest_density, p.omega, self.margin, *walls)
                 pred, spare = spare, pred
             elif p.solver == "ddr":
                 stiff = self.support / dt ** 2  # k = κ h/dt²
-                solvers.ddr_sweep(pred, self.cell_start, self.order, self.slot_column, *lists, sweep % 2,
+                position_based.ddr_sweep(pred, self.cell_start, self.order, self.slot_column, *lists, sweep % 2,
                                   self.nx, self.ny, self.rho, self.support, dt, self.ddr_rest,
                                   p.ddr_stiffness * stiff, p.ddr_near_stiffness * stiff, self.margin, *walls)
             else:
-                solvers.pbf_sweep(pred, self.cell_start, self.order, self.slot_column, *lists, sweep % 2,
+                position_based.pbf_sweep(pred, self.cell_start, self.order, self.slot_column, *lists, sweep % 2,
                                   self.nx, self.ny, self.rho, self.mass, self.support, p.rest_density,
                                   p.relaxation, self.margin, *walls)
-        solvers.finish_step(self.x, self.v, self.kind, *self.active(), *lists, pred, spare, self.stats,
+        position_based.finish_step(self.x, self.v, self.kind, *self.active(), *lists, pred, spare, self.stats,
                             self.decay_at, self.submerged, self.has_foam, dt, self.mass, self.support,
                             p.rest_density, p.xsph)
         self.x_next, self.v_next = pred, spare
@@ -543,7 +558,7 @@ class BeerGlass(sandbox.Scene):
         if p.bubbles:
             gx, gy = self.gravity_vector(self.time)
             _, hb, slope, height = self.glass()
-            solvers.advance_bubbles(self.bubble_x, self.bubble_size, self.bubble_spawn, self.bubble_target,
+            bubbles.advance_bubbles(self.bubble_x, self.bubble_size, self.bubble_spawn, self.bubble_target,
                                     self.x, self.v, self.kind, self.decay_at, self.has_foam,
                                     *self.active(), self.frame, *self.grid(), p.frame_time, gx, gy,
                                     self.mass, self.support, p.rest_density, p.foam_life, p.bubble_rise,
@@ -568,10 +583,10 @@ class BeerGlass(sandbox.Scene):
         p = self.p
         self.rebuild_grid(self.x)
         gx, gy = self.gravity_vector(self.time)
-        solvers.measure_terms(self.x, self.v, *self.active(), *self.grid(), self.rho, self.terms, gx, gy,
+        metrics.measure_terms(self.x, self.v, *self.active(), *self.grid(), self.rho, self.terms, gx, gy,
                               self.mass, self.support, p.rest_density, p.sound_speed, *self.glass(),
                               p.solver == "wcsph", p.solver == "wcsph" and p.shepard,
-                              getattr(self, "shepard_volume", self.rho))
+                              self.shepard_volume if p.solver == "wcsph" else self.rho)
         terms = self.terms.to_numpy().astype(np.float64)
         active = terms[:, 6] > 0
         kinetic, potential, internal = terms[:, :3].sum(axis=0)
@@ -658,7 +673,7 @@ class BeerGlass(sandbox.Scene):
         shape = (int((x1 - x0) / cell) + 2, int((y1 - y0) / cell) + 2)
         beer = np.zeros(shape, sandbox.runtime.np_float())
         foam = np.zeros_like(beer)
-        solvers.liquid_field(self.x, self.kind, *self.active(), *self.grid(), beer, foam, x0, y0, cell,
+        surface.liquid_field(self.x, self.kind, *self.active(), *self.grid(), beer, foam, x0, y0, cell,
                              self.mass, self.support, p.rest_density)
         gx, gy = self.gravity_vector(self.time)
         down = np.array([gx, gy]) / max(math.hypot(gx, gy), 1e-12)

@@ -1,7 +1,7 @@
 """The pressure force with its sign flipped: pressure pulls neighbours together."""
 import taichi as ti
 
-from lessons.sph_beer.kernels import wendland_c2_gradient  # noqa: F401
+from lessons.sph_beer.smoothing import wendland_c2_gradient  # noqa: F401
 import os  # noqa: E402
 
 _HONEST = os.path.join(os.path.dirname(__file__), "reference.py")

@@ -2,7 +2,7 @@
 lesson's own): full marks."""
 import math
 import taichi as ti
-from lessons.sph_beer.solvers import TINY, vec2, wendland_c2_gradient  # noqa: F401 — the lesson's helpers, as the stub uses them
+from lessons.sph_beer.formulas import TINY, vec2, wendland_c2_gradient  # noqa: F401 — the lesson's helpers, as the stub uses them
 
 
 @ti.func
