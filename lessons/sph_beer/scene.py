@@ -16,7 +16,7 @@ import sandbox
 from sandbox import Param
 from sandbox.progress import Progress
 
-from . import arguments, bubbles, metrics, neighbours, position_based, surface, wcsph
+from . import bubbles, metrics, neighbours, position_based, surface, wcsph
 from .formulas import BEER, FOAM
 
 SOLVERS = ("wcsph", "pbf", "pbf_gs", "ddr")
@@ -237,11 +237,11 @@ class BeerGlass(sandbox.Scene):
         self.decay_at = self.array("decay_at", n if self.has_foam else 1)
         position_based_foam = self.has_foam and p.solver != "wcsph"
         self.submerged = self.array("submerged", n if position_based_foam else 1)
+        self.shepard_volume = self.array("shepard_volume", n)  # Σ_j V_j W_ij, for shepard (WCSPH, metrics)
         if p.solver == "wcsph":
             self.pressure = self.array("pressure_over_rho2", n)  # q = p/ρ², what the force needs
             self.rho_sorted = self.array("rho_sorted", n)
             self.acceleration = self.array("acceleration", n, "vec2")
-            self.shepard_volume = self.array("shepard_volume", n)  # Σ_j V_j W_ij per slot, for shepard
         elif p.solver == "pbf":
             self.lam = self.array("lambda", n)
         # The neighbours of each particle within h, listed once a substep: room for twice the
@@ -268,21 +268,6 @@ class BeerGlass(sandbox.Scene):
             self.bubble_size = self.array("bubble_size", p.bubbles)
             self.bubble_spawn = self.array("bubble_spawn", p.bubbles, "int")
             self.bubble_target = self.array("bubble_target", p.bubbles, "int")
-        arguments.settle()
-        self.particles = arguments.Particles(x=self.x, v=self.v, kind=self.kind, rho=self.rho, birth=self.birth,
-                                             decay_at=self.decay_at)
-        self.grid_pack = arguments.Grid(cell_count=self.cell_count, cell_start=self.cell_start, order=self.order,
-                                        slot_column=self.slot_column, x0=self.grid_origin[0],
-                                        y0=self.grid_origin[1], nx=self.nx, ny=self.ny)
-        self.pack_pairs()
-
-    def pack_pairs(self):
-        """WCSPH's work arrays as one argument (made again when the neighbour list grows)."""
-        if self.p.solver == "wcsph":
-            self.pairs = arguments.Pairs(nbr=self.neighbour_list, nbr_count=self.neighbour_count,
-                                         rho_sorted=self.rho_sorted, pressure=self.pressure, x_sorted=self.x_next,
-                                         v_sorted=self.v_next, acc=self.acceleration, stats=self.stats,
-                                         volume=self.shepard_volume)
 
     def initial_conditions(self):
         """Positions, velocities, kinds, pour times and foam decay times, as NumPy arrays."""
@@ -466,14 +451,14 @@ class BeerGlass(sandbox.Scene):
     def wcsph_substep(self, dt):
         p = self.p
         gx, gy = self.gravity_vector(self.time)
-        fluid = arguments.Fluid(m=self.mass, h=self.support, rho0=p.rest_density, sound_speed=p.sound_speed,
-                                mu=p.viscosity, foam_weight=p.foam_weight, margin=self.margin)
-        _, hb, slope, height = self.glass()
-        step = arguments.Step(t=self.time, dt=dt, gx=gx, gy=gy, drag_index=self.drag_index,
-                              drag_x=float(self.drag_target[0]), drag_y=float(self.drag_target[1]))
-        maxima = wcsph.wcsph_substep(self.particles, self.grid_pack, self.pairs, fluid,
-                                     arguments.Glass(hb=hb, slope=slope, height=height), step, self.pouring,
-                                     self.has_foam, p.shepard, p.walls)
+        maxima = wcsph.wcsph_substep(self.x, self.v, self.kind, *self.active(), self.cell_count,
+                                     self.cell_start, self.order, self.slot_column, self.grid_origin[0],
+                                     self.grid_origin[1], self.nx, self.ny,
+                                     self.neighbour_list, self.neighbour_count, self.rho, self.rho_sorted,
+                                     self.pressure, self.x_next, self.v_next, self.acceleration, self.stats,
+                                     self.decay_at, self.has_foam, p.shepard, self.shepard_volume, dt, gx, gy,
+                                     p.foam_weight, self.mass, self.support, p.rest_density,
+                                     p.sound_speed, p.viscosity, self.margin, *self.glass(), *self.drag())
         self.maxima = tuple(float(value) for value in maxima)
         most = int(self.maxima[3])
         if most > self.neighbour_list.shape[1]:  # gathered from the cells this time; room for next
@@ -482,7 +467,6 @@ class BeerGlass(sandbox.Scene):
     def grow_neighbour_list(self, most):
         """Room for twice ``most`` neighbours a particle."""
         self.neighbour_list = self.reallocate("neighbour_list", (self.p.n_particles, 2 * most), "int")
-        self.pack_pairs()
 
     @staticmethod
     def ddr_rest_density(h):
@@ -586,7 +570,7 @@ class BeerGlass(sandbox.Scene):
         metrics.measure_terms(self.x, self.v, *self.active(), *self.grid(), self.rho, self.terms, gx, gy,
                               self.mass, self.support, p.rest_density, p.sound_speed, *self.glass(),
                               p.solver == "wcsph", p.solver == "wcsph" and p.shepard,
-                              self.shepard_volume if p.solver == "wcsph" else self.rho)
+                              self.shepard_volume)
         terms = self.terms.to_numpy().astype(np.float64)
         active = terms[:, 6] > 0
         kinetic, potential, internal = terms[:, :3].sum(axis=0)

@@ -12,10 +12,11 @@ loops run over the slots of the sort and start a column at its first slot
 are written a = a + b: Taichi turns += on an array into an atomic, which the colouring makes
 unnecessary and which doubles the cost of the pass.
 """
+from collections import namedtuple
+
 import taichi as ti
 
 import sandbox
-from .arguments import Fluid, Glass, Grid, Pairs, Particles, Step
 from .formulas import (FOAM, BEER, gravity_on, is_active, pressure_over_density2, raise_to, shepard_density,
                        volume_share, wall_density, wall_density_gradient, wall_pressure_acceleration,
                        wcsph_pair_acceleration)
@@ -23,6 +24,15 @@ from .neighbours import column_head, later_windows, sort_into_cells
 from .smoothing import keep_in_glass, wendland_c2
 
 vec2 = sandbox.vec2
+
+# The groups the phases take the kernel's arguments in (made at compile time, ti.static): the
+# particles' state, the grid, the per-slot work arrays, the fluid, the glass and the substep.
+Particles = namedtuple("Particles", "x v kind rho birth decay_at")
+Grid = namedtuple("Grid", "cell_count cell_start order slot_column x0 y0 nx ny")
+Pairs = namedtuple("Pairs", "nbr nbr_count rho_sorted pressure x_sorted v_sorted acc stats volume")
+Fluid = namedtuple("Fluid", "m h rho0 sound_speed mu foam_weight margin")
+Glass = namedtuple("Glass", "hb slope height")
+Step = namedtuple("Step", "t dt gx gy drag_index drag_x drag_y")
 
 
 # -- one pair of neighbours, once ------------------------------------------------------------------
@@ -213,14 +223,33 @@ def symplectic_euler(particles: ti.template(), grid: ti.template(), pairs: ti.te
 
 
 @ti.kernel
-def wcsph_substep(particles: Particles, grid: Grid, pairs: Pairs, f: Fluid, glass: Glass, step: Step,
-                  pouring: ti.template(), foam: ti.template(), shepard: ti.template(),
-                  walls: ti.template()) -> ti.types.vector(4, float):
+def wcsph_substep(x: ti.types.ndarray(), v: ti.types.ndarray(), kind: ti.types.ndarray(),
+                  birth: ti.types.ndarray(), pouring: ti.template(), t: float,
+                  cell_count: ti.types.ndarray(), cell_start: ti.types.ndarray(), order: ti.types.ndarray(),
+                  slot_column: ti.types.ndarray(), x0: float, y0: float, nx: int, ny: int,
+                  nbr: ti.types.ndarray(), nbr_count: ti.types.ndarray(),
+                  rho: ti.types.ndarray(), rho_sorted: ti.types.ndarray(), pressure: ti.types.ndarray(),
+                  x_sorted: ti.types.ndarray(), v_sorted: ti.types.ndarray(), acc: ti.types.ndarray(),
+                  stats: ti.types.ndarray(), decay_at: ti.types.ndarray(), foam: ti.template(),
+                  shepard: ti.template(), volume: ti.types.ndarray(), dt: float, gx: float, gy: float,
+                  foam_weight: float, m: float, h: float, rho0: float, sound_speed: float, mu: float, margin: float,
+                  walls: ti.template(), hb: float, slope: float, height: float, drag_index: int, drag_x: float,
+                  drag_y: float) -> ti.types.vector(4, float):
     """One WCSPH substep, its phases in order: sort_and_copy, sum_densities, (shepard_normalise),
     tait_pressures, pair_accelerations, symplectic_euler. Steps 2 and 4 write to both slots of a
     pair (see the module's docstring). A slot with more later neighbours than the list holds finds
     them in the cells again (later_pairs; stats[3] reports the most, and the scene makes the list
-    longer). Returns the maxima in stats (a kernel's return is cheaper than reading the array)."""
+    longer). Returns the maxima in stats (a kernel's return is cheaper than reading the array).
+
+    The arguments come one by one, not in ``ti.types.argpack``s and ``ti.dataclass``es: on Taichi
+    1.7.4 those cost more to launch than the plain arguments they hold. The phases take them in
+    groups (namedtuples, made when the kernel compiles)."""
+    particles = ti.static(Particles(x, v, kind, rho, birth, decay_at))
+    grid = ti.static(Grid(cell_count, cell_start, order, slot_column, x0, y0, nx, ny))
+    pairs = ti.static(Pairs(nbr, nbr_count, rho_sorted, pressure, x_sorted, v_sorted, acc, stats, volume))
+    f = ti.static(Fluid(m, h, rho0, sound_speed, mu, foam_weight, margin))
+    glass = ti.static(Glass(hb, slope, height))
+    step = ti.static(Step(t, dt, gx, gy, drag_index, drag_x, drag_y))
     sort_and_copy(particles, grid, pairs, f, glass, step, pouring, walls)
     sum_densities(grid, pairs, f)
     if ti.static(shepard):
@@ -228,4 +257,4 @@ def wcsph_substep(particles: Particles, grid: Grid, pairs: Pairs, f: Fluid, glas
     tait_pressures(particles, grid, pairs, f, glass, step, walls)
     pair_accelerations(grid, pairs, f)
     symplectic_euler(particles, grid, pairs, f, glass, step, pouring, foam, walls)
-    return ti.Vector([pairs.stats[0], pairs.stats[1], pairs.stats[2], pairs.stats[3]])
+    return ti.Vector([stats[0], stats[1], stats[2], stats[3]])
