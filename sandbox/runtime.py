@@ -98,6 +98,9 @@ def init(arch="cpu", precision="f64", seed=0, threads=None):
         offline_cache=True,
         offline_cache_file_path=cache_dir(),
         log_level=ti.ERROR,
+        # Taichi's own IR optimisation passes are much of a cold compile's cost; LLVM still
+        # optimises every kernel afterwards (sandbox bench shows the kernels' speed).
+        advanced_optimization=False,
     )
     if threads is not None:
         kwargs["cpu_max_num_threads"] = threads

@@ -10,6 +10,7 @@ there is none); tests that only make sense on the CPU (thread counts, bit-identi
 the window) skip themselves there.
 """
 import os
+import resource
 import sys
 import time
 
@@ -27,6 +28,31 @@ sandbox.init(arch=TEST_ARCH, precision="f64", seed=0)
 
 _started = time.perf_counter()
 _durations = {}
+_cpu = {}
+
+
+def _cpu_seconds():
+    """CPU seconds of this process, of the children it has waited for (fresh CLI processes, the
+    grader's workers) and of the long-lived CLI processes (tests/helpers.py): what a test costs
+    on a shared machine, where its wall time also counts everyone else's work."""
+    children = resource.getrusage(resource.RUSAGE_CHILDREN)
+    total = time.process_time() + children.ru_utime + children.ru_stime
+    from helpers import cli_servers_cpu_seconds
+    return total + cli_servers_cpu_seconds()
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_runtest_setup(item):
+    start = _cpu_seconds()
+    yield
+    item.user_properties.append(("cpu_s", _cpu_seconds() - start))
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_runtest_call(item):
+    start = _cpu_seconds()
+    yield
+    item.user_properties.append(("cpu_s", _cpu_seconds() - start))
 
 
 def pytest_configure(config):
@@ -46,6 +72,7 @@ def pytest_runtest_logreport(report):
     # Setup counts too: a module fixture's cost falls on the first test that uses it.
     if report.when in ("setup", "call"):
         _durations[report.nodeid] = _durations.get(report.nodeid, 0.0) + report.duration
+        _cpu[report.nodeid] = sum(value for key, value in report.user_properties if key == "cpu_s")
 
 
 def pytest_terminal_summary(terminalreporter):
@@ -54,9 +81,14 @@ def pytest_terminal_summary(terminalreporter):
     wall = time.perf_counter() - _started
     slowest = sorted(_durations.items(), key=lambda kv: -kv[1])[:15]
     write = terminalreporter.write_line
-    terminalreporter.section("the 15 slowest tests (setup + call)")
+    terminalreporter.section("the 15 slowest tests (setup + call: wall time, CPU time)")
     for nodeid, seconds in slowest:
-        write(f"{seconds:7.1f} s  {nodeid}")
+        write(f"{seconds:7.1f} s {_cpu.get(nodeid, 0.0):7.1f} s cpu  {nodeid}")
+    if os.environ.get("SANDBOX_TEST_TIMES"):  # every test's figures, for planning the budget
+        with open(os.environ["SANDBOX_TEST_TIMES"], "w") as f:
+            for nodeid, seconds in sorted(_durations.items(), key=lambda kv: -_cpu.get(kv[0], 0.0)):
+                f.write(f"{seconds:.2f}\t{_cpu.get(nodeid, 0.0):.2f}\t{nodeid}\n")
+    write(f"CPU time of all tests: {sum(_cpu.values()):.0f} s")
     over = [(n, s) for n, s in _durations.items() if s > TEST_BUDGET_S]
     for nodeid, seconds in sorted(over, key=lambda kv: -kv[1]):
         write(f"WARNING: {nodeid} took {seconds:.1f} s, over the {TEST_BUDGET_S:.0f} s budget of one test")

@@ -113,6 +113,19 @@ class _CliServer:
         return subprocess.CompletedProcess(argv, code, out, err)
 
 
+def cli_servers_cpu_seconds():
+    """User + system CPU seconds of the long-lived CLI processes so far (Linux /proc; 0 elsewhere)."""
+    total = 0.0
+    for server in _servers:
+        try:
+            with open(f"/proc/{server.proc.pid}/stat") as f:
+                fields = f.read().rsplit(")", 1)[1].split()
+            total += (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+        except (OSError, ValueError, IndexError):
+            pass
+    return total
+
+
 def _fresh_process(args, cwd, timeout, env):
     full_env = dict(os.environ, **(env or {}))
     return subprocess.run([sys.executable, "-m", "sandbox.cli", *args], capture_output=True,
