@@ -271,13 +271,18 @@ def check_crush(sub):
     """The crush preset (neo-Hookean): the plate inverts triangles, and once it lifts every one
     of them turns back, with the area within 10 % of its rest value."""
     scene = load_with("fem", sub, "crush")
-    inverted = []
+    inverted, area = [], []
     for frame in range(60):
         m = advance(scene)
         if not all(np.isfinite(list(m.values()))):
+            if area and min(area) < -0.5:  # it went through itself first: the stress pulls, not pushes
+                return 0.0, (f"the block collapsed through itself (area {1 + min(area):.3g}× its rest value), then "
+                             f"blew up (NaN at frame {frame + 1}): the stress pulls it together instead of pushing "
+                             "back — is the sign of P flipped?")
             return 0.0, (f"NaN at frame {frame + 1} with {int(max(inverted, default=0))} triangles inverted: "
                          "ln J or F⁻ᵀ at J <= 0? Use the extension below J_EXTEND")
         inverted.append(m["elements.inverted"])
+        area.append(m["area.rel_error"])
     if max(inverted) == 0:
         return 0.0, "the plate never inverted a triangle: the block is far too stiff"
     if m["area.rel_error"] > 1:
@@ -316,6 +321,10 @@ SWEDISH = {
     "far too stiff: the corner forces need the transpose, H = −W P D_m⁻ᵀ":
         "alldeles för styv: hörnkrafterna behöver transponatet, H = −W P D_m⁻ᵀ",
     "is the sign of P flipped?": "är tecknet på P omvänt?",
+    "the block collapsed through itself (area {ratio}× its rest value), then blew up (NaN at frame {frame}): the "
+    "stress pulls it together instead of pushing back":
+        "blocket kollapsade genom sig självt (arean {ratio}× sitt vilovärde) och exploderade sedan (NaN i bildruta "
+        "{frame}): spänningen drar ihop det i stället för att trycka tillbaka",
     "the beam blew up (energy NaN): forces that are not −∂E/∂x (a missing transpose, a flipped sign) do work of "
     "their own": "balken exploderade (energin NaN): krafter som inte är −∂E/∂x (ett saknat transponat, ett "
                  "omvänt tecken) uträttar eget arbete",

@@ -348,9 +348,9 @@ SWEDISH = {
     "{ratio}× too strong or weak: damp only along the spring, with k_d":
         "{ratio}× för stark eller svag: dämpa bara längs fjädern, med k_d",
     "Σ m v drifted by {drift} kg m/s in {t} s of free flight: the forces of a spring on its two ends must be "
-    "opposite, and the gas's ½ P perp(x_{a} - x_{b}) sums to 0":
+    "opposite, and the gas's ½ P perp_clockwise(x_{a} - x_{b}) sums to 0":
         "Σ m v drev {drift} kg m/s på {t} s fri flykt: en fjäders krafter på dess två ändar måste vara motsatta, "
-        "och gasens ½ P perp(x_{a} - x_{b}) summerar till 0",
+        "och gasens ½ P perp_clockwise(x_{a} - x_{b}) summerar till 0",
     "Σ m v kept to {drift} kg m/s over {t} s of free flight": "Σ m v hölls inom {drift} kg m/s under {t} s fri flykt",
 }
 
