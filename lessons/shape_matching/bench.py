@@ -15,7 +15,6 @@ def kernel_times(scene, repeats):
         "whole substep": lambda: scene.substep_with_contacts(0, t),
     }
     return {name: median_seconds(fn, repeats=repeats) * 1e6 for name, fn in parts.items()}
-    return out
 
 
 def bench(quick=False):

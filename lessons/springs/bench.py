@@ -88,6 +88,6 @@ def bench(quick=False):
         ours_seconds = median_seconds(lambda: ours.advance(), repeats=repeats * 5)
         figures.append(figure(f"Taichi implicit_mass_spring.py, Cloth(N={n}): {(n + 1) ** 2} points", 1 / seconds,
                               "steps/s", "largest N that runs: its sparse builder holds 10,000 triplets"))
-        figures.append(figure(f"this lesson, implicit Euler at the same size, CG to 1e-6", 1 / ours_seconds, "steps/s",
+        figures.append(figure("this lesson, implicit Euler at the same size, CG to 1e-6", 1 / ours_seconds, "steps/s",
                               f"{seconds / ours_seconds:.2f}× the reference"))
     return figures
