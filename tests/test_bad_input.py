@@ -367,12 +367,16 @@ def test_a_read_only_folder_is_refused(sandbox_cli, tmp_path):
 
 # -- signals ------------------------------------------------------------------------------------
 
-def _runtime_started(proc, timeout=60):
-    """Wait until ``proc`` runs Taichi's thread pool (a render loop is under way)."""
+def _runtime_started(proc, timeout=120, cpu_seconds=5.0):
+    """Wait until ``proc`` runs Taichi's thread pool and has spent ``cpu_seconds`` of CPU: past the
+    start-up and the first frame's compile (a few CPU seconds, however loaded the machine), so that
+    the signal lands in the render loop."""
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
-        if len(os.listdir(f"/proc/{proc.pid}/task")) > 3:
-            time.sleep(0.5)
+        with open(f"/proc/{proc.pid}/stat") as f:
+            fields = f.read().rsplit(")", 1)[1].split()
+        used = (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+        if len(os.listdir(f"/proc/{proc.pid}/task")) > 3 and used >= cpu_seconds:
             return
         time.sleep(0.05)
     raise AssertionError("the render did not start")
